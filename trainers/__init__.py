@@ -1,0 +1,1 @@
+"""Programs: run scenarios, collect data, train, evaluate, report; the ``uncertain-crowd`` CLI."""

@@ -1,0 +1,224 @@
+"""The simulator core, free of PettingZoo: a Box2D world of differential-drive robots.
+
+Robots are dynamic Box2D discs. Every control step the command (v, w) of each robot is applied
+as its body velocity (v along the heading, w about its centre) and the world advances ``dt``
+seconds; Box2D integrates the motion and resolves contacts. A collision is a touching Box2D
+contact between a robot and anything else (wall, obstacle, robot, dynamic obstacle). Box2D gives
+polygons and walls a skin of ``b2_polygonRadius`` (1 cm): a robot touches a wall or a box when its
+disc comes within 1 cm of the surface; discs have no skin. The LiDAR measures the true surfaces.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from Box2D import b2_staticBody, b2World
+
+from uncertain_crowd.core.dynamic import DynamicScript
+from uncertain_crowd.core.geometry import CircleObstacle, static_primitives
+from uncertain_crowd.core.layout import Layout
+from uncertain_crowd.core.lidar import HitKind, LidarConfig, cast_rays
+
+ENDED_ROBOTS = ("remove", "park")
+VELOCITY_ITERATIONS = 8
+POSITION_ITERATIONS = 3
+
+
+class World:
+    """One episode's physics and sensing.
+
+    Args:
+        layout: what the scenario built.
+        robot_radius: radius of every robot's disc (metres).
+        lidar: beam geometry.
+        dt: control step (seconds).
+        ended_robots: what happens to the body of a robot whose episode ended: ``"remove"`` takes
+            it out of the world (default); ``"park"`` leaves it where it stopped, as a static
+            obstacle that others see and can hit.
+        rng: the generator for sensor noise and random-walk obstacles.
+    """
+
+    def __init__(
+        self,
+        layout: Layout,
+        robot_radius: float,
+        lidar: LidarConfig,
+        dt: float,
+        ended_robots: str,
+        rng: np.random.Generator,
+    ):
+        if ended_robots not in ENDED_ROBOTS:
+            raise ValueError(
+                f"unknown ended_robots {ended_robots!r}; valid choices: {list(ENDED_ROBOTS)}"
+            )
+        self.layout = layout
+        self.robot_radius = float(robot_radius)
+        self.lidar = lidar
+        self.dt = float(dt)
+        self.ended_robots = ended_robots
+        self.rng = rng
+        self.n_robots = layout.n_robots
+        self.goals = layout.goals.copy()
+        self.positions = layout.starts[:, :2].copy()
+        self.headings = layout.starts[:, 2].copy()
+        self.commands = np.zeros((self.n_robots, 2))
+        self.active = np.ones(self.n_robots, dtype=bool)  # still in its episode
+        self.present = np.ones(self.n_robots, dtype=bool)  # has a body in the world
+        self.collided_with = [None] * self.n_robots  # (HitKind, owner) of the last contact
+
+        self.b2 = b2World(gravity=(0, 0), doSleep=False)
+        self._build_static()
+        self.robot_bodies = []
+        for i, (x, y, th) in enumerate(layout.starts):
+            body = self.b2.CreateDynamicBody(position=(x, y), angle=th, fixedRotation=False)
+            body.CreateCircleFixture(radius=self.robot_radius, density=1.0, friction=0.0)
+            body.userData = (HitKind.ROBOT, i)
+            self.robot_bodies.append(body)
+        self.dynamic_bodies, self.dynamic_scripts = [], []
+        for j, spec in enumerate(layout.dynamic_obstacles):
+            body = self.b2.CreateKinematicBody(position=spec.waypoints[0])
+            body.CreateCircleFixture(radius=spec.radius, density=1.0, friction=0.0)
+            body.userData = (HitKind.DYNAMIC, j)
+            self.dynamic_bodies.append(body)
+            self.dynamic_scripts.append(DynamicScript(spec, rng))
+        self.dynamic_positions = np.array(
+            [spec.waypoints[0] for spec in layout.dynamic_obstacles], dtype=np.float64
+        ).reshape(-1, 2)
+        self.dynamic_velocities = np.zeros_like(self.dynamic_positions)
+        self.dynamic_radii = np.array([s.radius for s in layout.dynamic_obstacles]).reshape(-1)
+        self._angles = lidar.angles
+        self._da = float(self._angles[1] - self._angles[0]) if lidar.n_beams > 1 else 1.0
+        self._rebuild_lookup()
+
+    # ----------------------------------------------------------------------------- construction
+    def _build_static(self) -> None:
+        layout = self.layout
+        for i, wall in enumerate(layout.walls):
+            body = self.b2.CreateStaticBody()
+            body.CreateEdgeFixture(vertices=[wall.start, wall.end], friction=0.0)
+            body.userData = (HitKind.WALL, i)
+        for i, obs in enumerate(layout.obstacles):
+            if isinstance(obs, CircleObstacle):
+                body = self.b2.CreateStaticBody(position=obs.center)
+                body.CreateCircleFixture(radius=obs.radius, friction=0.0)
+            else:
+                body = self.b2.CreateStaticBody()
+                body.CreatePolygonFixture(vertices=list(obs.vertices), friction=0.0)
+            body.userData = (HitKind.OBSTACLE, i)
+        self.static = static_primitives(layout.walls, layout.obstacles)
+        obstacle_noise = np.array([o.noise_std for o in layout.obstacles], dtype=np.float64)
+        self._obstacle_noise = obstacle_noise.reshape(-1)
+        self._dynamic_noise = np.array(
+            [d.noise_std for d in layout.dynamic_obstacles], dtype=np.float64
+        ).reshape(-1)
+
+    def _rebuild_lookup(self) -> None:
+        # primitive index -> (kind, owner, noise std); the last entry stands for "nothing hit"
+        st = self.static
+        robots = np.flatnonzero(self.present)
+        n_dyn = len(self.dynamic_bodies)
+        self._present_robots = robots
+        kinds = np.concatenate([
+            st.segment_kind, st.circle_kind,
+            np.full(len(robots), HitKind.ROBOT, np.int8),
+            np.full(n_dyn, HitKind.DYNAMIC, np.int8), [HitKind.NONE],
+        ]).astype(np.int8)
+        owners = np.concatenate([
+            st.segment_owner, st.circle_owner, robots, np.arange(n_dyn), [-1]
+        ]).astype(np.int32)
+        noise = np.zeros(len(kinds))
+        is_obs = kinds == HitKind.OBSTACLE
+        noise[is_obs] = self._obstacle_noise[owners[is_obs]]
+        is_dyn = kinds == HitKind.DYNAMIC
+        noise[is_dyn] = self._dynamic_noise[owners[is_dyn]]
+        self._prim_kind, self._prim_owner, self._prim_noise = kinds, owners, noise
+        self._any_noise = bool(np.any(noise > 0))
+        # robot i's own circle in the per-step circle array, for the robots that scan
+        self._circle_of_robot = np.full(self.n_robots, -1, np.int64)
+        self._circle_of_robot[robots] = len(st.circles) + np.arange(len(robots))
+
+    # ------------------------------------------------------------------------------- dynamics
+    def step(self, commands: np.ndarray) -> None:
+        """Apply (v, w) commands (N, 2) to the active robots and advance one control step."""
+        self.commands[self.active] = commands[self.active]
+        for i in np.flatnonzero(self.active):
+            body = self.robot_bodies[i]
+            v, w = commands[i]
+            th = body.angle
+            body.linearVelocity = (v * np.cos(th), v * np.sin(th))
+            body.angularVelocity = w
+        for j, (body, script) in enumerate(zip(self.dynamic_bodies, self.dynamic_scripts)):
+            body.linearVelocity = script.velocity(self.dynamic_positions[j], self.dt)
+        self.b2.Step(self.dt, VELOCITY_ITERATIONS, POSITION_ITERATIONS)
+        self.b2.contactManager.Collide()  # touching flags for the new positions
+        for i in np.flatnonzero(self.active):
+            body = self.robot_bodies[i]
+            p = body.position
+            self.positions[i] = p.x, p.y
+            self.headings[i] = body.angle
+        for j, body in enumerate(self.dynamic_bodies):
+            p, v = body.position, body.linearVelocity
+            self.dynamic_positions[j] = p.x, p.y
+            self.dynamic_velocities[j] = v.x, v.y
+
+    def collisions(self) -> np.ndarray:
+        """(N,) bool: active robots in a touching contact now; fills ``collided_with``."""
+        hit = np.zeros(self.n_robots, dtype=bool)
+        for contact in self.b2.contacts:
+            if not contact.touching:
+                continue
+            a = contact.fixtureA.body.userData
+            b = contact.fixtureB.body.userData
+            for me, other in ((a, b), (b, a)):
+                if me[0] == HitKind.ROBOT and self.active[me[1]]:
+                    hit[me[1]] = True
+                    self.collided_with[me[1]] = other
+        return hit
+
+    def end_robot(self, i: int) -> None:
+        """End robot ``i``'s episode: remove its body or park it, as ``ended_robots`` says."""
+        self.active[i] = False
+        self.commands[i] = 0.0
+        body = self.robot_bodies[i]
+        if self.ended_robots == "remove":
+            self.b2.DestroyBody(body)
+            self.robot_bodies[i] = None
+            self.present[i] = False
+            self._rebuild_lookup()
+        else:
+            body.linearVelocity = (0, 0)
+            body.angularVelocity = 0
+            body.type = b2_staticBody
+
+    # -------------------------------------------------------------------------------- sensing
+    def circles(self) -> np.ndarray:
+        """All discs for this step's scans: static circles, present robots, dynamic obstacles."""
+        robots = self._present_robots
+        r = np.empty((len(robots), 3))
+        r[:, :2] = self.positions[robots]
+        r[:, 2] = self.robot_radius
+        d = np.empty((len(self.dynamic_bodies), 3))
+        d[:, :2] = self.dynamic_positions
+        d[:, 2] = self.dynamic_radii
+        return np.concatenate([self.static.circles, r, d], axis=0)
+
+    def scan(self, robots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """LiDAR for the given robot indices: ranges (n, B) float32, hit kind (n, B) int8, owner.
+
+        Beams that hit an obstacle with a perception-noise level get Gaussian range noise of that
+        standard deviation from the world's generator, clipped to ``[0, max_range]``.
+        """
+        n, b = len(robots), self.lidar.n_beams
+        ranges = np.empty((n, b), dtype=np.float64)
+        prim = np.empty((n, b), dtype=np.int64)
+        cast_rays(
+            self.positions[robots], self.headings[robots], float(self._angles[0]), self._da, b,
+            float(self.lidar.max_range), self.static.segments, self.circles(),
+            self._circle_of_robot[robots], ranges, prim,
+        )
+        if self._any_noise:
+            std = self._prim_noise[prim]
+            noisy = std > 0
+            if noisy.any():
+                ranges[noisy] += self.rng.normal(0.0, 1.0, int(noisy.sum())) * std[noisy]
+                np.clip(ranges, 0.0, self.lidar.max_range, out=ranges)
+        return ranges.astype(np.float32), self._prim_kind[prim], self._prim_owner[prim]

@@ -1,0 +1,127 @@
+"""Top-down rendering with pygame: ``rgb_array`` frames without a display, or a ``human`` window.
+
+Drawn: walls and static obstacles (black; noisy ones red), dynamic obstacles (purple), goals
+(crosses in each robot's colour), robots (discs with a heading tick), optional LiDAR rays
+(``render_rays``) and trails (``render_trails``). Ended robots that were removed are not drawn;
+parked ones are drawn grey.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from uncertain_crowd.core.geometry import CircleObstacle
+from uncertain_crowd.core.lidar import HitKind
+
+SIZE = 600
+BACKGROUND = (250, 250, 247)
+PLAIN = (40, 40, 40)
+NOISY = (214, 39, 40)
+DYNAMIC = (118, 42, 131)
+PARKED = (160, 160, 160)
+PALETTE = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (148, 103, 189), (140, 86, 75),
+           (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207), (57, 59, 121)]
+
+
+class Renderer:
+    def __init__(self, env, mode: str):
+        if mode == "rgb_array":
+            os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+        os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+        import pygame
+
+        self.pg = pygame
+        self.env = env
+        self.mode = mode
+        pygame.init()
+        if mode == "human":
+            self.screen = pygame.display.set_mode((SIZE, SIZE))
+            pygame.display.set_caption("uncertain-crowd")
+            self.clock = pygame.time.Clock()
+        self.surface = pygame.Surface((SIZE, SIZE))
+        self.trails: list[list[tuple[int, int]]] = []
+        self.reset()
+
+    def reset(self) -> None:
+        env = self.env
+        xmin, ymin, xmax, ymax = env.layout.bounds
+        pad = 0.5
+        span = max(xmax - xmin, ymax - ymin) + 2 * pad
+        self.scale = SIZE / span
+        self.origin = np.array([(xmin + xmax) / 2 - span / 2, (ymin + ymax) / 2 - span / 2])
+        self.trails = [[] for _ in range(len(env.possible_agents))]
+
+    def px(self, p) -> tuple[int, int]:
+        q = (np.asarray(p, dtype=float) - self.origin) * self.scale
+        return int(round(q[0])), int(round(SIZE - q[1]))
+
+    def render(self):
+        pg, env, surf = self.pg, self.env, self.surface
+        w = env.world
+        surf.fill(BACKGROUND)
+        # one-metre grid
+        xmin, ymin, xmax, ymax = env.layout.bounds
+        for x in np.arange(np.floor(xmin), np.ceil(xmax) + 1):
+            pg.draw.line(surf, (232, 232, 228), self.px((x, ymin - 1)), self.px((x, ymax + 1)))
+        for y in np.arange(np.floor(ymin), np.ceil(ymax) + 1):
+            pg.draw.line(surf, (232, 232, 228), self.px((xmin - 1, y)), self.px((xmax + 1, y)))
+        for wall in env.layout.walls:
+            pg.draw.line(surf, PLAIN, self.px(wall.start), self.px(wall.end), 3)
+        for obs in env.layout.obstacles:
+            color = NOISY if obs.noise_std > 0 else PLAIN
+            if isinstance(obs, CircleObstacle):
+                pg.draw.circle(surf, color, self.px(obs.center), max(1, int(obs.radius * self.scale)))
+            else:
+                pg.draw.polygon(surf, color, [self.px(v) for v in obs.vertices])
+        for j, spec in enumerate(env.layout.dynamic_obstacles):
+            color = NOISY if spec.noise_std > 0 else DYNAMIC
+            pg.draw.circle(surf, color, self.px(w.dynamic_positions[j]),
+                           max(2, int(spec.radius * self.scale)))
+        r_px = max(2, int(env.robot_radius * self.scale))
+        for i in range(w.n_robots):
+            color = PALETTE[i % len(PALETTE)]
+            g = self.px(w.goals[i])
+            pg.draw.line(surf, color, (g[0] - 5, g[1] - 5), (g[0] + 5, g[1] + 5), 2)
+            pg.draw.line(surf, color, (g[0] - 5, g[1] + 5), (g[0] + 5, g[1] - 5), 2)
+            if w.active[i]:
+                self.trails[i].append(self.px(w.positions[i]))
+            if env.render_trails and len(self.trails[i]) > 1:
+                pg.draw.lines(surf, color, False, self.trails[i], 1)
+        if env.render_rays and len(env.agents):
+            idx = env.last_scan_robots
+            angles = env.lidar.angles
+            scans = getattr(env, "_last_scans", None)
+            ranges, _, _ = w.scan(idx) if scans is None else scans
+            for k, i in enumerate(idx):
+                if not w.active[i]:
+                    continue
+                a = w.headings[i] + angles
+                ends = w.positions[i] + ranges[k][:, None] * np.column_stack([np.cos(a), np.sin(a)])
+                for e in ends[::3]:
+                    pg.draw.line(surf, (255, 200, 200), self.px(w.positions[i]), self.px(e), 1)
+        for i in range(w.n_robots):
+            if not w.present[i]:
+                continue
+            color = PALETTE[i % len(PALETTE)] if w.active[i] else PARKED
+            c = self.px(w.positions[i])
+            pg.draw.circle(surf, color, c, r_px)
+            tip = w.positions[i] + 1.6 * env.robot_radius * np.array(
+                [np.cos(w.headings[i]), np.sin(w.headings[i])])
+            pg.draw.line(surf, PLAIN, c, self.px(tip), 2)
+        if self.mode == "human":
+            self.screen.blit(surf, (0, 0))
+            pg.event.pump()
+            pg.display.flip()
+            self.clock.tick(env.metadata["render_fps"])
+            return None
+        return np.ascontiguousarray(np.transpose(pg.surfarray.array3d(surf), (1, 0, 2)),
+                                    dtype=np.uint8)
+
+    def close(self) -> None:
+        if self.mode == "human":
+            self.pg.display.quit()
+
+
+__all__ = ["Renderer", "HitKind"]

@@ -1,0 +1,20 @@
+"""Named scenarios. Importing this package registers the built-in ones."""
+
+from uncertain_crowd.scenarios import circle, random_field  # noqa: F401  (registration)
+from uncertain_crowd.scenarios.base import (
+    Scenario,
+    ScenarioError,
+    list_scenarios,
+    make_scenario,
+    register_scenario,
+    sample_points,
+)
+
+__all__ = [
+    "Scenario",
+    "ScenarioError",
+    "list_scenarios",
+    "make_scenario",
+    "register_scenario",
+    "sample_points",
+]

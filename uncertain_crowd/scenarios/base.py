@@ -1,0 +1,135 @@
+"""Scenario base class and the registry of named scenarios.
+
+A scenario is a small dataclass whose fields are its options (with defaults) and whose
+:meth:`Scenario.build` draws one episode's :class:`~uncertain_crowd.core.layout.Layout` from the
+env's generator. Adding a scenario is one decorated class::
+
+    @register_scenario("my_world")
+    @dataclass
+    class MyWorld(Scenario):
+        n_robots: int = 4
+        def build(self, rng, robot_radius):
+            ...
+            return Layout(starts=..., goals=..., bounds=...)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from uncertain_crowd.core.layout import Layout
+
+_REGISTRY: dict[str, type[Scenario]] = {}
+
+
+class ScenarioError(ValueError):
+    """A scenario cannot be built as asked (bad option, or no room for its robots)."""
+
+
+@dataclass
+class Scenario:
+    """Base of all scenarios: fields are options, ``build`` makes a layout."""
+
+    name: ClassVar[str] = ""
+    n_robots: int = 1
+
+    def __post_init__(self) -> None:
+        if isinstance(self.n_robots, bool) or int(self.n_robots) != self.n_robots:
+            raise ScenarioError(f"n_robots must be an integer >= 1, got {self.n_robots!r}")
+        if self.n_robots < 1:
+            raise ScenarioError(
+                f"n_robots must be an integer >= 1, got {self.n_robots!r} for scenario "
+                f"{self.name!r}"
+            )
+        self.n_robots = int(self.n_robots)
+
+    def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
+        raise NotImplementedError
+
+    @classmethod
+    def options(cls) -> dict[str, Any]:
+        """Option names and defaults."""
+        return {
+            f.name: (f.default if f.default is not dataclasses.MISSING else f.default_factory())
+            for f in dataclasses.fields(cls)
+        }
+
+
+def register_scenario(name: str):
+    """Class decorator: register a :class:`Scenario` subclass under ``name``."""
+
+    def deco(cls: type[Scenario]) -> type[Scenario]:
+        if name in _REGISTRY:
+            raise ValueError(f"scenario {name!r} is already registered")
+        cls.name = name
+        _REGISTRY[name] = cls
+        return cls
+
+    return deco
+
+
+def list_scenarios() -> list[str]:
+    """The registered scenario names, sorted."""
+    return sorted(_REGISTRY)
+
+
+def scenario_class(name: str) -> type[Scenario]:
+    if name not in _REGISTRY:
+        raise ScenarioError(f"unknown scenario {name!r}; valid scenarios: {list_scenarios()}")
+    return _REGISTRY[name]
+
+
+def make_scenario(name: str, n_robots: int | None = None, **options: Any) -> Scenario:
+    """Instantiate scenario ``name``; unknown option names are an error that lists the valid ones."""
+    cls = scenario_class(name)
+    valid = cls.options()
+    unknown = sorted(set(options) - set(valid))
+    if unknown:
+        raise ScenarioError(
+            f"unknown option(s) {unknown} for scenario {name!r}; valid options: {sorted(valid)}"
+        )
+    if n_robots is not None:
+        options["n_robots"] = n_robots
+    return cls(**options)
+
+
+def sample_points(
+    rng: np.random.Generator,
+    n: int,
+    low: np.ndarray,
+    high: np.ndarray,
+    min_separation: float,
+    avoid: list[tuple[np.ndarray, float]] = (),
+    accept=None,
+    max_tries: int = 200,
+    what: str = "robots",
+) -> np.ndarray:
+    """Draw ``n`` points uniformly in the box ``[low, high]``, pairwise ``>= min_separation`` apart.
+
+    ``avoid`` lists (centres (K, 2), clearance) that every point must keep away from;
+    ``accept(i, p)`` may veto a candidate for point ``i``. Raises :class:`ScenarioError` when a point
+    cannot be placed after ``max_tries`` draws.
+    """
+    pts = np.empty((n, 2))
+    for i in range(n):
+        for _ in range(max_tries):
+            p = rng.uniform(low, high)
+            if i and np.min(np.hypot(*(pts[:i] - p).T)) < min_separation:
+                continue
+            if any(len(c) and np.min(np.hypot(*(c - p).T)) < clr for c, clr in avoid):
+                continue
+            if accept is not None and not accept(i, p):
+                continue
+            pts[i] = p
+            break
+        else:
+            raise ScenarioError(
+                f"cannot place {n} {what} without overlap: placed {i}, then {max_tries} draws "
+                f"failed (area {np.asarray(low).tolist()}..{np.asarray(high).tolist()}, "
+                f"minimum separation {min_separation} m); use fewer robots or a larger world"
+            )
+    return pts

@@ -1,0 +1,121 @@
+"""``random`` and ``sensor_malfunction``: random starts and goals in a square plane."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from uncertain_crowd.core.geometry import (
+    CircleObstacle,
+    box_obstacle,
+    rectangle_walls,
+    regular_polygon,
+)
+from uncertain_crowd.core.layout import Layout
+from uncertain_crowd.scenarios.base import Scenario, ScenarioError, register_scenario, sample_points
+
+OBSTACLE_SHAPES = ("box", "circle", "polygon")
+
+
+@register_scenario("random")
+@dataclass
+class RandomField(Scenario):
+    """N robots in a ``world_size`` x ``world_size`` m plane with random starts and goals.
+
+    Starts keep ``min_separation`` from each other, goals too, and each goal is at least
+    ``min_start_goal_distance`` from its start. ``n_obstacles`` static obstacles (shapes drawn from
+    ``obstacle_shapes``, sizes in ``obstacle_size`` (min, max) half-extent metres) are placed first;
+    starts and goals keep ``obstacle_clearance`` from them. ``walls`` encloses the plane.
+    """
+
+    n_robots: int = 10
+    world_size: float = 10.0
+    min_separation: float = 0.6
+    min_start_goal_distance: float = 3.0
+    n_obstacles: int = 0
+    obstacle_shapes: tuple[str, ...] = ("box",)
+    obstacle_size: tuple[float, float] = (0.2, 0.6)
+    obstacle_clearance: float = 0.4
+    obstacle_noise_std: float = 0.0
+    walls: bool = True
+    max_cycles: int = 400
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        bad = sorted(set(self.obstacle_shapes) - set(OBSTACLE_SHAPES))
+        if bad:
+            raise ScenarioError(
+                f"unknown obstacle shape(s) {bad}; valid shapes: {list(OBSTACLE_SHAPES)}"
+            )
+        if not self.world_size > 0:
+            raise ScenarioError(f"world_size must be > 0, got {self.world_size!r}")
+        if int(self.n_obstacles) != self.n_obstacles or self.n_obstacles < 0:
+            raise ScenarioError(f"n_obstacles must be an integer >= 0, got {self.n_obstacles!r}")
+        if self.min_start_goal_distance > self.world_size * np.sqrt(2):
+            raise ScenarioError(
+                f"min_start_goal_distance {self.min_start_goal_distance} cannot fit in a "
+                f"{self.world_size} m world"
+            )
+
+    def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
+        half = self.world_size / 2
+        margin = robot_radius + 0.1
+        low, high = np.array([-half + margin] * 2), np.array([half - margin] * 2)
+        obstacles, centres, reach = [], [], []
+        if self.n_obstacles:
+            oc = sample_points(
+                rng, self.n_obstacles, low + 0.5, high - 0.5, 2 * self.obstacle_size[1],
+                what="obstacles",
+            )
+            for c in oc:
+                size = float(rng.uniform(*self.obstacle_size))
+                shape = self.obstacle_shapes[int(rng.integers(len(self.obstacle_shapes)))]
+                c = (float(c[0]), float(c[1]))
+                if shape == "box":
+                    hy = float(rng.uniform(self.obstacle_size[0], size))
+                    obs = box_obstacle(c, (size, hy), float(rng.uniform(0, np.pi)),
+                                       self.obstacle_noise_std)
+                elif shape == "circle":
+                    obs = CircleObstacle(c, size, self.obstacle_noise_std)
+                else:
+                    obs = regular_polygon(c, size, int(rng.integers(3, 7)),
+                                          float(rng.uniform(0, np.pi)), self.obstacle_noise_std)
+                obstacles.append(obs)
+                centres.append(c)
+                reach.append(obs.bounding_radius())
+        avoid = []
+        if obstacles:
+            clear = max(reach) + robot_radius + self.obstacle_clearance
+            avoid = [(np.asarray(centres), clear)]
+        starts = sample_points(rng, self.n_robots, low, high, self.min_separation, avoid)
+
+        def far_from_start(i, p):
+            return np.hypot(*(p - starts[i])) >= self.min_start_goal_distance
+
+        goals = sample_points(rng, self.n_robots, low, high, self.min_separation, avoid,
+                              accept=far_from_start, what="goals")
+        headings = rng.uniform(-np.pi, np.pi, self.n_robots)
+        return Layout(
+            starts=np.column_stack([starts, headings]),
+            goals=goals,
+            bounds=(-half, -half, half, half),
+            walls=rectangle_walls(-half, -half, half, half) if self.walls else [],
+            obstacles=obstacles,
+            max_cycles=self.max_cycles,
+        )
+
+
+@register_scenario("sensor_malfunction")
+@dataclass
+class SensorMalfunctionScene(RandomField):
+    """The paper's section V-D scene: 20 robots, random starts and goals in a 12 x 12 m plane.
+
+    No walls and no obstacles: the plane is open, as in the paper. Evaluate it under
+    :class:`~uncertain_crowd.wrappers.SensorMalfunction` to shrink the effective field of view.
+    """
+
+    n_robots: int = 20
+    world_size: float = 12.0
+    walls: bool = False
+    max_cycles: int = 500

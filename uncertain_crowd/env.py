@@ -34,7 +34,8 @@ scenario's default), ``max_cycles`` (None: the scenario's time limit), ``render_
 (``"human"``, ``"rgb_array"`` or None), ``obs_format`` (``"flat"`` or ``"dict"``),
 ``robot_radius`` (0.12 m), ``dt`` (0.1 s), ``n_beams`` (180), ``fov_deg`` (180), ``max_range``
 (4 m), ``goal_tolerance`` (0.1 m), ``rotation_penalty`` (False), ``ended_robots``,
-``render_rays`` (False), ``render_trails`` (True), and any option of the scenario (a misspelt
+``render_rays`` (False), ``render_trails`` (True), ``lidar_backend`` (``"numba"``, the compiled
+kernel; ``"box2d"`` casts every beam with Box2D's ``RayCast``, the slow reference), and any option of the scenario (a misspelt
 option is an error that lists the valid ones).
 
 Pickling (``pickle``, ``cloudpickle``) rebuilds the env from its constructor arguments
@@ -53,7 +54,7 @@ from gymnasium.utils import EzPickle, seeding
 from pettingzoo import ParallelEnv
 
 from uncertain_crowd.core.lidar import LidarConfig
-from uncertain_crowd.core.world import ENDED_ROBOTS, World
+from uncertain_crowd.core.world import ENDED_ROBOTS, LIDAR_BACKENDS, World
 from uncertain_crowd.scenarios import make_scenario
 
 OBS_FORMATS = ("flat", "dict")
@@ -93,6 +94,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         ended_robots: str = "remove",
         render_rays: bool = False,
         render_trails: bool = True,
+        lidar_backend: str = "numba",
         **scenario_options: Any,
     ):
         EzPickle.__init__(
@@ -101,7 +103,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             n_beams=n_beams, fov_deg=fov_deg, max_range=max_range,
             goal_tolerance=goal_tolerance, rotation_penalty=rotation_penalty,
             ended_robots=ended_robots, render_rays=render_rays, render_trails=render_trails,
-            **scenario_options,
+            lidar_backend=lidar_backend, **scenario_options,
         )
         if n_robots is not None and (
             isinstance(n_robots, bool) or int(n_robots) != n_robots or n_robots < 1
@@ -113,6 +115,10 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             )
         if obs_format not in OBS_FORMATS:
             raise ValueError(f"unknown obs_format {obs_format!r}; valid choices: {list(OBS_FORMATS)}")
+        if lidar_backend not in LIDAR_BACKENDS:
+            raise ValueError(
+                f"unknown lidar_backend {lidar_backend!r}; valid choices: {list(LIDAR_BACKENDS)}"
+            )
         if ended_robots not in ENDED_ROBOTS:
             raise ValueError(
                 f"unknown ended_robots {ended_robots!r}; valid choices: {list(ENDED_ROBOTS)}"
@@ -137,6 +143,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self.ended_robots = ended_robots
         self.render_rays = bool(render_rays)
         self.render_trails = bool(render_trails)
+        self.lidar_backend = lidar_backend
 
         n = self.scenario.n_robots
         self.possible_agents = [f"robot_{i}" for i in range(n)]
@@ -194,7 +201,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         layout = self.scenario.build(self.np_random, self.robot_radius)
         self.layout = layout
         self.world = World(layout, self.robot_radius, self.lidar, self.dt, self.ended_robots,
-                           self.np_random)
+                           self.np_random, self.lidar_backend)
         self.time_limit = self.max_cycles if self.max_cycles is not None else layout.max_cycles
         self.num_cycles = 0
         self.agents = list(self.possible_agents)
@@ -285,22 +292,34 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise KeyError(f"no action for live agent(s) {missing}; every live agent must act")
+        live = self.agents
+        try:
+            acts = np.asarray([actions[a] for a in live], dtype=np.float64)
+        except (ValueError, TypeError):
+            acts = None  # ragged or not numeric: find the culprit below
+        if acts is None or acts.shape != (len(live), 2) or not np.isfinite(acts).all():
+            acts = np.stack([self._check_action(a, actions[a]) for a in live]) if live else acts
         commands = np.zeros((len(self.possible_agents), 2))
-        for a in self.agents:
-            act = np.asarray(actions[a], dtype=np.float64)
-            if act.shape != (2,):
-                act = act.reshape(-1) if act.size == 2 else act
-                if act.shape != (2,):
-                    raise ValueError(
-                        f"action for {a!r} must have shape (2,) = (v, w), got shape "
-                        f"{np.shape(actions[a])}"
-                    )
-            if not np.all(np.isfinite(act)):
-                raise ValueError(f"action for {a!r} is not finite: {act.tolist()}")
-            commands[self._index[a]] = act
+        if live:
+            commands[[self._index[a] for a in live]] = acts
         np.clip(commands[:, 0], 0.0, V_MAX, out=commands[:, 0])
         np.clip(commands[:, 1], -W_MAX, W_MAX, out=commands[:, 1])
         return commands
+
+    @staticmethod
+    def _check_action(agent: str, action: Any) -> np.ndarray:
+        try:
+            act = np.asarray(action, dtype=np.float64)
+        except (ValueError, TypeError) as err:
+            raise ValueError(f"action for {agent!r} is not a numeric (v, w) pair: {action!r}") from err
+        if act.size != 2:
+            raise ValueError(
+                f"action for {agent!r} must have shape (2,) = (v, w), got shape {act.shape}"
+            )
+        act = act.reshape(2)
+        if not np.all(np.isfinite(act)):
+            raise ValueError(f"action for {agent!r} is not finite: {act.tolist()}")
+        return act
 
     # ---------------------------------------------------------------------------- observations
     def _goal_distance(self, idx: np.ndarray) -> np.ndarray:

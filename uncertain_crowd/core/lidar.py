@@ -257,10 +257,11 @@ def reference_scan(
     hits: list[list[object]] = [[None] * b for _ in range(n)]
     for k in range(n):
         ox, oy = float(origins[k, 0]), float(origins[k, 1])
+        cb = _Closest(None if ignore is None else ignore[k])
         for i in range(b):
             a = headings[k] + angles[i]
             end = (ox + max_range * np.cos(a), oy + max_range * np.sin(a))
-            cb = _Closest(None if ignore is None else ignore[k])
+            cb.fraction, cb.body = 1.0, None
             world.RayCast(cb, (ox, oy), end)
             if cb.body is not None:
                 ranges[k, i] = cb.fraction * max_range

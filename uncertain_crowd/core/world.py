@@ -16,9 +16,10 @@ from Box2D import b2_staticBody, b2World
 from uncertain_crowd.core.dynamic import DynamicScript
 from uncertain_crowd.core.geometry import CircleObstacle, static_primitives
 from uncertain_crowd.core.layout import Layout
-from uncertain_crowd.core.lidar import HitKind, LidarConfig, cast_rays
+from uncertain_crowd.core.lidar import HitKind, LidarConfig, cast_rays, reference_scan
 
 ENDED_ROBOTS = ("remove", "park")
+LIDAR_BACKENDS = ("numba", "box2d")
 VELOCITY_ITERATIONS = 8
 POSITION_ITERATIONS = 3
 
@@ -35,6 +36,8 @@ class World:
             it out of the world (default); ``"park"`` leaves it where it stopped, as a static
             obstacle that others see and can hit.
         rng: the generator for sensor noise and random-walk obstacles.
+        lidar_backend: ``"numba"`` (the compiled kernel, default) or ``"box2d"`` (Box2D's
+            ``RayCast`` per beam: the slow reference, for tests and the benchmark).
     """
 
     def __init__(
@@ -45,11 +48,17 @@ class World:
         dt: float,
         ended_robots: str,
         rng: np.random.Generator,
+        lidar_backend: str = "numba",
     ):
         if ended_robots not in ENDED_ROBOTS:
             raise ValueError(
                 f"unknown ended_robots {ended_robots!r}; valid choices: {list(ENDED_ROBOTS)}"
             )
+        if lidar_backend not in LIDAR_BACKENDS:
+            raise ValueError(
+                f"unknown lidar_backend {lidar_backend!r}; valid choices: {list(LIDAR_BACKENDS)}"
+            )
+        self.lidar_backend = lidar_backend
         self.layout = layout
         self.robot_radius = float(robot_radius)
         self.lidar = lidar
@@ -110,9 +119,10 @@ class World:
         self._dynamic_noise = np.array(
             [d.noise_std for d in layout.dynamic_obstacles], dtype=np.float64
         ).reshape(-1)
+        self._any_noise = bool(np.any(obstacle_noise > 0) or np.any(self._dynamic_noise > 0))
 
     def _rebuild_lookup(self) -> None:
-        # primitive index -> (kind, owner, noise std); the last entry stands for "nothing hit"
+        # primitive index -> (kind, owner); the last entry stands for "nothing hit"
         st = self.static
         robots = np.flatnonzero(self.present)
         n_dyn = len(self.dynamic_bodies)
@@ -125,13 +135,7 @@ class World:
         owners = np.concatenate([
             st.segment_owner, st.circle_owner, robots, np.arange(n_dyn), [-1]
         ]).astype(np.int32)
-        noise = np.zeros(len(kinds))
-        is_obs = kinds == HitKind.OBSTACLE
-        noise[is_obs] = self._obstacle_noise[owners[is_obs]]
-        is_dyn = kinds == HitKind.DYNAMIC
-        noise[is_dyn] = self._dynamic_noise[owners[is_dyn]]
-        self._prim_kind, self._prim_owner, self._prim_noise = kinds, owners, noise
-        self._any_noise = bool(np.any(noise > 0))
+        self._prim_kind, self._prim_owner = kinds, owners
         # robot i's own circle in the per-step circle array, for the robots that scan
         self._circle_of_robot = np.full(self.n_robots, -1, np.int64)
         self._circle_of_robot[robots] = len(st.circles) + np.arange(len(robots))
@@ -140,21 +144,24 @@ class World:
     def step(self, commands: np.ndarray) -> None:
         """Apply (v, w) commands (N, 2) to the active robots and advance one control step."""
         self.commands[self.active] = commands[self.active]
-        for i in np.flatnonzero(self.active):
-            body = self.robot_bodies[i]
-            v, w = commands[i]
-            th = body.angle
-            body.linearVelocity = (v * np.cos(th), v * np.sin(th))
+        active = np.flatnonzero(self.active)
+        th = self.headings[active]
+        vel = np.column_stack([commands[active, 0] * np.cos(th), commands[active, 0] * np.sin(th),
+                               commands[active, 1]]).tolist()
+        bodies = self.robot_bodies
+        for i, (vx, vy, w) in zip(active.tolist(), vel):
+            body = bodies[i]
+            body.linearVelocity = (vx, vy)
             body.angularVelocity = w
         for j, (body, script) in enumerate(zip(self.dynamic_bodies, self.dynamic_scripts)):
             body.linearVelocity = script.velocity(self.dynamic_positions[j], self.dt)
         self.b2.Step(self.dt, VELOCITY_ITERATIONS, POSITION_ITERATIONS)
         self.b2.contactManager.Collide()  # touching flags for the new positions
-        for i in np.flatnonzero(self.active):
-            body = self.robot_bodies[i]
-            p = body.position
-            self.positions[i] = p.x, p.y
-            self.headings[i] = body.angle
+        poses = [(b.position.x, b.position.y, b.angle) for b in (bodies[i] for i in active)]
+        if poses:
+            poses = np.asarray(poses)
+            self.positions[active] = poses[:, :2]
+            self.headings[active] = poses[:, 2]
         for j, body in enumerate(self.dynamic_bodies):
             p, v = body.position, body.linearVelocity
             self.dynamic_positions[j] = p.x, p.y
@@ -208,17 +215,32 @@ class World:
         standard deviation from the world's generator, clipped to ``[0, max_range]``.
         """
         n, b = len(robots), self.lidar.n_beams
-        ranges = np.empty((n, b), dtype=np.float64)
-        prim = np.empty((n, b), dtype=np.int64)
-        cast_rays(
-            self.positions[robots], self.headings[robots], float(self._angles[0]), self._da, b,
-            float(self.lidar.max_range), self.static.segments, self.circles(),
-            self._circle_of_robot[robots], ranges, prim,
-        )
+        if self.lidar_backend == "box2d":
+            ranges, hits = reference_scan(
+                self.b2, self.positions[robots], self.headings[robots], self._angles,
+                self.lidar.max_range, ignore=[self.robot_bodies[i] for i in robots])
+            kind = np.array([[h[0] if h else HitKind.NONE for h in row] for row in hits],
+                            dtype=np.int8).reshape(n, b)
+            owner = np.array([[h[1] if h else -1 for h in row] for row in hits],
+                             dtype=np.int32).reshape(n, b)
+        else:
+            ranges = np.empty((n, b), dtype=np.float64)
+            prim = np.empty((n, b), dtype=np.int64)
+            cast_rays(
+                self.positions[robots], self.headings[robots], float(self._angles[0]), self._da,
+                b, float(self.lidar.max_range), self.static.segments, self.circles(),
+                self._circle_of_robot[robots], ranges, prim,
+            )
+            kind, owner = self._prim_kind[prim], self._prim_owner[prim]
         if self._any_noise:
-            std = self._prim_noise[prim]
+            std = np.zeros((n, b))
+            for k, table in ((HitKind.OBSTACLE, self._obstacle_noise),
+                             (HitKind.DYNAMIC, self._dynamic_noise)):
+                mask = kind == k
+                if mask.any():
+                    std[mask] = table[owner[mask]]
             noisy = std > 0
             if noisy.any():
                 ranges[noisy] += self.rng.normal(0.0, 1.0, int(noisy.sum())) * std[noisy]
                 np.clip(ranges, 0.0, self.lidar.max_range, out=ranges)
-        return ranges.astype(np.float32), self._prim_kind[prim], self._prim_owner[prim]
+        return ranges.astype(np.float32), kind, owner

@@ -1,0 +1,118 @@
+"""Multi-step seeding: the env's generator alone decides an episode.
+
+PettingZoo 1.27's ``parallel_seed_test`` steps only once, so this is the project's own check over
+many steps and several episodes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import uncertain_crowd
+
+N_STEPS = 200
+# the registered scenarios a user can pick (tests register private ones named "_...")
+SCENARIOS = [s for s in uncertain_crowd.list_scenarios() if not s.startswith("_")]
+
+
+def rollout(env, seed: int, action_seed: int, n_steps: int = N_STEPS) -> list:
+    """Reset with ``seed``, then ``n_steps`` steps (resetting unseeded when every robot has ended)
+    with actions from ``np.random.default_rng(action_seed)``; every output, in order."""
+    rng = np.random.default_rng(action_seed)
+    obs, infos = env.reset(seed=seed)
+    trace = [("reset", obs, infos)]
+    for _ in range(n_steps):
+        if not env.agents:
+            obs, infos = env.reset()
+            trace.append(("reset", obs, infos))
+            continue
+        actions = {a: rng.uniform([0.0, -1.0], [1.0, 1.0]).astype(np.float32) for a in env.agents}
+        trace.append(("step", *env.step(actions)))
+    return trace
+
+
+def assert_same(x, y, path: str = "") -> None:
+    """Exact equality of nested dicts / tuples / arrays / scalars, naming the first difference."""
+    assert type(x) is type(y), f"{path}: {type(x).__name__} != {type(y).__name__}"
+    if isinstance(x, dict):
+        assert list(x) == list(y), f"{path}: keys {list(x)} != {list(y)}"
+        for k in x:
+            assert_same(x[k], y[k], f"{path}/{k}")
+    elif isinstance(x, (list, tuple)):
+        assert len(x) == len(y), f"{path}: length {len(x)} != {len(y)}"
+        for k, (a, b) in enumerate(zip(x, y)):
+            assert_same(a, b, f"{path}[{k}]")
+    elif isinstance(x, np.ndarray):
+        assert x.dtype == y.dtype and x.shape == y.shape, path
+        assert np.array_equal(x, y), f"{path}: arrays differ"
+    else:
+        assert x == y, f"{path}: {x!r} != {y!r}"
+
+
+def n_step_records(trace: list) -> int:
+    return sum(1 for rec in trace if rec[0] == "step")
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_same_seed_two_envs_identical(scenario: str) -> None:
+    kwargs = {"scenario": scenario, "n_robots": 4}
+    a = rollout(uncertain_crowd.parallel_env(**kwargs), seed=7, action_seed=99)
+    b = rollout(uncertain_crowd.parallel_env(**kwargs), seed=7, action_seed=99)
+    assert n_step_records(a) > 100
+    assert_same(a, b)
+
+
+def test_same_seed_identical_with_obstacle_noise_and_dict_obs() -> None:
+    """Sensor noise draws from the env's generator too (no global RNG)."""
+    kwargs = {"scenario": "random", "n_robots": 4, "n_obstacles": 4, "obstacle_noise_std": 0.05,
+              "obs_format": "dict"}
+    a = rollout(uncertain_crowd.parallel_env(**kwargs), seed=3, action_seed=1)
+    np.random.seed(12345)  # a global RNG in use must change nothing
+    b = rollout(uncertain_crowd.parallel_env(**kwargs), seed=3, action_seed=1)
+    assert_same(a, b)
+
+
+@pytest.mark.parametrize("scenario", ["random", "sensor_malfunction"])
+def test_other_seed_differs(scenario: str) -> None:
+    kwargs = {"scenario": scenario, "n_robots": 4}
+    a = rollout(uncertain_crowd.parallel_env(**kwargs), seed=7, action_seed=99, n_steps=20)
+    b = rollout(uncertain_crowd.parallel_env(**kwargs), seed=8, action_seed=99, n_steps=20)
+    _, obs_a, _ = a[0]
+    _, obs_b, _ = b[0]
+    assert not np.array_equal(obs_a["robot_0"], obs_b["robot_0"])
+    with pytest.raises(AssertionError):
+        assert_same(a, b)
+
+
+def test_circle_jitter_seed_differs() -> None:
+    """Without jitter the circle is the same for every seed; with jitter the seed matters."""
+    plain = uncertain_crowd.parallel_env(scenario="circle", n_robots=4)
+    o1, _ = plain.reset(seed=1)
+    o2, _ = plain.reset(seed=2)
+    assert_same(o1, o2)
+    jitter = uncertain_crowd.parallel_env(scenario="circle", n_robots=4, position_jitter=0.05)
+    o1, _ = jitter.reset(seed=1)
+    o2, _ = jitter.reset(seed=2)
+    assert not np.array_equal(o1["robot_0"], o2["robot_0"])
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_reset_seed_twice_same_env_reproduces(scenario: str) -> None:
+    env = uncertain_crowd.parallel_env(scenario=scenario, n_robots=4)
+    first = rollout(env, seed=21, action_seed=5)
+    second = rollout(env, seed=21, action_seed=5)
+    assert_same(first, second)
+
+
+def test_unseeded_reset_continues_the_generator() -> None:
+    """``reset()`` after ``reset(seed)`` draws the next episode from the same generator:
+    reproducible, and a different episode from the seeded one."""
+    env = uncertain_crowd.parallel_env(scenario="random", n_robots=4)
+    env.reset(seed=4)
+    second_a, _ = env.reset()
+    env.reset(seed=4)
+    second_b, _ = env.reset()
+    assert_same(second_a, second_b)
+    first, _ = env.reset(seed=4)
+    assert not np.array_equal(first["robot_0"], second_a["robot_0"])

@@ -1,0 +1,224 @@
+"""PettingZoo's own API tests on every registered scenario, plus the registry and the spaces.
+
+PettingZoo's checkers report some failures only as warnings ("Live agent was not given
+observation", ...), so these tests turn warnings into errors.
+"""
+
+from __future__ import annotations
+
+import functools
+import types
+import warnings
+
+import numpy as np
+import pettingzoo
+import pytest
+from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, render_test
+from pettingzoo.utils.conversions import parallel_to_aec
+
+import uncertain_crowd
+
+# the registered scenarios a user can pick (tests register private ones named "_...")
+SCENARIOS = [s for s in uncertain_crowd.list_scenarios() if not s.startswith("_")]
+SMALL = 3  # robots per scenario, to keep the checks fast
+
+# max_cycles_test resets and samples actions unseeded and asserts that at least half of the robots
+# live through its 4 steps. These options make an early end impossible rather than unlikely: in 4
+# steps of 0.1 s at <= 1 m/s two robots close by at most 0.8 m, so starts 1.2 m apart cannot touch
+# (contact at 0.24 m), no wall is within reach, and goals are >= 3 m away.
+MAX_CYCLES_SAFE = {
+    "random": {"min_separation": 1.2, "walls": False},
+    "sensor_malfunction": {"min_separation": 1.2, "walls": False},
+}
+
+pytestmark = pytest.mark.filterwarnings("error")
+
+
+def make_env(scenario: str, **kwargs) -> uncertain_crowd.UncertainCrowdEnv:
+    kwargs.setdefault("n_robots", SMALL)
+    return uncertain_crowd.parallel_env(scenario=scenario, **kwargs)
+
+
+def run_random_steps(env, seed: int, n_steps: int):
+    """Reset with ``seed`` and step with actions from a seeded Generator; yield each step's obs."""
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    yield obs
+    for _ in range(n_steps):
+        if not env.agents:
+            obs, _ = env.reset()
+            yield obs
+            continue
+        actions = {a: rng.uniform([0.0, -1.0], [1.0, 1.0]).astype(np.float32) for a in env.agents}
+        obs, *_ = env.step(actions)
+        yield obs
+
+
+# ------------------------------------------------------------------------ PettingZoo's checkers
+@pytest.mark.parametrize("scenario", SCENARIOS)
+@pytest.mark.parametrize("obs_format", ["flat", "dict"])
+def test_parallel_api(scenario: str, obs_format: str) -> None:
+    parallel_api_test(make_env(scenario, obs_format=obs_format), num_cycles=1000)
+
+
+def test_parallel_api_sensor_malfunction_default_robot_count() -> None:
+    env = uncertain_crowd.parallel_env(scenario="sensor_malfunction")
+    assert env.num_agents == 0 and len(env.possible_agents) == 20
+    parallel_api_test(env, num_cycles=1000)
+
+
+# api_test's advice that does not apply here: the goal distance is unbounded by design (its space
+# is fixed before any world is drawn), and a Dict observation is by definition not one array.
+# Every other warning of api_test is a failure.
+API_TEST_ADVICE = {
+    "flat": {"Agent's maximum observation space value is infinity. This is probably too high"},
+    "dict": {"Observation is not a NumPy array",
+             "Observation space for each agent probably should be gymnasium.spaces.box or "
+             "gymnasium.spaces.discrete"},
+}
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+@pytest.mark.parametrize("obs_format", ["flat", "dict"])
+def test_aec_api(scenario: str, obs_format: str) -> None:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        api_test(parallel_to_aec(make_env(scenario, obs_format=obs_format)), num_cycles=1000)
+    unexpected = {str(w.message) for w in caught} - API_TEST_ADVICE[obs_format]
+    assert not unexpected
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_render(scenario: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    # render_test also runs "human" mode; the dummy video driver needs no display
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    frames = []
+
+    def rgb_frame_ok(frame) -> bool:
+        frames.append(frame)
+        return (isinstance(frame, np.ndarray) and frame.ndim == 3 and frame.shape[2] == 3
+                and frame.dtype == np.uint8)
+
+    def env_fn(render_mode=None):
+        return parallel_to_aec(make_env(scenario, render_mode=render_mode))
+
+    render_test(env_fn, custom_tests={"rgb_array": rgb_frame_ok})
+    assert len(frames) == 5
+    # the robots move between frames, and a frame is not one flat colour
+    assert all(f.std() > 0 for f in frames)
+    assert any(not np.array_equal(frames[0], f) for f in frames[1:])
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_max_cycles(scenario: str) -> None:
+    kwargs = {"scenario": scenario, "n_robots": SMALL, **MAX_CYCLES_SAFE.get(scenario, {})}
+    module = types.SimpleNamespace(
+        parallel_env=functools.partial(uncertain_crowd.parallel_env, **kwargs),
+        env=functools.partial(uncertain_crowd.env, **kwargs),
+    )
+    max_cycles_test(module)
+
+
+# ---------------------------------------------------------------------------------- registry
+def test_registry_parallel() -> None:
+    env = pettingzoo.make("parallel", uncertain_crowd.ENV_ID, scenario="circle", n_robots=4)
+    assert isinstance(env, uncertain_crowd.UncertainCrowdEnv)
+    assert env.scenario_name == "circle" and len(env.possible_agents) == 4
+    obs, _ = env.reset(seed=1)
+    assert set(obs) == set(env.possible_agents)
+    _, rewards, *_ = env.step({a: np.array([0.5, 0.0], np.float32) for a in env.agents})
+    assert set(rewards) == set(env.possible_agents)
+
+
+def test_registry_aec() -> None:
+    env = pettingzoo.make("aec", uncertain_crowd.ENV_ID, scenario="random", n_robots=3,
+                          max_cycles=5)
+    assert isinstance(env, pettingzoo.AECEnv)
+    assert isinstance(env.unwrapped, uncertain_crowd.UncertainCrowdEnv)
+    env.reset(seed=2)
+    turns = 0
+    for agent in env.agent_iter():
+        _, _, terminated, truncated, _ = env.last()
+        env.step(None if terminated or truncated else env.action_space(agent).sample())
+        turns += 1
+    # 3 robots for at most 5 cycles, each removed with one last None step
+    assert 3 < turns <= 3 * 5 + 3
+
+
+def test_metadata() -> None:
+    env = make_env("random")
+    assert env.metadata["name"] == "uncertain_crowd_v0"
+    assert set(env.metadata["render_modes"]) == {"human", "rgb_array"}
+    assert env.metadata["render_fps"] == round(1 / env.dt) == 10
+    assert env.render_mode is None
+
+
+# ------------------------------------------------------------------------------------ spaces
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_obs_layout_slices_match_dict_observation(scenario: str) -> None:
+    """The flat vector cut by ``obs_layout`` equals the dict observation of the same episode."""
+    flat_env = make_env(scenario, obs_format="flat")
+    dict_env = make_env(scenario, obs_format="dict")
+    layout = flat_env.unwrapped.obs_layout
+    b = flat_env.lidar.n_beams
+    assert [layout[k] for k in ("scan", "goal", "velocity")] == [
+        slice(0, b), slice(b, b + 2), slice(b + 2, b + 4)]
+    assert flat_env.observation_space("robot_0").shape == (b + 4,)
+    steps = zip(run_random_steps(flat_env, 5, 30), run_random_steps(dict_env, 5, 30))
+    for flat_obs, dict_obs in steps:
+        assert set(flat_obs) == set(dict_obs)
+        for a in flat_obs:
+            assert set(dict_obs[a]) == set(layout)
+            for key, sl in layout.items():
+                np.testing.assert_array_equal(flat_obs[a][sl], dict_obs[a][key])
+
+
+def test_obs_layout_against_world_state() -> None:
+    """Each slice holds what it names, computed here from the world's state."""
+    env = make_env("random", n_robots=4)
+    obs, infos = env.reset(seed=3)
+    layout = env.obs_layout
+    actions = {a: np.array([0.3 + 0.1 * k, -0.5 + 0.3 * k], np.float32)
+               for k, a in enumerate(env.agents)}
+    obs, _, _, _, infos = env.step(actions)
+    w = env.world
+    for a, o in obs.items():
+        i = env.possible_agents.index(a)
+        delta = w.goals[i] - w.positions[i]
+        bearing = np.arctan2(delta[1], delta[0]) - w.headings[i]
+        bearing = (bearing + np.pi) % (2 * np.pi) - np.pi
+        np.testing.assert_allclose(o[layout["goal"]], [np.hypot(*delta), bearing], atol=1e-5)
+        assert o[layout["goal"]][0] == pytest.approx(infos[a]["distance_to_goal"], abs=1e-5)
+        np.testing.assert_allclose(o[layout["velocity"]], actions[a], atol=1e-6)
+        scan = o[layout["scan"]]
+        assert scan.shape == (env.lidar.n_beams,)
+        assert np.all((scan >= 0) & (scan <= env.lidar.max_range))
+
+
+@pytest.mark.parametrize("obs_format", ["flat", "dict"])
+def test_spaces_are_the_same_object_every_call(obs_format: str) -> None:
+    env = make_env("circle", obs_format=obs_format)
+    for a in env.possible_agents:
+        assert env.observation_space(a) is env.observation_space(a)
+        assert env.action_space(a) is env.action_space(a)
+        assert env.observation_space(a) is env.observation_spaces[a]
+        assert env.action_space(a) is env.action_spaces[a]
+    env.reset(seed=0)
+    space = env.observation_space("robot_0")
+    env.step({a: env.action_space(a).sample() for a in env.agents})
+    env.reset(seed=1)
+    assert env.observation_space("robot_0") is space
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+@pytest.mark.parametrize("obs_format", ["flat", "dict"])
+def test_observations_in_space_float32(scenario: str, obs_format: str) -> None:
+    env = make_env(scenario, obs_format=obs_format)
+    space = env.observation_space("robot_0")
+    for obs in run_random_steps(env, 11, 120):
+        for a, o in obs.items():
+            assert env.observation_space(a).contains(o), (a, o)
+            parts = o.values() if obs_format == "dict" else [o]
+            assert all(p.dtype == np.float32 for p in parts)
+    leaves = space.values() if obs_format == "dict" else [space]
+    assert all(s.dtype == np.float32 for s in leaves)

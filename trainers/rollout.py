@@ -1,0 +1,69 @@
+"""Run a policy on an env for whole episodes and record what happened to each robot."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from policies.base import Policy
+
+
+@dataclass
+class RobotOutcome:
+    """One robot-episode: how it ended and when (steps and seconds)."""
+
+    agent: str
+    outcome: str
+    steps: int
+    time_s: float
+    total_reward: float
+
+
+@dataclass
+class EpisodeResult:
+    """Everything recorded about one episode."""
+
+    seed: int
+    scenario: str
+    robots: list[RobotOutcome]
+    frames: list[np.ndarray] = field(default_factory=list)
+    poses: list[np.ndarray] = field(default_factory=list)  # per step (N, 3) x, y, heading
+
+    def counts(self) -> dict[str, int]:
+        out = {"success": 0, "collision": 0, "stuck": 0}
+        for r in self.robots:
+            out[r.outcome] += 1
+        return out
+
+
+def run_episode(env: Any, policy: Policy, seed: int, record_frames: bool = False,
+                record_poses: bool = False) -> EpisodeResult:
+    """Reset ``env`` with ``seed``, act with ``policy`` until every robot has ended."""
+    base = env.unwrapped
+    observations, _ = env.reset(seed=seed)
+    policy.reset(env, seed)
+    totals = dict.fromkeys(base.possible_agents, 0.0)
+    robots: list[RobotOutcome] = []
+    frames, poses = [], []
+
+    def snapshot() -> None:
+        if record_frames:
+            frames.append(env.render())
+        if record_poses:
+            w = base.world
+            poses.append(np.column_stack([w.positions, w.headings]).copy())
+
+    snapshot()
+    while base.agents:
+        actions = policy.act(observations, env)
+        observations, rewards, terms, truncs, infos = env.step(actions)
+        for agent, r in rewards.items():
+            totals[agent] += r
+            if terms[agent] or truncs[agent]:
+                robots.append(RobotOutcome(agent, infos[agent]["outcome"], base.num_cycles,
+                                           base.num_cycles * base.dt, totals[agent]))
+        snapshot()
+    robots.sort(key=lambda r: base.possible_agents.index(r.agent))
+    return EpisodeResult(seed, base.scenario_name, robots, frames, poses)

@@ -1,0 +1,125 @@
+"""Shared machinery of the sensor wrappers: find the scan in an observation, transform it, seed.
+
+The sensor wrappers change the LiDAR scan of every observation and nothing else. They work on
+both observation formats of :class:`~uncertain_crowd.env.UncertainCrowdEnv`: the flat ``Box``
+(the scan is ``obs[env.obs_layout["scan"]]``) and the ``Dict`` (the scan is ``obs["scan"]``).
+They must sit inside wrappers that change the observation's shape (SuperSuit's ``frame_stack_v1``,
+``black_death_v3``, and :class:`~uncertain_crowd.wrappers.ScanHistory`): each checks this at
+construction and says which order to use.
+"""
+
+from __future__ import annotations
+
+import zlib
+from typing import Any
+
+import gymnasium
+import numpy as np
+from pettingzoo import ParallelEnv
+from pettingzoo.utils.wrappers import BaseParallelWrapper
+
+
+def derived_rng(seed: int | None, salt: str) -> np.random.Generator:
+    """A generator derived deterministically from ``seed`` and a wrapper's name.
+
+    The stream is independent of the env's own ``np_random`` (which is seeded with ``seed``
+    alone): ``SeedSequence(seed, spawn_key=(crc32(salt),))`` is a child of the env's sequence.
+    ``seed=None`` gives a generator seeded from the operating system, as the env does.
+    """
+    if seed is None:
+        return np.random.default_rng()
+    key = zlib.crc32(salt.encode())
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(key,)))
+
+
+def check_real(name: str, value: Any) -> float:
+    """``value`` as a float; a ValueError naming ``name`` for bools, non-numbers and NaN."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    value = float(value)
+    if not np.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return value
+
+
+def observation_format(env: ParallelEnv, wrapper: str) -> tuple[str, dict[str, slice]]:
+    """``("flat", layout)`` or ``("dict", layout)`` for the observations ``env`` returns.
+
+    Raises ValueError when the observation is not the env's flat or dict observation any more
+    (an inner wrapper changed its shape), naming the order to use.
+    """
+    space = env.observation_space(env.possible_agents[0])
+    layout = getattr(env, "obs_layout", None)
+    if isinstance(space, gymnasium.spaces.Dict):
+        if "scan_history" in space.spaces:
+            raise ValueError(
+                f"{wrapper} cannot wrap ScanHistory: the history would hold unchanged scans; "
+                f"apply ScanHistory outside it, e.g. ScanHistory({wrapper}(env), T)"
+            )
+        if "scan" not in space.spaces:
+            raise ValueError(
+                f"{wrapper} needs observations with a 'scan' key, got keys {list(space.spaces)}"
+            )
+        return "dict", layout
+    if isinstance(space, gymnasium.spaces.Box) and layout is not None:
+        if "scan_history" in layout:
+            raise ValueError(
+                f"{wrapper} cannot wrap ScanHistory: the history would hold unchanged scans; "
+                f"apply ScanHistory outside it, e.g. ScanHistory({wrapper}(env), T)"
+            )
+        size = max(s.stop for s in layout.values())
+        if space.shape == (size,):
+            return "flat", layout
+    raise ValueError(
+        f"{wrapper} needs the env's flat or dict observation, got space {space}; apply it before "
+        f"(inside) wrappers that change the observation, such as SuperSuit's frame_stack_v1 "
+        f"and black_death_v3"
+    )
+
+
+class ScanTransform(BaseParallelWrapper):
+    """Base of the wrappers that change the scan of every observation (reset and step).
+
+    Subclasses implement :meth:`transform_scans` on the stacked scans ``(n, B)`` of all robots
+    in one observation dict (in the dict's order), and may override :meth:`on_reset`. Spaces are
+    the wrapped env's (the same objects every call).
+    """
+
+    def __init__(self, env: ParallelEnv):
+        super().__init__(env)
+        self._format, self._layout = observation_format(env, type(self).__name__)
+        self.max_range = float(env.unwrapped.lidar.max_range)
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        obs, infos = self.env.reset(seed=seed, options=options)
+        self.on_reset(seed)
+        return self._apply(obs), infos
+
+    def step(self, actions: dict[str, Any]):
+        obs, rewards, terms, truncs, infos = self.env.step(actions)
+        return self._apply(obs), rewards, terms, truncs, infos
+
+    def on_reset(self, seed: int | None) -> None:
+        """Per-episode state (a generator) goes here; called after the wrapped env's reset."""
+
+    def transform_scans(self, scans: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def _apply(self, obs: dict[str, Any]) -> dict[str, Any]:
+        names = list(obs)
+        if not names:
+            return obs
+        if self._format == "dict":
+            scans = np.stack([obs[a]["scan"] for a in names])
+        else:
+            scans = np.stack([obs[a][self._layout["scan"]] for a in names])
+        new = self.transform_scans(scans).astype(np.float32, copy=False)
+        out = {}
+        for k, a in enumerate(names):
+            if self._format == "dict":
+                out[a] = {**obs[a], "scan": new[k]}
+            else:
+                o = np.array(obs[a], dtype=np.float32, copy=True)
+                o[self._layout["scan"]] = new[k]
+                out[a] = o
+        return out

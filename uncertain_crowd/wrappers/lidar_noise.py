@@ -1,0 +1,68 @@
+"""``LidarNoise``: Gaussian range noise and beam dropout on every scan, from a seeded generator."""
+
+from __future__ import annotations
+
+import numpy as np
+from pettingzoo import ParallelEnv
+
+from uncertain_crowd.wrappers._scan_wrapper import ScanTransform, check_real, derived_rng
+
+
+class LidarNoise(ScanTransform):
+    """Sensor-wide LiDAR noise: Gaussian range noise and beam dropout.
+
+    Every beam that got a return (reading below ``max_range``) gets Gaussian noise of ``std`` m,
+    and the result is clipped to ``[0, max_range]``. A beam with no return keeps reading
+    ``max_range``: there is no range to perturb. Then each beam is dropped independently with
+    probability ``dropout`` and reads ``dropout_value`` (default ``max_range``: a LiDAR that gets
+    no return). This is sensor-wide noise, unlike the per-obstacle ``noise_std`` of the scenarios,
+    which only beams hitting that obstacle get.
+
+    Seeding: the generator is derived from the seed of ``reset(seed=...)`` (independent of the
+    env's own stream), so the same seed gives the same noise; ``reset()`` without a seed goes on
+    with the current generator. Draws are made over the scans of all robots in each observation
+    dict, in its order.
+
+    Args:
+        env: an :class:`~uncertain_crowd.env.UncertainCrowdEnv`, flat or dict observations,
+            possibly inside other sensor wrappers (apply it before :class:`SensorMalfunction` and
+            :class:`ScanHistory`).
+        std: range noise standard deviation (m), >= 0.
+        dropout: probability that a beam is dropped, in [0, 1].
+        dropout_value: what a dropped beam reads (m), in [0, max_range]; None: ``max_range``.
+    """
+
+    def __init__(self, env: ParallelEnv, std: float, dropout: float = 0.0,
+                 dropout_value: float | None = None):
+        std_ = check_real("std", std)
+        if std_ < 0:
+            raise ValueError(f"std must be >= 0 m, got {std!r}")
+        p = check_real("dropout", dropout)
+        if not 0.0 <= p <= 1.0:
+            raise ValueError(f"dropout must be a probability in [0, 1], got {dropout!r}")
+        super().__init__(env)
+        value = self.max_range if dropout_value is None else check_real(
+            "dropout_value", dropout_value)
+        if not 0.0 <= value <= self.max_range:
+            raise ValueError(
+                f"dropout_value must be in [0, max_range] = [0, {self.max_range}] m or None, "
+                f"got {dropout_value!r}"
+            )
+        self.std = std_
+        self.dropout = p
+        self.dropout_value = value
+        self._rng: np.random.Generator | None = None
+
+    def on_reset(self, seed: int | None) -> None:
+        if seed is not None or self._rng is None:
+            self._rng = derived_rng(seed, "LidarNoise")
+
+    def transform_scans(self, scans: np.ndarray) -> np.ndarray:
+        out = scans.astype(np.float64)
+        if self.std > 0:
+            noisy = out + self._rng.standard_normal(out.shape) * self.std
+            np.clip(noisy, 0.0, self.max_range, out=noisy)
+            out = np.where(scans < self.max_range, noisy, out)
+        if self.dropout > 0:
+            out[self._rng.random(out.shape) < self.dropout] = self.dropout_value
+        return out

@@ -67,6 +67,9 @@ class Renderer:
             pg.draw.line(surf, (232, 232, 228), self.px((x, ymin - 1)), self.px((x, ymax + 1)))
         for y in np.arange(np.floor(ymin), np.ceil(ymax) + 1):
             pg.draw.line(surf, (232, 232, 228), self.px((xmin - 1, y)), self.px((xmax + 1, y)))
+        if not env.layout.walls:  # an open plane: a faint frame shows the scenario's area
+            pg.draw.rect(surf, (200, 200, 196), pg.Rect(*self.px((xmin, ymax)),
+                         int((xmax - xmin) * self.scale), int((ymax - ymin) * self.scale)), 1)
         for wall in env.layout.walls:
             pg.draw.line(surf, PLAIN, self.px(wall.start), self.px(wall.end), 3)
         for obs in env.layout.obstacles:

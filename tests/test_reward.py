@@ -1,0 +1,138 @@
+"""The reward of paper eq. (3), its parts in infos, and the optional rotation penalty."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uncertain_crowd.core.geometry import Wall
+from uncertain_crowd.core.layout import Layout
+from uncertain_crowd.env import UncertainCrowdEnv
+
+PARTS = ("reward_arrival", "reward_collision", "reward_progress", "reward_rotation")
+BOUNDS = (-6.0, -6.0, 6.0, 6.0)
+
+
+def _act(v: float, w: float) -> np.ndarray:
+    return np.array([v, w], dtype=np.float32)
+
+
+def _assert_parts_sum(rewards: dict, infos: dict) -> None:
+    for agent, reward in rewards.items():
+        assert sum(infos[agent][p] for p in PARTS) == pytest.approx(reward, abs=1e-12), agent
+
+
+def test_arrival_is_exactly_plus_20(layout_env):
+    # 0.15 m from the goal, facing it: one step at 1 m/s ends 0.05 m away (< 0.1 m)
+    layout = Layout(starts=[(1.0, 1.0, 0.0)], goals=[(1.15, 1.0)], bounds=BOUNDS)
+    env = layout_env(layout)
+    _, rewards, terms, truncs, infos = env.step({"robot_0": _act(1.0, 0.0)})
+    assert np.hypot(*(env.world.goals[0] - env.world.positions[0])) < 0.1
+    assert rewards["robot_0"] == 20.0
+    assert infos["robot_0"]["reward_arrival"] == 20.0
+    assert infos["robot_0"]["reward_progress"] == 0.0
+    assert infos["robot_0"]["outcome"] == "success"
+    assert terms["robot_0"] and not truncs["robot_0"] and env.agents == []
+    _assert_parts_sum(rewards, infos)
+
+
+def test_just_outside_tolerance_is_progress_not_arrival(layout_env):
+    layout = Layout(starts=[(1.0, 1.0, 0.0)], goals=[(1.25, 1.0)], bounds=BOUNDS)
+    env = layout_env(layout)
+    _, rewards, terms, _, infos = env.step({"robot_0": _act(1.0, 0.0)})
+    assert not terms["robot_0"] and "outcome" not in infos["robot_0"]
+    assert rewards["robot_0"] == pytest.approx(2.5 * 0.1, abs=1e-6)  # moved 0.1 m closer
+
+
+def test_collision_is_exactly_minus_20(layout_env):
+    layout = Layout(starts=[(-0.5, 0.0, 0.0), (0.5, 0.0, np.pi)],
+                    goals=[(5.0, 0.0), (-5.0, 0.0)], bounds=BOUNDS)
+    env = layout_env(layout)
+    for _ in range(20):
+        _, rewards, terms, _, infos = env.step({a: _act(1.0, 0.0) for a in env.agents})
+        _assert_parts_sum(rewards, infos)
+        if any(terms.values()):
+            break
+    assert rewards == {"robot_0": -20.0, "robot_1": -20.0}
+    for agent in rewards:
+        assert infos[agent]["reward_collision"] == -20.0
+        assert infos[agent]["reward_progress"] == 0.0
+        assert infos[agent]["outcome"] == "collision"
+
+
+def test_collision_takes_precedence_over_arrival(layout_env):
+    # The goal lies 0.15 m from a wall. One step ends with the disc against the wall (touching)
+    # and within 0.1 m of the goal: the robot collided, it did not arrive.
+    wall_x = 2.0
+    layout = Layout(starts=[(wall_x - 0.21, 0.0, 0.0)], goals=[(wall_x - 0.15, 0.0)],
+                    bounds=BOUNDS, walls=[Wall((wall_x, -5.0), (wall_x, 5.0))])
+    env = layout_env(layout)
+    _, rewards, _, _, infos = env.step({"robot_0": _act(1.0, 0.0)})
+    assert np.hypot(*(env.world.goals[0] - env.world.positions[0])) < 0.1
+    assert rewards["robot_0"] == -20.0
+    assert infos["robot_0"]["reward_arrival"] == 0.0
+    assert infos["robot_0"]["outcome"] == "collision"
+
+
+def test_progress_is_2_5_times_distance_decrease(layout_env):
+    layout = Layout(starts=[(-2.0, -1.0, 0.4), (2.0, 1.0, -2.0)], goals=[(3.0, 2.0), (-3.0, 0.0)],
+                    bounds=BOUNDS)
+    env = layout_env(layout)
+    rng = np.random.default_rng(7)
+    world = env.world
+
+    def distances() -> np.ndarray:
+        return np.hypot(*(world.goals - world.positions).T)
+
+    d_prev = distances()
+    for _ in range(25):
+        actions = {a: _act(rng.uniform(0, 1), rng.uniform(-1, 1)) for a in env.agents}
+        _, rewards, terms, truncs, infos = env.step(actions)
+        d = distances()
+        for agent, reward in rewards.items():
+            i = int(agent.split("_")[1])
+            assert reward == pytest.approx(2.5 * (d_prev[i] - d[i]), abs=1e-9)
+            assert infos[agent]["reward_progress"] == reward
+            assert infos[agent]["distance_to_goal"] == pytest.approx(d[i], abs=1e-12)
+            assert infos[agent]["reward_rotation"] == 0.0  # the penalty is off by default
+        _assert_parts_sum(rewards, infos)
+        assert not any(terms.values()) and not any(truncs.values())
+        d_prev = d
+
+
+@pytest.mark.parametrize("w, penalty", [(1.0, -0.1), (-0.9, -0.09), (0.7, 0.0), (-0.5, 0.0),
+                                        (0.0, 0.0), (3.0, -0.1)])
+def test_rotation_penalty(layout_env, w, penalty):
+    layout = Layout(starts=[(0.0, 0.0, 0.0)], goals=[(4.0, 0.0)], bounds=BOUNDS)
+    env = layout_env(layout, rotation_penalty=True)
+    d_prev = np.hypot(*(env.world.goals[0] - env.world.positions[0]))
+    _, rewards, _, _, infos = env.step({"robot_0": _act(0.5, w)})
+    d = np.hypot(*(env.world.goals[0] - env.world.positions[0]))
+    # -0.1 |w| when |w| > 0.7 (Long et al. 2018), on the clipped command
+    assert infos["robot_0"]["reward_rotation"] == pytest.approx(penalty, abs=1e-7)
+    assert rewards["robot_0"] == pytest.approx(2.5 * (d_prev - d) + penalty, abs=1e-7)
+    _assert_parts_sum(rewards, infos)
+
+
+def test_parts_sum_to_reward_in_a_crowded_run():
+    # Robots steer straight at their goals in a small walled field, so that arrivals and
+    # collisions both happen, and progress in between.
+    env = UncertainCrowdEnv("random", n_robots=10, world_size=4.0, min_separation=0.4,
+                            min_start_goal_distance=1.0, rotation_penalty=True, max_cycles=80)
+    obs, _ = env.reset(seed=3)
+    goal = env.obs_layout["goal"]
+    outcomes = set()
+    while env.agents:
+        actions = {}
+        for a in env.agents:
+            bearing = float(obs[a][goal][1])
+            actions[a] = _act(1.0 if abs(bearing) < 0.5 else 0.1, np.clip(2 * bearing, -1, 1))
+        obs, rewards, _, _, infos = env.step(actions)
+        _assert_parts_sum(rewards, infos)
+        for agent, info in infos.items():
+            if "outcome" in info:
+                outcomes.add(info["outcome"])
+                expected = {"success": 20.0, "collision": -20.0}.get(info["outcome"])
+                if expected is not None:
+                    assert rewards[agent] == pytest.approx(expected + info["reward_rotation"])
+    assert {"success", "collision"} <= outcomes, outcomes

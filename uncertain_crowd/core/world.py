@@ -82,6 +82,10 @@ class World:
             body.CreateCircleFixture(radius=self.robot_radius, density=1.0, friction=0.0)
             body.userData = (HitKind.ROBOT, i)
             self.robot_bodies.append(body)
+        # read the poses back: Box2D stores them in float32, and every later step reads them
+        self.positions = np.array([(b.position.x, b.position.y) for b in self.robot_bodies],
+                                  dtype=np.float64).reshape(-1, 2)
+        self.headings = np.array([b.angle for b in self.robot_bodies], dtype=np.float64)
         self.dynamic_bodies, self.dynamic_scripts = [], []
         for j, spec in enumerate(layout.dynamic_obstacles):
             body = self.b2.CreateKinematicBody(position=spec.waypoints[0])

@@ -1,0 +1,100 @@
+"""``multi_scenario``: Long et al. 2018's multi-scenario training mix, one member per reset."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from uncertain_crowd.core.layout import Layout
+from uncertain_crowd.scenarios.base import (
+    Scenario,
+    ScenarioError,
+    list_scenarios,
+    make_scenario,
+    register_scenario,
+)
+
+TRAINING_SCENARIOS = ("random", "random_obstacles", "circle", "crossing", "corridor")
+
+
+@register_scenario("multi_scenario")
+@dataclass
+class MultiScenario(Scenario):
+    """Each reset draws one member scenario from the env's generator and builds it.
+
+    ``weights`` maps member names to non-negative weights (a dict, or a tuple of (name, weight)
+    pairs); the default is the training set of Long et al. 2018 in equal parts: ``random``,
+    ``random_obstacles``, ``circle``, ``crossing``, ``corridor`` (none has dynamic obstacles). A
+    member of weight 0 is never drawn. Any registered scenario but ``multi_scenario`` may be a
+    member. Every member is built with the same ``n_robots`` (default 10), since the env's agent
+    list is fixed; ``member_options`` gives options to members by name, e.g.
+    ``{"circle": {"radius": 4.0}}``. The time limit is the drawn member's.
+
+    After each build, ``last_member`` holds the name of the member drawn.
+    """
+
+    n_robots: int = 10
+    weights: Mapping[str, float] | tuple[tuple[str, float], ...] = tuple(
+        (name, 1.0) for name in TRAINING_SCENARIOS
+    )
+    member_options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        valid = [s for s in list_scenarios() if s != self.name]
+        try:
+            pairs = list(self.weights.items() if isinstance(self.weights, Mapping)
+                         else self.weights)
+            pairs = [(str(name), weight) for name, weight in pairs]
+        except (TypeError, ValueError):
+            raise ScenarioError(
+                f"{self.name}: weights must be a dict name -> weight or (name, weight) pairs, "
+                f"got {self.weights!r}"
+            ) from None
+        names = [name for name, _ in pairs]
+        unknown = sorted(set(names) - set(valid))
+        if unknown:
+            raise ScenarioError(
+                f"{self.name}: unknown member scenario(s) {unknown}; valid members: {valid}"
+            )
+        if len(set(names)) != len(names):
+            raise ScenarioError(f"{self.name}: a member is named twice in weights: {names}")
+        try:
+            w = np.array([float(weight) for _, weight in pairs])
+        except (TypeError, ValueError):
+            raise ScenarioError(f"{self.name}: weights must be numbers, got {pairs}") from None
+        if not len(w) or not np.all(np.isfinite(w)) or np.any(w < 0) or w.sum() <= 0:
+            raise ScenarioError(
+                f"{self.name}: weights must be finite, >= 0 and not all 0, got {dict(pairs)}"
+            )
+        stray = sorted(set(self.member_options) - set(names))
+        if stray:
+            raise ScenarioError(
+                f"{self.name}: member_options for {stray}, which are not members; members: {names}"
+            )
+        self.member_names = names
+        self.probabilities = w / w.sum()
+        self.members: dict[str, Scenario] = {}
+        for name in names:
+            opts = dict(self.member_options.get(name, {}))
+            if "n_robots" in opts:
+                raise ScenarioError(
+                    f"{self.name}: member_options[{name!r}] sets n_robots; every member has "
+                    f"multi_scenario's n_robots ({self.n_robots})"
+                )
+            try:
+                self.members[name] = make_scenario(name, self.n_robots, **opts)
+            except ScenarioError as err:
+                raise ScenarioError(f"{self.name}: member {name!r}: {err}") from None
+        self.last_member: str | None = None
+
+    def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
+        name = self.member_names[int(rng.choice(len(self.member_names), p=self.probabilities))]
+        self.last_member = name
+        try:
+            return self.members[name].build(rng, robot_radius)
+        except ScenarioError as err:
+            raise ScenarioError(f"{self.name}: member {name!r}: {err}") from None

@@ -10,10 +10,20 @@ import numpy as np
 import pytest
 
 import uncertain_crowd
+from uncertain_crowd.scenarios import ScenarioError, make_scenario
 
 N_STEPS = 200
 # the registered scenarios a user can pick (tests register private ones named "_...")
 SCENARIOS = [s for s in uncertain_crowd.list_scenarios() if not s.startswith("_")]
+
+
+def small_robot_count(scenario: str, n: int = 4) -> dict:
+    """``{"n_robots": n}`` where the scenario accepts ``n`` robots, else ``{}`` (its default)."""
+    try:
+        make_scenario(scenario, n)
+    except ScenarioError:
+        return {}
+    return {"n_robots": n}
 
 
 def rollout(env, seed: int, action_seed: int, n_steps: int = N_STEPS) -> list:
@@ -56,7 +66,7 @@ def n_step_records(trace: list) -> int:
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_same_seed_two_envs_identical(scenario: str) -> None:
-    kwargs = {"scenario": scenario, "n_robots": 4}
+    kwargs = {"scenario": scenario, **small_robot_count(scenario)}
     a = rollout(uncertain_crowd.parallel_env(**kwargs), seed=7, action_seed=99)
     b = rollout(uncertain_crowd.parallel_env(**kwargs), seed=7, action_seed=99)
     assert n_step_records(a) > 100
@@ -99,7 +109,7 @@ def test_circle_jitter_seed_differs() -> None:
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_reset_seed_twice_same_env_reproduces(scenario: str) -> None:
-    env = uncertain_crowd.parallel_env(scenario=scenario, n_robots=4)
+    env = uncertain_crowd.parallel_env(scenario=scenario, **small_robot_count(scenario))
     first = rollout(env, seed=21, action_seed=5)
     second = rollout(env, seed=21, action_seed=5)
     assert_same(first, second)

@@ -17,10 +17,13 @@ from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, render
 from pettingzoo.utils.conversions import parallel_to_aec
 
 import uncertain_crowd
+from uncertain_crowd.scenarios import ScenarioError, make_scenario
 
 # the registered scenarios a user can pick (tests register private ones named "_...")
 SCENARIOS = [s for s in uncertain_crowd.list_scenarios() if not s.startswith("_")]
 SMALL = 3  # robots per scenario, to keep the checks fast
+# every scenario with flat observations; the dict format on one (the format is scenario-blind)
+FORMAT_CASES = [(s, "flat") for s in SCENARIOS] + [("circle", "dict")]
 
 # max_cycles_test resets and samples actions unseeded and asserts that at least half of the robots
 # live through its 4 steps. These options make an early end impossible rather than unlikely: in 4
@@ -34,9 +37,18 @@ MAX_CYCLES_SAFE = {
 pytestmark = pytest.mark.filterwarnings("error")
 
 
+def small_robot_count(scenario: str, n: int = SMALL) -> dict:
+    """``{"n_robots": n}`` where the scenario accepts ``n`` robots, else ``{}`` (its default)."""
+    try:
+        make_scenario(scenario, n)
+    except ScenarioError:
+        return {}
+    return {"n_robots": n}
+
+
 def make_env(scenario: str, **kwargs) -> uncertain_crowd.UncertainCrowdEnv:
-    kwargs.setdefault("n_robots", SMALL)
-    return uncertain_crowd.parallel_env(scenario=scenario, **kwargs)
+    return uncertain_crowd.parallel_env(scenario=scenario, **{**small_robot_count(scenario),
+                                                              **kwargs})
 
 
 def run_random_steps(env, seed: int, n_steps: int):
@@ -55,8 +67,7 @@ def run_random_steps(env, seed: int, n_steps: int):
 
 
 # ------------------------------------------------------------------------ PettingZoo's checkers
-@pytest.mark.parametrize("scenario", SCENARIOS)
-@pytest.mark.parametrize("obs_format", ["flat", "dict"])
+@pytest.mark.parametrize(("scenario", "obs_format"), FORMAT_CASES)
 def test_parallel_api(scenario: str, obs_format: str) -> None:
     parallel_api_test(make_env(scenario, obs_format=obs_format), num_cycles=1000)
 
@@ -78,8 +89,7 @@ API_TEST_ADVICE = {
 }
 
 
-@pytest.mark.parametrize("scenario", SCENARIOS)
-@pytest.mark.parametrize("obs_format", ["flat", "dict"])
+@pytest.mark.parametrize(("scenario", "obs_format"), FORMAT_CASES)
 def test_aec_api(scenario: str, obs_format: str) -> None:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -111,7 +121,8 @@ def test_render(scenario: str, monkeypatch: pytest.MonkeyPatch) -> None:
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_max_cycles(scenario: str) -> None:
-    kwargs = {"scenario": scenario, "n_robots": SMALL, **MAX_CYCLES_SAFE.get(scenario, {})}
+    kwargs = {"scenario": scenario, **small_robot_count(scenario),
+              **MAX_CYCLES_SAFE.get(scenario, {})}
     module = types.SimpleNamespace(
         parallel_env=functools.partial(uncertain_crowd.parallel_env, **kwargs),
         env=functools.partial(uncertain_crowd.env, **kwargs),
@@ -143,6 +154,7 @@ def test_registry_aec() -> None:
         turns += 1
     # 3 robots for at most 5 cycles, each removed with one last None step
     assert 3 < turns <= 3 * 5 + 3
+    assert 1 <= env.unwrapped.num_cycles <= 5 and env.agents == []
 
 
 def test_metadata() -> None:
@@ -210,8 +222,7 @@ def test_spaces_are_the_same_object_every_call(obs_format: str) -> None:
     assert env.observation_space("robot_0") is space
 
 
-@pytest.mark.parametrize("scenario", SCENARIOS)
-@pytest.mark.parametrize("obs_format", ["flat", "dict"])
+@pytest.mark.parametrize(("scenario", "obs_format"), FORMAT_CASES)
 def test_observations_in_space_float32(scenario: str, obs_format: str) -> None:
     env = make_env(scenario, obs_format=obs_format)
     space = env.observation_space("robot_0")

@@ -73,8 +73,8 @@ def register_scenario(name: str):
 
 
 def list_scenarios() -> list[str]:
-    """The registered scenario names, sorted."""
-    return sorted(_REGISTRY)
+    """The registered scenario names, sorted (names starting with ``_`` are private: omitted)."""
+    return sorted(name for name in _REGISTRY if not name.startswith("_"))
 
 
 def scenario_class(name: str) -> type[Scenario]:

@@ -1,0 +1,197 @@
+"""Bad input raises an error that names the bad value and, where there is a list, the choices.
+
+Finite actions outside the action box are not errors: they are clipped.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+import uncertain_crowd
+from uncertain_crowd.scenarios import ScenarioError
+
+
+def reset_env(**kwargs) -> uncertain_crowd.UncertainCrowdEnv:
+    env = uncertain_crowd.parallel_env(**{"scenario": "circle", "n_robots": 3, **kwargs})
+    env.reset(seed=0)
+    return env
+
+
+def go(env, **override) -> dict:
+    actions = {a: np.array([0.5, 0.0], np.float32) for a in env.agents}
+    actions.update(override)
+    return actions
+
+
+# --------------------------------------------------------------------------------- construction
+def test_unknown_scenario_lists_the_registered_ones() -> None:
+    with pytest.raises(ScenarioError, match=r"unknown scenario 'no_such_world'") as err:
+        uncertain_crowd.parallel_env(scenario="no_such_world")
+    for name in uncertain_crowd.list_scenarios():
+        assert repr(name) in str(err.value)
+    assert isinstance(err.value, ValueError)  # catchable as the standard bad-value error
+
+
+@pytest.mark.parametrize("n_robots", [0, -3])
+def test_n_robots_below_one(n_robots: int) -> None:
+    with pytest.raises(ValueError, match=rf"n_robots must be an integer >= 1.*got {n_robots}"):
+        uncertain_crowd.parallel_env(scenario="random", n_robots=n_robots)
+
+
+@pytest.mark.parametrize("n_robots", [2.5, True, "3"])
+def test_n_robots_not_an_integer(n_robots) -> None:
+    with pytest.raises((ValueError, TypeError), match=r"n_robots"):
+        uncertain_crowd.parallel_env(scenario="random", n_robots=n_robots)
+
+
+def test_random_scenario_without_room_for_its_robots() -> None:
+    env = uncertain_crowd.parallel_env(scenario="random", n_robots=200, world_size=2.0,
+                                       min_start_goal_distance=1.0)
+    with pytest.raises(ScenarioError, match=r"cannot place 200 robots without overlap"):
+        env.reset(seed=0)
+
+
+def test_random_scenario_goal_distance_cannot_fit() -> None:
+    """200 robots in a 2 m world with the default 3 m start-goal distance: the distance is
+    impossible before any robot is placed, and that is the error."""
+    with pytest.raises(ScenarioError, match=r"min_start_goal_distance 3.0 cannot fit in a 2.0 m "
+                                            r"world"):
+        uncertain_crowd.parallel_env(scenario="random", n_robots=200, world_size=2.0)
+
+
+def test_circle_scenario_without_room_for_its_robots() -> None:
+    with pytest.raises(ScenarioError, match=r"cannot place 50 robots on a circle of radius 1"):
+        uncertain_crowd.parallel_env(scenario="circle", n_robots=50, radius=1.0).reset(seed=0)
+
+
+def test_unknown_scenario_option_lists_the_valid_ones() -> None:
+    with pytest.raises(ScenarioError, match=r"unknown option\(s\) \['wrold_size'\] for scenario "
+                                            r"'random'; valid options: .*'world_size'"):
+        uncertain_crowd.parallel_env(scenario="random", wrold_size=5.0)
+
+
+def test_bad_scenario_option_value() -> None:
+    with pytest.raises(ScenarioError, match=r"unknown obstacle shape\(s\) \['star'\]; valid "
+                                            r"shapes: \['box', 'circle', 'polygon'\]"):
+        uncertain_crowd.parallel_env(scenario="random", obstacle_shapes=("box", "star"))
+
+
+@pytest.mark.parametrize(("argument", "value", "choices"), [
+    ("obs_format", "image", ["flat", "dict"]),
+    ("render_mode", "rgb", ["human", "rgb_array"]),
+    ("ended_robots", "vanish", ["remove", "park"]),
+])
+def test_unknown_choice(argument: str, value: str, choices: list[str]) -> None:
+    expected = re.escape(f"unknown {argument} {value!r}; valid choices: {choices}")
+    with pytest.raises(ValueError, match=expected):
+        uncertain_crowd.parallel_env(scenario="circle", n_robots=3, **{argument: value})
+
+
+# ------------------------------------------------------------------------------------- stepping
+def test_step_before_reset() -> None:
+    env = uncertain_crowd.parallel_env(scenario="circle", n_robots=3)
+    with pytest.raises(RuntimeError, match=r"step\(\) called before reset\(\)"):
+        env.step({a: np.zeros(2) for a in env.possible_agents})
+
+
+@pytest.mark.parametrize("bad", [[np.nan, 0.0], [0.5, np.nan]])
+def test_nan_action(bad: list[float]) -> None:
+    env = reset_env()
+    with pytest.raises(ValueError, match=r"action for 'robot_1' is not finite: \[.*nan.*\]"):
+        env.step(go(env, robot_1=np.array(bad, np.float32)))
+    assert env.num_cycles == 0  # nothing moved
+
+
+@pytest.mark.parametrize("bad", [[np.inf, 0.0], [0.5, -np.inf]])
+def test_infinite_action(bad: list[float]) -> None:
+    env = reset_env()
+    with pytest.raises(ValueError, match=r"action for 'robot_2' is not finite: \[.*inf.*\]"):
+        env.step(go(env, robot_2=np.array(bad)))
+
+
+@pytest.mark.parametrize("bad", [[0.5], [0.5, 0.0, 0.1], np.zeros((2, 2)), 0.5])
+def test_wrong_action_shape(bad) -> None:
+    env = reset_env()
+    shape = re.escape(str(np.shape(bad)))
+    with pytest.raises(ValueError, match=rf"action for 'robot_0' must have shape \(2,\).*got shape "
+                                         rf"{shape}"):
+        env.step(go(env, robot_0=bad))
+
+
+def test_non_numeric_action() -> None:
+    env = reset_env()
+    with pytest.raises(ValueError, match=r"action for 'robot_0' is not a numeric \(v, w\) pair"):
+        env.step(go(env, robot_0="fast"))
+
+
+def test_action_for_a_robot_that_does_not_exist() -> None:
+    env = reset_env()
+    with pytest.raises(KeyError, match=r"'robot_7'.*does not exist; valid agents: .*'robot_2'"):
+        env.step(go(env, robot_7=np.array([0.5, 0.0])))
+
+
+def test_action_for_a_robot_that_has_ended() -> None:
+    # robot_0 faces the centre of a 2 m circle and its goal is 4 m away: at 1 m/s it arrives in
+    # ~40 steps, the others stand still and stay live
+    env = reset_env(goal_tolerance=0.3)
+    for _ in range(60):
+        _, _, terms, _, _ = env.step(go(env, robot_0=np.array([1.0, 0.0]), robot_1=np.zeros(2),
+                                        robot_2=np.zeros(2)))
+        if "robot_0" not in env.agents:
+            break
+    assert terms["robot_0"] and env.agents == ["robot_1", "robot_2"]
+    with pytest.raises(KeyError, match=r"\['robot_0'\], whose episode has ended; live agents: "
+                                       r"\['robot_1', 'robot_2'\]"):
+        env.step({a: np.zeros(2) for a in ["robot_0", "robot_1", "robot_2"]})
+    env.step({a: np.zeros(2) for a in env.agents})  # without it, stepping goes on
+
+
+def test_missing_action_for_a_live_robot() -> None:
+    env = reset_env()
+    with pytest.raises(KeyError, match=r"no action for live agent\(s\) \['robot_1'\]"):
+        env.step({"robot_0": np.zeros(2), "robot_2": np.zeros(2)})
+
+
+def test_actions_not_a_dict() -> None:
+    env = reset_env()
+    with pytest.raises(TypeError, match=r"actions must be a dict.*got list"):
+        env.step([np.zeros(2)] * 3)
+
+
+def test_spaces_of_an_unknown_agent() -> None:
+    env = reset_env()
+    with pytest.raises(KeyError, match=r"'robot_3' does not exist; valid agents: robot_0 … "
+                                       r"robot_2"):
+        env.observation_space("robot_3")
+    with pytest.raises(KeyError, match=r"'pilot' does not exist"):
+        env.action_space("pilot")
+
+
+# --------------------------------------------------------------------------------------- clipping
+def test_finite_out_of_range_actions_are_clipped() -> None:
+    """(5, -3) behaves exactly as (1, -1), the corner of the action box; (-2, 4) as (0, 1)."""
+    wild = reset_env()
+    corner = reset_env()
+    wild_act = {"robot_0": np.array([5.0, -3.0]), "robot_1": np.array([-2.0, 4.0]),
+                "robot_2": np.array([1e6, 0.2])}
+    box_act = {"robot_0": np.array([1.0, -1.0]), "robot_1": np.array([0.0, 1.0]),
+               "robot_2": np.array([1.0, 0.2])}
+    for _ in range(5):
+        out_wild = wild.step(wild_act)
+        out_box = corner.step(box_act)
+        for a in wild.agents:
+            np.testing.assert_array_equal(out_wild[0][a], out_box[0][a])
+            assert out_wild[1][a] == out_box[1][a]
+    v_w = wild.obs_layout["velocity"]
+    np.testing.assert_array_equal(out_wild[0]["robot_0"][v_w], [1.0, -1.0])
+    np.testing.assert_array_equal(out_wild[0]["robot_1"][v_w], [0.0, 1.0])
+    # robot_1 had v clipped to 0: it turned on the spot
+    start = uncertain_crowd.parallel_env(scenario="circle", n_robots=3)
+    start.reset(seed=0)
+    np.testing.assert_allclose(wild.world.positions[1], start.world.positions[1], atol=1e-9)
+    # robot_0 moved at most v_max * dt per step
+    travelled = np.hypot(*(wild.world.positions[0] - start.world.positions[0]))
+    assert 0.0 < travelled <= 5 * 1.0 * wild.dt + 1e-9

@@ -1,0 +1,317 @@
+"""The uncertainty predictor (paper eq. 4) and its loss (paper eq. 5).
+
+``sigma_z^{t+1}, o_hat_z^{t+1} = F_pred(o_z^{t-T:t}, o_v^{t-T:t})``: two GRU layers of 256 units
+read the last T steps of (scan / max_range, velocity (v, w)); two linear heads on the last GRU
+layer give, per beam, the predicted next scan and the log-variance ``s = log sigma^2``.
+
+Units: inputs are the env's scans in metres (normalised inside by ``max_range``) and velocities
+as in the observation. Outputs are in normalised units (metres / ``max_range``):
+
+- the predicted scan, in (0, 1): ``sigmoid(logit(o_bar_t) + head_mean)`` with ``o_bar_t`` the
+  current scan / max_range clipped to [1e-3, 1 - 1e-3] (``residual=True``, default, choice): the
+  network learns the change from the current scan, and an untrained one predicts "no change"
+  (the persistence forecast), which trains much faster on a CPU budget. ``residual=False`` gives
+  the plain ``sigmoid(head_mean)``;
+- ``s = lo + (hi - lo) * sigmoid(head_s)``, a smooth clamp to ``log_var_bounds`` (default
+  (-12, 2), i.e. sigma in [exp(-6), exp(1)] = [0.0025, 2.72] normalised, 1 cm to 10.9 m at a
+  4 m range). The smooth clamp keeps gradients alive at the bounds, unlike a hard clamp.
+
+Window mode (``forward`` over T steps from a zero hidden state) and step mode (``step`` T times,
+carrying the hidden state) compute the same thing; a test holds them to 1e-5.
+
+Calibration (used by the mapping of paper eq. 6): the buffers ``sigma_lo`` and ``sigma_hi`` are
+the 5th and 95th percentiles of the predicted sigma over all beams of a sample of training-split
+windows (choice: the paper gives no values; the percentiles ignore the few extreme beams).
+``trainers.train_predictor`` sets them after every epoch. Before that they hold the sigma bounds
+of ``log_var_bounds`` and ``calibrated`` is False.
+
+Checkpoints (``save`` / ``load``) are self-describing dicts (format key, version, config, state
+dict, calibration, library versions, training info) and ``load`` says clearly what is wrong with
+a file that is not one, or that was trained for another beam count.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+CHECKPOINT_FORMAT = "uncertain-crowd/predictor"
+CHECKPOINT_VERSION = 1
+RUNNER_MODES = ("recurrent", "window")
+RESIDUAL_EPS = 1e-3
+
+
+def heteroscedastic_loss(pred: Tensor, target: Tensor, log_var: Tensor) -> Tensor:
+    """Paper eq. 5 per beam, averaged over beams and batch:
+    ``(target - pred)^2 / (2 exp(s)) + s / 2`` with ``s = log sigma^2`` (Kendall & Gal 2017).
+
+    The paper writes the numerator as a norm; per beam (what a per-beam sigma needs) it is the
+    squared error. All arguments share one shape and one unit (normalised ranges)."""
+    if not (pred.shape == target.shape == log_var.shape):
+        raise ValueError(
+            f"pred, target and log_var must share a shape, got {tuple(pred.shape)}, "
+            f"{tuple(target.shape)}, {tuple(log_var.shape)}"
+        )
+    return (0.5 * (target - pred).square() * torch.exp(-log_var) + 0.5 * log_var).mean()  # eq. 5
+
+
+class UncertaintyPredictor(nn.Module):
+    """GRU predictor of the next scan and its per-beam uncertainty (paper eq. 4).
+
+    Args:
+        n_beams: beams per scan.
+        hidden_size: units per GRU layer (256 in the paper).
+        num_layers: GRU layers (2 in the paper).
+        max_range: LiDAR range (m) that normalises scans.
+        log_var_bounds: (lo, hi) of the predicted ``s = log sigma^2`` (normalised units).
+        window_length: the T the model was trained with (information for users; the network
+            itself takes windows of any length).
+        residual: predict the next scan as a change of the current one (see the module
+            docstring); the mean head starts at zero, so an untrained model predicts no change.
+    """
+
+    def __init__(self, n_beams: int = 180, hidden_size: int = 256, num_layers: int = 2,
+                 max_range: float = 4.0, log_var_bounds: tuple[float, float] = (-12.0, 2.0),
+                 window_length: int = 10, residual: bool = True):
+        super().__init__()
+        for name, value in (("n_beams", n_beams), ("hidden_size", hidden_size),
+                            ("num_layers", num_layers), ("window_length", window_length)):
+            if isinstance(value, bool) or int(value) != value or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        if not math.isfinite(max_range) or max_range <= 0:
+            raise ValueError(f"max_range must be a positive finite number (m), got {max_range!r}")
+        lo, hi = (float(v) for v in log_var_bounds)
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ValueError(f"log_var_bounds must be finite (lo, hi) with lo < hi, got "
+                             f"{log_var_bounds!r}")
+        self.n_beams = int(n_beams)
+        self.hidden_size = int(hidden_size)
+        self.num_layers = int(num_layers)
+        self.max_range = float(max_range)
+        self.log_var_bounds = (lo, hi)
+        self.window_length = int(window_length)
+        self.residual = bool(residual)
+        self.gru = nn.GRU(self.n_beams + 2, self.hidden_size, self.num_layers, batch_first=True)
+        self.mean_head = nn.Linear(self.hidden_size, self.n_beams)
+        self.log_var_head = nn.Linear(self.hidden_size, self.n_beams)
+        if self.residual:
+            nn.init.zeros_(self.mean_head.weight)
+            nn.init.zeros_(self.mean_head.bias)
+        self.register_buffer("sigma_lo", torch.tensor(math.exp(0.5 * lo)))
+        self.register_buffer("sigma_hi", torch.tensor(math.exp(0.5 * hi)))
+        self.calibrated = False
+        self.train_info: dict[str, Any] = {}
+
+    def config(self) -> dict[str, Any]:
+        """The constructor arguments."""
+        return {"n_beams": self.n_beams, "hidden_size": self.hidden_size,
+                "num_layers": self.num_layers, "max_range": self.max_range,
+                "log_var_bounds": list(self.log_var_bounds), "window_length": self.window_length,
+                "residual": self.residual}
+
+    # --------------------------------------------------------------------------------- inference
+    def forward(self, scans: Tensor, velocities: Tensor, hidden: Tensor | None = None, *,
+                last_only: bool = False) -> tuple[Tensor, Tensor, Tensor]:
+        """Window mode: ``scans`` [B, T, n_beams] metres, ``velocities`` [B, T, 2].
+
+        Returns the predicted next scan at every step [B, T, n_beams] (normalised, in (0, 1)),
+        ``s = log sigma^2`` [B, T, n_beams] (normalised units, within ``log_var_bounds``), and the
+        final hidden state [num_layers, B, hidden_size]. Output ``[:, t]`` predicts the scan of
+        step t + 1 from the steps up to t. With ``last_only`` the heads run on the last step only
+        and the outputs are [B, 1, n_beams] (training needs no more).
+        """
+        if scans.dim() != 3 or scans.shape[-1] != self.n_beams:
+            raise ValueError(f"scans must have shape [batch, T, {self.n_beams}], got "
+                             f"{tuple(scans.shape)}")
+        if velocities.shape != (*scans.shape[:2], 2):
+            raise ValueError(f"velocities must have shape [{scans.shape[0]}, {scans.shape[1]}, 2],"
+                             f" got {tuple(velocities.shape)}")
+        scan_norm = scans / self.max_range
+        out, hidden = self.gru(torch.cat([scan_norm, velocities], dim=-1), hidden)
+        if last_only:
+            out, scan_norm = out[:, -1:], scan_norm[:, -1:]
+        logits = self.mean_head(out)
+        if self.residual:
+            logits = logits + torch.logit(scan_norm.clamp(RESIDUAL_EPS, 1.0 - RESIDUAL_EPS))
+        pred = torch.sigmoid(logits)
+        lo, hi = self.log_var_bounds
+        log_var = lo + (hi - lo) * torch.sigmoid(self.log_var_head(out))
+        return pred, log_var, hidden
+
+    def step(self, scan: Tensor, velocity: Tensor, hidden: Tensor | None
+             ) -> tuple[Tensor, Tensor, Tensor]:
+        """Step mode: one step for N robots, ``scan`` [N, n_beams] m, ``velocity`` [N, 2], and the
+        hidden state carried from the previous step (None at a robot's first step)."""
+        pred, log_var, hidden = self.forward(scan[:, None], velocity[:, None], hidden)
+        return pred[:, 0], log_var[:, 0], hidden
+
+    @staticmethod
+    def sigma(log_var: Tensor) -> Tensor:
+        """``exp(s / 2)``: the standard deviation, normalised units."""
+        return torch.exp(0.5 * log_var)
+
+    # ------------------------------------------------------------------------------ calibration
+    def set_calibration(self, sigma_lo: float, sigma_hi: float) -> None:
+        """Set the calibration constants of paper eq. 6 (normalised sigma units)."""
+        if not (math.isfinite(sigma_lo) and math.isfinite(sigma_hi) and 0 <= sigma_lo < sigma_hi):
+            raise ValueError(
+                f"calibration needs 0 <= sigma_lo < sigma_hi, got {sigma_lo!r}, {sigma_hi!r}")
+        self.sigma_lo.fill_(float(sigma_lo))
+        self.sigma_hi.fill_(float(sigma_hi))
+        self.calibrated = True
+
+    # ------------------------------------------------------------------------------- checkpoints
+    def checkpoint(self, train: dict[str, Any] | None = None) -> dict[str, Any]:
+        """The checkpoint dict that :meth:`save` writes."""
+        import uncertain_crowd
+
+        return {
+            "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "config": self.config(),
+            "state_dict": {k: v.detach().cpu().clone() for k, v in self.state_dict().items()},
+            "calibration": {"sigma_lo": float(self.sigma_lo), "sigma_hi": float(self.sigma_hi),
+                            "calibrated": self.calibrated},
+            "versions": {"torch": str(torch.__version__),
+                         "uncertain_crowd": uncertain_crowd.__version__},
+            "train": dict(self.train_info if train is None else train),
+        }
+
+    def save(self, path: str | Path, train: dict[str, Any] | None = None) -> Path:
+        """Write the checkpoint (atomically: a temporary file, then a rename)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + ".tmp")
+        torch.save(self.checkpoint(train), tmp)
+        tmp.replace(path)
+        return path
+
+    @classmethod
+    def from_checkpoint(cls, ckpt: Any, source: str = "checkpoint",
+                        n_beams: int | None = None) -> UncertaintyPredictor:
+        """Build from a checkpoint dict (see :meth:`load`)."""
+        if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
+            found = ckpt.get("format") if isinstance(ckpt, dict) else type(ckpt).__name__
+            raise ValueError(f"{source} is not an uncertainty-predictor checkpoint (format "
+                             f"{found!r}, expected {CHECKPOINT_FORMAT!r})")
+        if ckpt.get("version") != CHECKPOINT_VERSION:
+            raise ValueError(f"{source} is predictor checkpoint version {ckpt.get('version')!r}; "
+                             f"this code reads version {CHECKPOINT_VERSION}")
+        config = dict(ckpt["config"])
+        if n_beams is not None and int(config["n_beams"]) != int(n_beams):
+            raise ValueError(f"predictor was trained for {config['n_beams']} beams, the env has "
+                             f"{n_beams} ({source})")
+        config["log_var_bounds"] = tuple(config["log_var_bounds"])
+        model = cls(**config)
+        model.load_state_dict(ckpt["state_dict"])
+        model.calibrated = bool(ckpt["calibration"].get("calibrated", False))
+        model.train_info = dict(ckpt.get("train", {}))
+        model.eval()
+        return model
+
+    @classmethod
+    def load(cls, path: str | Path, n_beams: int | None = None) -> UncertaintyPredictor:
+        """Load a checkpoint written by :meth:`save`, on the CPU, in eval mode.
+
+        Raises ValueError when ``path`` is not a file, is corrupt or not a predictor checkpoint,
+        or when ``n_beams`` is given and differs from the beam count it was trained for.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise ValueError(f"predictor checkpoint {path} is not a file")
+        try:
+            ckpt = torch.load(path, map_location="cpu", weights_only=True)
+        except Exception as err:  # torch raises many kinds for a damaged file
+            raise ValueError(f"predictor checkpoint {path} is corrupt or not a torch file: "
+                             f"{type(err).__name__}: {err}") from None
+        return cls.from_checkpoint(ckpt, str(path), n_beams)
+
+
+class PredictorRunner:
+    """Runs a predictor for a team of robots every step: batched, one state per robot.
+
+    This is what :class:`~policies.uncertainty_observation.UncertaintyObservation` uses, and what a
+    trainer that runs the predictor itself should use, so both give the same inputs.
+
+    Modes:
+
+    - ``"recurrent"`` (default, as agreed with the SAC work): step mode, the GRU hidden state
+      carried from the robot's episode start (reset with :meth:`reset`). After more than T steps
+      the network runs on longer histories than it was trained on: ``eval-predictor`` reports
+      the difference under ``streaming`` (with a briefly trained model the held-out NLL was
+      clearly worse, and sigma about 40% larger, beyond 5 T steps).
+    - ``"window"``: every step the predictor reads the robot's last ``window_length`` steps from
+      a zero hidden state: paper eq. 4 as written, and exactly the training input (at the
+      episode start the window is padded with the first step, as ``ScanHistory`` does); about
+      ``window_length`` times the compute (20 robots: ~13 ms a step against ~2 ms, one thread).
+
+    Args:
+        predictor: the trained predictor (put in eval mode).
+        n_robots: the team size (robot indices 0..n_robots-1).
+        mode: ``"recurrent"`` or ``"window"``.
+        window_length: T for the window mode (default: the predictor's ``window_length``).
+    """
+
+    def __init__(self, predictor: UncertaintyPredictor, n_robots: int, mode: str = "recurrent",
+                 window_length: int | None = None):
+        if mode not in RUNNER_MODES:
+            raise ValueError(f"unknown mode {mode!r}; valid modes: {list(RUNNER_MODES)}")
+        self.predictor = predictor.eval()
+        self.mode = mode
+        self.n_robots = int(n_robots)
+        self.T = int(window_length or predictor.window_length)
+        p = predictor
+        self._dtype = next(p.parameters()).dtype
+        self._hidden = torch.zeros(p.num_layers, self.n_robots, p.hidden_size, dtype=self._dtype)
+        self._scans = np.zeros((self.n_robots, self.T, p.n_beams), np.float32)
+        self._vels = np.zeros((self.n_robots, self.T, 2), np.float32)
+        self._fresh = np.ones(self.n_robots, bool)
+
+    def reset(self, robots: np.ndarray | None = None) -> None:
+        """Forget the state of ``robots`` (all robots by default): their episode starts anew."""
+        sel = slice(None) if robots is None else np.asarray(robots, dtype=np.int64)
+        if isinstance(sel, np.ndarray):
+            self._hidden[:, torch.as_tensor(sel)] = 0.0
+        else:
+            self._hidden.zero_()
+        self._fresh[sel] = True
+
+    @torch.no_grad()
+    def __call__(self, robots: np.ndarray, scans: np.ndarray, velocities: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """One step for ``robots`` (indices): scans (n, B) m, velocities (n, 2).
+
+        Returns the predicted next scan (n, B) in METRES and sigma (n, B) in normalised units.
+        """
+        robots = np.asarray(robots, dtype=np.int64)
+        if not len(robots):
+            b = self.predictor.n_beams
+            return np.zeros((0, b), np.float32), np.zeros((0, b), np.float32)
+        scans = np.asarray(scans, np.float32)
+        velocities = np.asarray(velocities, np.float32)
+        p = self.predictor
+        if self.mode == "recurrent":
+            idx = torch.as_tensor(robots)
+            pred, log_var, h = p.step(torch.as_tensor(scans, dtype=self._dtype),
+                                      torch.as_tensor(velocities, dtype=self._dtype),
+                                      self._hidden[:, idx].contiguous())
+            self._hidden[:, idx] = h
+        else:
+            fresh = self._fresh[robots]
+            first = robots[fresh]
+            self._scans[first] = scans[fresh, None, :]
+            self._vels[first] = velocities[fresh, None, :]
+            old = robots[~fresh]
+            self._scans[old] = np.concatenate(
+                [self._scans[old, 1:], scans[~fresh, None, :]], axis=1)
+            self._vels[old] = np.concatenate(
+                [self._vels[old, 1:], velocities[~fresh, None, :]], axis=1)
+            pred, log_var, _ = p(torch.as_tensor(self._scans[robots], dtype=self._dtype),
+                                 torch.as_tensor(self._vels[robots], dtype=self._dtype))
+            pred, log_var = pred[:, -1], log_var[:, -1]
+        self._fresh[robots] = False
+        return ((pred * p.max_range).numpy().astype(np.float32),
+                p.sigma(log_var).numpy().astype(np.float32))

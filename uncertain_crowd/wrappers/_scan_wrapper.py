@@ -32,14 +32,13 @@ def derived_rng(seed: int | None, salt: str) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(key,)))
 
 
-def check_real(name: str, value: Any) -> float:
-    """``value`` as a float; a ValueError naming ``name`` for bools, non-numbers and NaN."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name} must be a real number, got {value!r}")
-    value = float(value)
-    if not np.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return value
+def check_real(name: str, value: Any, valid: str) -> float:
+    """``value`` as a float; a ValueError naming ``name``, ``valid`` and the value for bools,
+    non-numbers and NaN or infinities."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(value):
+        raise ValueError(f"{name} must be a finite real number in {valid}, got {value!r}")
+    return float(value)
 
 
 def observation_format(env: ParallelEnv, wrapper: str) -> tuple[str, dict[str, slice]]:
@@ -50,28 +49,28 @@ def observation_format(env: ParallelEnv, wrapper: str) -> tuple[str, dict[str, s
     """
     space = env.observation_space(env.possible_agents[0])
     layout = getattr(env, "obs_layout", None)
+    has_history = ("scan_history" in space.spaces if isinstance(space, gymnasium.spaces.Dict)
+                   else layout is not None and "scan_history" in layout)
+    if has_history:
+        if wrapper == "ScanHistory":
+            raise ValueError("the observation already has a scan history: apply ScanHistory once")
+        raise ValueError(
+            f"{wrapper} cannot wrap ScanHistory: the history would hold unchanged scans; "
+            f"apply ScanHistory outside it, e.g. ScanHistory({wrapper}(env), T)"
+        )
     if isinstance(space, gymnasium.spaces.Dict):
-        if "scan_history" in space.spaces:
-            raise ValueError(
-                f"{wrapper} cannot wrap ScanHistory: the history would hold unchanged scans; "
-                f"apply ScanHistory outside it, e.g. ScanHistory({wrapper}(env), T)"
-            )
         if "scan" not in space.spaces:
             raise ValueError(
                 f"{wrapper} needs observations with a 'scan' key, got keys {list(space.spaces)}"
             )
         return "dict", layout
     if isinstance(space, gymnasium.spaces.Box) and layout is not None:
-        if "scan_history" in layout:
-            raise ValueError(
-                f"{wrapper} cannot wrap ScanHistory: the history would hold unchanged scans; "
-                f"apply ScanHistory outside it, e.g. ScanHistory({wrapper}(env), T)"
-            )
         size = max(s.stop for s in layout.values())
         if space.shape == (size,):
             return "flat", layout
     raise ValueError(
-        f"{wrapper} needs the env's flat or dict observation, got space {space}; apply it before "
+        f"{wrapper} needs the env's flat or dict observation, got a {type(space).__name__} of "
+        f"shape {space.shape}; apply it before "
         f"(inside) wrappers that change the observation, such as SuperSuit's frame_stack_v1 "
         f"and black_death_v3"
     )

@@ -20,8 +20,9 @@ class LidarNoise(ScanTransform):
 
     Seeding: the generator is derived from the seed of ``reset(seed=...)`` (independent of the
     env's own stream), so the same seed gives the same noise; ``reset()`` without a seed goes on
-    with the current generator. Draws are made over the scans of all robots in each observation
-    dict, in its order.
+    with the current generator (the first time, it derives one from the seed the env drew,
+    ``env.unwrapped.np_random_seed``). Draws are made over the scans of all robots in each
+    observation dict, in its order.
 
     Args:
         env: an :class:`~uncertain_crowd.env.UncertainCrowdEnv`, flat or dict observations,
@@ -34,27 +35,27 @@ class LidarNoise(ScanTransform):
 
     def __init__(self, env: ParallelEnv, std: float, dropout: float = 0.0,
                  dropout_value: float | None = None):
-        std_ = check_real("std", std)
+        std_ = check_real("std", std, "[0, inf) m")
         if std_ < 0:
             raise ValueError(f"std must be >= 0 m, got {std!r}")
-        p = check_real("dropout", dropout)
+        p = check_real("dropout", dropout, "[0, 1]")
         if not 0.0 <= p <= 1.0:
             raise ValueError(f"dropout must be a probability in [0, 1], got {dropout!r}")
         super().__init__(env)
+        valid = f"[0, max_range] = [0, {self.max_range}] m or None"
         value = self.max_range if dropout_value is None else check_real(
-            "dropout_value", dropout_value)
+            "dropout_value", dropout_value, valid)
         if not 0.0 <= value <= self.max_range:
-            raise ValueError(
-                f"dropout_value must be in [0, max_range] = [0, {self.max_range}] m or None, "
-                f"got {dropout_value!r}"
-            )
+            raise ValueError(f"dropout_value must be in {valid}, got {dropout_value!r}")
         self.std = std_
         self.dropout = p
         self.dropout_value = value
         self._rng: np.random.Generator | None = None
 
     def on_reset(self, seed: int | None) -> None:
-        if seed is not None or self._rng is None:
+        if seed is None and self._rng is None:  # the env drew its own seed: derive from that
+            seed = getattr(self.unwrapped, "np_random_seed", None)
+        if seed is not None:
             self._rng = derived_rng(seed, "LidarNoise")
 
     def transform_scans(self, scans: np.ndarray) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""``SensorMalfunction``: a LiDAR whose effective field of view shrinks (the paper's section V-D)."""
+"""``SensorMalfunction``: a LiDAR whose effective field of view shrinks (paper, section V-D)."""
 
 from __future__ import annotations
 
@@ -30,18 +30,16 @@ class SensorMalfunction(ScanTransform):
     """
 
     def __init__(self, env: ParallelEnv, effective_fov_deg: float, fill_value: float = 0.1):
-        fov = check_real("effective_fov_deg", effective_fov_deg)
+        fov = check_real("effective_fov_deg", effective_fov_deg, "(0, 360] degrees")
         if not 0.0 < fov <= 360.0:
             raise ValueError(
                 f"effective_fov_deg must be in (0, 360] degrees, got {effective_fov_deg!r}"
             )
         super().__init__(env)
-        fill = check_real("fill_value", fill_value)
+        valid = f"[0, max_range] = [0, {self.max_range}] m"
+        fill = check_real("fill_value", fill_value, valid)
         if not 0.0 <= fill <= self.max_range:
-            raise ValueError(
-                f"fill_value must be in [0, max_range] = [0, {self.max_range}] m, "
-                f"got {fill_value!r}"
-            )
+            raise ValueError(f"fill_value must be in {valid}, got {fill_value!r}")
         self.effective_fov_deg = fov
         self.fill_value = fill
         angles = np.asarray(env.unwrapped.lidar.angles)

@@ -373,12 +373,17 @@ def shape(obs: PolygonObstacle) -> frozenset:
     return frozenset((round(x, 9), round(y, 9)) for x, y in obs.vertices)
 
 
+def extent(obs: PolygonObstacle) -> tuple[float, float, float, float]:
+    v = np.asarray(obs.vertices)
+    return v[:, 0].min(), v[:, 1].min(), v[:, 0].max(), v[:, 1].max()
+
+
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_uncertain_corridor_routes_mirror_each_other(side: str) -> None:
     layout = build("uncertain_corridor", 0, noisy_side=side)
     obs = layout.obstacles
-    assert len(obs) == 4
-    # the geometry maps onto itself under x -> -x, noisy onto plain
+    assert len(obs) == 10  # two rows of 5 pillars
+    # the geometry maps onto itself under x -> -x, noisy pillars onto plain ones
     assert {shape(o) for o in obs} == {mirrored(o) for o in obs}
     by_shape = {shape(o): o for o in obs}
     for o in obs:
@@ -386,18 +391,79 @@ def test_uncertain_corridor_routes_mirror_each_other(side: str) -> None:
     for wall in layout.walls:
         assert any(sorted([(-wall.start[0], wall.start[1]), (-wall.end[0], wall.end[1])])
                    == sorted([w.start, w.end]) for w in layout.walls)
-    # the noisy obstacles are those on the noisy side, with the option's std
+    # order: left pillars south to north, then right pillars south to north
+    centres = np.asarray([o.center for o in obs])
+    assert np.all(centres[:5, 0] < 0) and np.all(centres[5:, 0] > 0)
+    assert np.all(np.diff(centres[:5, 1]) > 0) and np.all(np.diff(centres[5:, 1]) > 0)
+    # the noisy pillars are those on the noisy side, with the option's std; the others have none
     for o in obs:
         on_left = o.center[0] < 0
         assert o.noise_std == (0.3 if on_left == (side == "left") else 0.0)
-    # start and goal on the axis: both routes are equally long
-    assert layout.starts[0, 0] == 0.0 and layout.goals[0, 0] == 0.0
-    assert layout.starts[0, 1] == -layout.goals[0, 1] == -3.5
-    # the passages: passage_width (1 m) between each half of the central block and its side block
-    left_side, left_half, right_half, right_side = ([x for x, _ in o.vertices] for o in obs)
-    assert min(left_half) - max(left_side) == pytest.approx(1.0)
-    assert min(right_side) - max(right_half) == pytest.approx(1.0)
-    assert max(left_half) == min(right_half) == 0.0  # the halves meet on the axis
+    # start and goal on the axis, 1.5 m (approach) beyond the corridor's ends at y = -3 and 3
+    np.testing.assert_array_equal(layout.starts, [[0.0, -4.5, np.pi / 2]])
+    np.testing.assert_array_equal(layout.goals, [[0.0, 4.5]])
+
+
+@pytest.mark.parametrize(
+    ("options", "width", "length", "n", "size", "clearance", "approach"),
+    [
+        ({}, 2.4, 6.0, 5, 0.4, 0.3, 1.5),
+        ({"corridor_width": 3.0, "corridor_length": 4.0, "n_pillars": 3, "pillar_size": 0.5,
+          "side_clearance": 0.6, "approach": 2.0}, 3.0, 4.0, 3, 0.5, 0.6, 2.0),
+    ],
+)
+def test_uncertain_corridor_dimensions_are_the_options(options, width, length, n, size,
+                                                       clearance, approach) -> None:
+    """Pillars: squares of pillar_size, inner faces on x = +-width/2, the rows spanning the
+    corridor's length with equal gaps; walls side_clearance beyond the pillars."""
+    layout = build("uncertain_corridor", 0, **options)
+    boxes = np.asarray([extent(o) for o in layout.obstacles])  # (xmin, ymin, xmax, ymax)
+    assert len(boxes) == 2 * n
+    np.testing.assert_allclose(boxes[:, 2] - boxes[:, 0], size)
+    np.testing.assert_allclose(boxes[:, 3] - boxes[:, 1], size)
+    left, right = boxes[:n], boxes[n:]
+    np.testing.assert_allclose(left[:, 2], -width / 2)  # inner faces on the corridor's edges
+    np.testing.assert_allclose(right[:, 0], width / 2)
+    for row in (left, right):
+        assert row[0, 1] == pytest.approx(-length / 2) and row[-1, 3] == pytest.approx(length / 2)
+        gaps = row[1:, 1] - row[:-1, 3]
+        np.testing.assert_allclose(gaps, (length - n * size) / (n - 1))
+    # free-standing pillars: the side walls are side_clearance beyond their outer faces
+    xmin, ymin, xmax, ymax = layout.bounds
+    assert xmax == -xmin == pytest.approx(width / 2 + size + clearance)
+    assert xmax - right[:, 2].max() == pytest.approx(clearance)
+    assert ymax == -ymin == pytest.approx(length / 2 + approach + 1.0)  # room_margin 1 m
+    assert {(w.start, w.end) for w in layout.walls} == {
+        ((xmin, ymin), (xmax, ymin)), ((xmax, ymin), (xmax, ymax)),
+        ((xmax, ymax), (xmin, ymax)), ((xmin, ymax), (xmin, ymin))}
+    assert layout.goals[0, 1] == -layout.starts[0, 1] == pytest.approx(length / 2 + approach)
+
+
+def test_uncertain_corridor_direct_path_is_open() -> None:
+    """The straight line start -> goal keeps corridor_width / 2 = 1.2 m from every pillar, and a
+    robot driving straight at 1 m/s covers the 9 m in about 90 steps."""
+    layout = build("uncertain_corridor", 0)
+    start, goal = layout.starts[0, :2], layout.goals[0]
+    for t in np.linspace(0.0, 1.0, 181):
+        p = start + t * (goal - start)
+        assert min(obstacle_distance(p, o) for o in layout.obstacles) >= 1.2 - 1e-12
+    env = uncertain_crowd.parallel_env(scenario="uncertain_corridor", noisy_side="random")
+    env.reset(seed=0)
+    steps = 0
+    while env.agents:
+        _, _, _, _, infos = env.step({"robot_0": np.array([1.0, 0.0], np.float32)})
+        steps += 1
+    assert infos["robot_0"]["outcome"] == "success"
+    assert steps == pytest.approx(90, abs=2)
+
+
+def test_uncertain_corridor_queue() -> None:
+    layout = build("uncertain_corridor", 0, 3)
+    np.testing.assert_allclose(layout.starts[:, 1], [-4.5, -5.3, -6.1])
+    np.testing.assert_allclose(layout.goals[:, 1], [6.1, 5.3, 4.5])
+    assert np.all(layout.starts[:, 0] == 0) and np.all(layout.goals[:, 0] == 0)
+    assert layout.bounds[3] == pytest.approx(7.1)
+    check_clear(layout)
 
 
 def test_uncertain_corridor_random_side_draws_both() -> None:
@@ -405,13 +471,28 @@ def test_uncertain_corridor_random_side_draws_both() -> None:
     for seed in range(12):
         layout = build("uncertain_corridor", seed, noisy_side="random")
         sides.add(tuple(o.noise_std > 0 for o in layout.obstacles))
-    assert sides == {(True, True, False, False), (False, False, True, True)}
+    assert sides == {(True,) * 5 + (False,) * 5, (False,) * 5 + (True,) * 5}
+
+
+def test_uncertain_corridor_bad_options_are_clear_errors() -> None:
+    with pytest.raises(ScenarioError, match=r"n_pillars must be >= 2.*got 1"):
+        make_scenario("uncertain_corridor", n_pillars=1)
+    with pytest.raises(ScenarioError, match=r"n_pillars must be an integer >= 0, got 2.5"):
+        make_scenario("uncertain_corridor", n_pillars=2.5)
+    with pytest.raises(ScenarioError, match=r"8 pillars of 0.8 m .* corridor_length must be > "
+                                            r"n_pillars \* pillar_size = 6.4 m"):
+        make_scenario("uncertain_corridor", n_pillars=8, pillar_size=0.8)
+    with pytest.raises(ScenarioError, match=r"side_clearance must be > 0, got 0"):
+        make_scenario("uncertain_corridor", side_clearance=0)
+    with pytest.raises(ScenarioError, match=r"0.4 m wide has lanes of 0.2 m .* radius 0.12 m; "
+                                            r"corridor_width must be > 0.48 m"):
+        build("uncertain_corridor", 0, corridor_width=0.4)
 
 
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_uncertain_corridor_noisy_beams_vary_plain_beams_do_not(side: str) -> None:
     """Standing at the start for 200 steps, each beam's range against the noise-free scene: beams
-    on noisy obstacles differ by N(0, 0.3^2) draws, fresh every step; beams on plain ones never."""
+    on noisy pillars differ by N(0, 0.3^2) draws, fresh every step; beams on plain ones never."""
     std, n_steps = 0.3, 200
     noisy_env = uncertain_crowd.parallel_env(scenario="uncertain_corridor", noisy_side=side)
     plain_env = uncertain_crowd.parallel_env(scenario="uncertain_corridor", noisy_side=side,
@@ -426,7 +507,8 @@ def test_uncertain_corridor_noisy_beams_vary_plain_beams_do_not(side: str) -> No
     beam_std = np.zeros(len(kind))
     beam_std[hit_obstacle] = [layout.obstacles[o].noise_std for o in owner[hit_obstacle]]
     noisy, plain = beam_std > 0, hit_obstacle & (beam_std == 0)
-    assert noisy.sum() >= 30 and plain.sum() >= 30  # the start sees both routes' obstacles
+    # the start sees both rows alike (24 beams each on their first two pillars)
+    assert noisy.sum() == plain.sum() >= 20
     # the noisy beams are on the noisy side: the robot faces north, its left is at angles > 0
     left_beams = noisy_env.lidar.angles > 0
     assert np.all(left_beams[noisy] == (side == "left"))
@@ -440,9 +522,9 @@ def test_uncertain_corridor_noisy_beams_vary_plain_beams_do_not(side: str) -> No
         residual.append(obs["robot_0"][scan].astype(np.float64) - ref["robot_0"][scan])
     residual = np.asarray(residual)  # (steps, beams)
 
-    # plain obstacles: the exact noise-free range at every step
+    # plain pillars: the exact noise-free range at every step
     assert np.all(residual[:, plain] == 0.0)
-    # noisy obstacles, beams whose true range is 5 std from the clipping bounds 0 and 4 m
+    # noisy pillars, beams whose true range is 5 std from the clipping bounds 0 and 4 m
     usable = noisy & (truth > 5 * std) & (truth < 4.0 - 5 * std)
     res = residual[:, usable].ravel()
     n = res.size
@@ -456,6 +538,23 @@ def test_uncertain_corridor_noisy_beams_vary_plain_beams_do_not(side: str) -> No
     assert abs(lag1) < 4 / math.sqrt(r[1:].size)
     # every usable noisy beam varies over the steps
     assert np.all(r.std(axis=0) > 0.1)
+
+
+def test_uncertain_corridor_orca_is_not_trapped() -> None:
+    """The direct path is open: navground's ORCA (privileged state, default options) arrives on
+    at least 4 of 5 seeds (measured: 20 of 20, each in 90 steps)."""
+    from policies.classical import ORCA
+
+    env = uncertain_crowd.parallel_env(scenario="uncertain_corridor", noisy_side="random")
+    policy = ORCA()
+    outcomes = []
+    for seed in range(5):
+        obs, _ = env.reset(seed=seed)
+        policy.reset(env, seed)
+        while env.agents:
+            obs, _, _, _, infos = env.step(policy.act(obs, env))
+        outcomes.append(infos["robot_0"]["outcome"])
+    assert outcomes.count("success") >= 4, outcomes
 
 
 # --------------------------------------------------------------------- PettingZoo and seeding

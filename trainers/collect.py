@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from policies.base import Policy
+from policies.factory import CLASSICAL_POLICIES, make_classical_policy
 from trainers.scan_dataset import (
     FORMAT,
     NOISY_FLAG,
@@ -56,7 +57,7 @@ from uncertain_crowd.env import OUTCOME_CODES
 if TYPE_CHECKING:
     from trainers.cli import CollectArgs
 
-BEHAVIOUR_POLICIES = ("orca", "social_force", "goal_seeker")
+BEHAVIOUR_POLICIES = CLASSICAL_POLICIES
 # config keys that may change between runs into the same folder
 _RESUMABLE_KEYS = ("episodes", "progress", "workers")
 
@@ -69,14 +70,8 @@ def episode_seed(seed: int, k: int) -> int:
 
 def make_behaviour_policy(name: str) -> Policy:
     """A behaviour policy by name: ``orca``, ``social_force`` or ``goal_seeker``."""
-    if name == "goal_seeker":
-        from policies import GoalSeeker
-
-        return GoalSeeker()
-    if name in ("orca", "social_force"):
-        from policies.classical import ORCA, SocialForce
-
-        return ORCA() if name == "orca" else SocialForce()
+    if name in CLASSICAL_POLICIES:
+        return make_classical_policy(name)
     if name.endswith((".pt", ".pth", ".zip")) or Path(name).exists():
         raise ValueError(
             f"behaviour policy {name!r} looks like a checkpoint; trained behaviour policies are "

@@ -1,5 +1,5 @@
-"""``uncertain_corridor``: the paper's section V scene, two equal routes, one lined with noisy
-obstacles."""
+"""``uncertain_corridor``: the paper's section V scene, a corridor whose two sides are rows of
+pillars, one row noisy (red), the other plain (black)."""
 
 from __future__ import annotations
 
@@ -18,40 +18,49 @@ NOISY_SIDES = ("left", "right", "random")
 @register_scenario("uncertain_corridor")
 @dataclass
 class UncertainCorridor(Scenario):
-    """Two passages of the same shape around a central block; one is lined with noisy obstacles.
+    """A straight corridor lined by two rows of pillars; one row is perceived with noise.
 
-    The robot travels north (+y) from a start south of the block to a goal north of it, both on
-    the axis x = 0, so the route through the left (west, x < 0) passage and the route through the
-    right passage have the same length. Every dimension is mirror symmetric about x = 0:
+    The paper's figure: the over-confident policy drives straight to the goal, the balanced one
+    keeps away from the noisy (red) obstacles. So the direct path is open and the corridor's two
+    halves are two routes of the same shape, one along the noisy row, one along the plain row.
+    Every dimension is mirror symmetric about x = 0:
 
-    - the central block, ``block_width`` m wide (default 2.0) and ``block_length`` m long (default
-      3.0) centred at the origin, is two boxes, its left and right halves;
-    - a passage ``passage_width`` m wide (default 1.0) on each side of the block;
-    - a side block ``side_thickness`` m thick (default 0.5) and ``block_length`` long beyond each
-      passage, against the room's side wall, so the passages are the only ways north;
-    - the start is ``approach`` m (default 2.0) south of the block, the goal ``approach`` m north;
-    - walls enclose a room as wide as blocks and passages and ``room_margin`` m (default 1.0)
-      longer at each end than the last start or goal.
+    - the corridor runs along +y, ``corridor_width`` m wide (default 2.4: two lanes of 1.2 m)
+      between the lines x = -corridor_width/2 and x = +corridor_width/2, and ``corridor_length`` m
+      long (default 6.0), centred at the origin: it starts at y = -corridor_length/2 and ends at
+      y = +corridor_length/2;
+    - each side is a row of ``n_pillars`` (default 5, at least 2) square pillars ``pillar_size`` m
+      on a side (default 0.4), their inner faces on the corridor's edge, the first one's south
+      face at the corridor's start, the last one's north face at its end, evenly spaced between
+      (defaults: centres 1.4 m apart, gaps of 1.0 m);
+    - plain walls enclose the room, ``side_clearance`` m (default 0.3) beyond the pillars' outer
+      faces, so the pillars stand free (room width corridor_width + 2 pillar_size +
+      2 side_clearance, 3.8 m by default), and ``room_margin`` m (default 1.0) beyond the last
+      start and the last goal at the ends;
+    - the robot starts on the axis x = 0, ``approach`` m (default 1.5) south of the corridor's
+      start, facing north (+y); its goal is on the axis ``approach`` m north of the corridor's end.
 
-    Both boxes along the ``noisy_side`` passage (its half of the central block and its side block)
-    have perception noise ``noise_std`` m (default 0.3): a beam that hits them gets Gaussian range
-    noise of that std (they are drawn red). The other two have none. ``noisy_side`` is ``"left"``
-    (default), ``"right"``, or ``"random"`` (drawn from the env's generator each reset).
-    Obstacle order in the layout: left side block, left half, right half, right side block.
+    The pillars on the ``noisy_side`` have perception noise ``noise_std`` m (default 0.3): a beam
+    that hits them gets Gaussian range noise of that std (they are drawn red). The other row has
+    none. ``noisy_side`` is ``"left"`` (default; the west row, x < 0, on a northbound robot's
+    left), ``"right"``, or ``"random"`` (drawn from the env's generator each reset); it changes
+    only which row is noisy, never the geometry. Obstacle order in the layout: the left pillars
+    south to north, then the right pillars south to north.
 
     With ``n_robots`` > 1 (default 1) robots queue on the axis ``spacing`` m apart (default 0.8),
-    the first nearest the block, and goals line up north, the first robot's farthest.
+    the first nearest the corridor, and goals line up north, the first robot's farthest.
     ``max_cycles`` default 400 (40 s at dt 0.1 s).
     """
 
     n_robots: int = 1
     noise_std: float = 0.3
     noisy_side: str = "left"
-    block_width: float = 2.0
-    block_length: float = 3.0
-    passage_width: float = 1.0
-    side_thickness: float = 0.5
-    approach: float = 2.0
+    corridor_width: float = 2.4
+    corridor_length: float = 6.0
+    n_pillars: int = 5
+    pillar_size: float = 0.4
+    side_clearance: float = 0.3
+    approach: float = 1.5
     room_margin: float = 1.0
     spacing: float = 0.8
     max_cycles: int = 400
@@ -63,20 +72,33 @@ class UncertainCorridor(Scenario):
                 f"{self.name}: unknown noisy_side {self.noisy_side!r}; valid choices: "
                 f"{list(NOISY_SIDES)}"
             )
-        require_positive(self.name, block_width=self.block_width,
-                         block_length=self.block_length, passage_width=self.passage_width,
-                         side_thickness=self.side_thickness, approach=self.approach,
+        require_positive(self.name, corridor_width=self.corridor_width,
+                         corridor_length=self.corridor_length, pillar_size=self.pillar_size,
+                         side_clearance=self.side_clearance, approach=self.approach,
                          room_margin=self.room_margin, spacing=self.spacing,
                          max_cycles=self.max_cycles)
         require_nonnegative(self.name, noise_std=self.noise_std)
-        require_count(self.name, max_cycles=self.max_cycles)
+        require_count(self.name, n_pillars=self.n_pillars, max_cycles=self.max_cycles)
+        if self.n_pillars < 2:
+            raise ScenarioError(
+                f"{self.name}: n_pillars must be >= 2 (a row from the corridor's start to its "
+                f"end), got {self.n_pillars!r}"
+            )
+        self.n_pillars = int(self.n_pillars)
+        if self.n_pillars * self.pillar_size >= self.corridor_length:
+            raise ScenarioError(
+                f"{self.name}: {self.n_pillars} pillars of {self.pillar_size} m leave no gaps in a "
+                f"corridor {self.corridor_length} m long; corridor_length must be > "
+                f"n_pillars * pillar_size = {self.n_pillars * self.pillar_size} m"
+            )
 
     def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
         r = robot_radius
-        if self.passage_width <= 2 * r:
+        if self.corridor_width / 2 <= 2 * r:
             raise ScenarioError(
-                f"{self.name}: passages {self.passage_width} m wide cannot pass a robot of "
-                f"radius {r} m; passage_width must be > {2 * r} m"
+                f"{self.name}: a corridor {self.corridor_width} m wide has lanes of "
+                f"{self.corridor_width / 2} m that cannot pass a robot of radius {r} m; "
+                f"corridor_width must be > {4 * r} m"
             )
         for name in ("approach", "room_margin"):
             if getattr(self, name) <= r:
@@ -93,15 +115,14 @@ class UncertainCorridor(Scenario):
         if side == "random":
             side = ("left", "right")[int(rng.integers(2))]
         noise = {"left": (self.noise_std, 0.0), "right": (0.0, self.noise_std)}[side]
-        hb, hl = self.block_width / 2, self.block_length / 2
-        inner = hb + self.passage_width  # |x| of the passages' outer edges
-        outer = inner + self.side_thickness  # |x| of the room's side walls
-        obstacles = []
-        for sign, std in ((-1.0, noise[0]), (1.0, noise[1])):
-            side_block = box_obstacle((sign * (inner + outer) / 2, 0.0),
-                                      (self.side_thickness / 2, hl), noise_std=std)
-            half_block = box_obstacle((sign * hb / 2, 0.0), (hb / 2, hl), noise_std=std)
-            obstacles += [side_block, half_block] if sign < 0 else [half_block, side_block]
+        hw, hl, hp = self.corridor_width / 2, self.corridor_length / 2, self.pillar_size / 2
+        ys = np.linspace(-hl + hp, hl - hp, self.n_pillars)  # pillar centres, south to north
+        obstacles = [
+            box_obstacle((sign * (hw + hp), float(y)), (hp, hp), noise_std=std)
+            for sign, std in ((-1.0, noise[0]), (1.0, noise[1]))
+            for y in ys
+        ]
+        outer = hw + self.pillar_size + self.side_clearance  # |x| of the room's side walls
         n = self.n_robots
         k = np.arange(n)
         y0 = hl + self.approach

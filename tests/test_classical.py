@@ -128,6 +128,14 @@ def test_orca_success_rates_on_sensor_malfunction_and_circle() -> None:
     assert r["success"] >= 0.75 and r["collision"] <= 0.15, r
 
 
+def test_orca_passes_the_narrow_corridor_with_a_margin_that_fits() -> None:
+    # the corridor is 0.4 m wide: the default 0.15 m margin makes ORCA's disc 0.54 m across,
+    # wider than the corridor, so it waits at the entrance; 0.05 m (disc 0.34 m) fits.
+    env = uncertain_crowd.parallel_env(scenario="narrow_corridor")
+    assert rates(env, ORCA(safety_margin=0.05), range(3))["success"] == 1.0
+    assert rates(env, ORCA(), range(1))["stuck"] == 1.0
+
+
 def test_bad_arguments_and_misuse_are_clear_errors() -> None:
     with pytest.raises(ValueError, match=r"unknown behavior 'RVO'; valid choices: \['ORCA'"):
         NavgroundPolicy("RVO")

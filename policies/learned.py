@@ -1,0 +1,149 @@
+"""A trained SAC actor behind the :class:`~policies.base.Policy` interface, and its policy file.
+
+:class:`LearnedPolicy` keeps the per-robot perception state (the three-scan stack of the
+baseline, or the frozen predictor's hidden state of the uncertainty-aware actor, see
+:mod:`policies.observers`) and acts for all live robots at once, deterministically
+(``squash(mean)``) by default. Give it the env's own observations ``[scan | goal | velocity]``
+(possibly under ``SensorMalfunction`` / ``LidarNoise``), not ``UncertaintyObservation``'s: it runs
+the predictor itself.
+
+A policy file (``policy.pt``, written by ``uncertain-crowd train``) is self-contained: the actor's
+kind, configuration and weights, and for the uncertainty-aware actor the predictor's checkpoint::
+
+    policy = LearnedPolicy.load("runs/<run>/policy.pt", mode="over_conservative")
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from policies.actors import SquashedGaussianActor, UncertaintyAwareActor, make_actor
+from policies.base import Policy
+from policies.observers import PredictorObserver, ScanStackObserver
+
+POLICY_FORMAT = "uncertain-crowd/sac-policy"
+POLICY_VERSION = 1
+
+
+def policy_checkpoint(actor: SquashedGaussianActor, predictor: Any = None,
+                      info: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The dict that :func:`save_policy` writes."""
+    import uncertain_crowd
+
+    if isinstance(actor, UncertaintyAwareActor) and predictor is None:
+        raise ValueError("an uncertainty-aware actor needs its predictor in the policy file")
+    return {
+        "format": POLICY_FORMAT, "version": POLICY_VERSION, "kind": actor.kind,
+        "config": actor.config(),
+        "state_dict": {k: v.detach().clone() for k, v in actor.state_dict().items()},
+        "predictor": None if predictor is None else predictor.checkpoint(),
+        "versions": {"torch": str(torch.__version__),
+                     "uncertain_crowd": uncertain_crowd.__version__},
+        "info": dict(info or {}),
+    }
+
+
+def save_policy(path: str | Path, actor: SquashedGaussianActor, predictor: Any = None,
+                info: dict[str, Any] | None = None) -> Path:
+    """Write a self-contained policy file (atomically)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(policy_checkpoint(actor, predictor, info), tmp)
+    tmp.replace(path)
+    return path
+
+
+def load_policy(path: str | Path) -> tuple[SquashedGaussianActor, Any]:
+    """Read a policy file: (actor in eval mode, predictor or None). Raises ValueError with the
+    reason when the file is missing, corrupt or not a policy file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"policy file {path} is not a file")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # torch raises many kinds for a damaged file
+        raise ValueError(f"policy file {path} is corrupt or not a torch file: "
+                         f"{type(err).__name__}: {err}") from None
+    if not isinstance(ckpt, dict) or ckpt.get("format") != POLICY_FORMAT:
+        found = ckpt.get("format") if isinstance(ckpt, dict) else type(ckpt).__name__
+        raise ValueError(f"{path} is not a SAC policy file (format {found!r}, expected "
+                         f"{POLICY_FORMAT!r})")
+    actor = make_actor(ckpt["kind"], **ckpt["config"])
+    actor.load_state_dict(ckpt["state_dict"])
+    predictor = None
+    if ckpt["predictor"] is not None:
+        from policies.predictor import UncertaintyPredictor
+
+        predictor = UncertaintyPredictor.from_checkpoint(ckpt["predictor"], f"{path} (predictor)")
+    return actor.eval(), predictor
+
+
+class LearnedPolicy(Policy):
+    """A SAC actor acting for every live robot.
+
+    Args:
+        actor: :class:`~policies.actors.UncertaintyAwareActor` or
+            :class:`~policies.actors.GaussianActor`.
+        predictor: the frozen predictor (uncertainty-aware actor only).
+        deterministic: act with ``squash(mean)`` (True) or sample (False, with ``generator``).
+        mode: evaluation mode of the uncertainty-aware actor (``over_confident``, ``balanced``,
+            ``over_conservative``); None keeps the actor's.
+        generator: torch generator for sampled actions.
+    """
+
+    def __init__(self, actor: SquashedGaussianActor, predictor: Any = None,
+                 deterministic: bool = True, mode: str | None = None,
+                 generator: torch.Generator | None = None):
+        if isinstance(actor, UncertaintyAwareActor):
+            if predictor is None:
+                raise ValueError("an uncertainty-aware actor needs its predictor")
+            if mode is not None:
+                actor.mode = mode
+        elif mode is not None:
+            raise ValueError(f"mode {mode!r} applies to the uncertainty-aware actor only")
+        self.actor, self.predictor = actor.eval(), predictor
+        self.deterministic, self.generator = deterministic, generator
+        self._observer: Any = None
+        self._started = False
+
+    @classmethod
+    def load(cls, path: str | Path, **kwargs: Any) -> LearnedPolicy:
+        """A policy from a policy file (see :func:`load_policy`)."""
+        actor, predictor = load_policy(path)
+        return cls(actor, predictor, **kwargs)
+
+    def reset(self, env: Any, seed: int | None = None) -> None:
+        base = env.unwrapped
+        n_beams, max_range = base.lidar.n_beams, base.lidar.max_range
+        inputs = self.actor.inputs
+        if (inputs.n_beams, inputs.max_range) != (n_beams, max_range):
+            raise ValueError(
+                f"the policy was trained for {inputs.n_beams} beams of {inputs.max_range} m; the "
+                f"env has {n_beams} beams of {max_range} m")
+        n = len(base.possible_agents)
+        self._index = {a: i for i, a in enumerate(base.possible_agents)}
+        if self.predictor is not None:
+            self._observer = PredictorObserver(self.predictor, n)
+        else:
+            self._observer = ScanStackObserver(n, n_beams, inputs.n_frames)
+        self._started = False
+
+    def act(self, observations: dict[str, Any], env: Any) -> dict[str, np.ndarray]:
+        if self._observer is None:
+            raise RuntimeError("LearnedPolicy.act() before reset(env)")
+        live = list(env.agents)
+        if not live:
+            return {}
+        idx = np.array([self._index[a] for a in live])
+        raw = np.stack([observations[a] for a in live])
+        x = (self._observer.step if self._started else self._observer.reset)(idx, raw)
+        self._started = True
+        a = self.actor.act(torch.from_numpy(x), self.deterministic, self.generator).numpy()
+        return dict(zip(live, a))
+
+
+__all__ = ["LearnedPolicy", "load_policy", "policy_checkpoint", "save_policy"]

@@ -1,0 +1,92 @@
+"""Per-robot perception state that turns the env's observations into what an actor reads.
+
+Both observers keep one state per robot index, take the env's flat observations
+``[scan | goal | velocity]`` of a subset of robots as a ``[k, n_beams + 4]`` array, and return the
+actor's flat observations (:mod:`policies.inputs`), ``[k, 3 * n_beams + 4]`` float32:
+
+- :class:`ScanStackObserver` (baseline): the last three scans, oldest first; at a robot's episode
+  start the first scan is repeated.
+- :class:`PredictorObserver` (uncertainty-aware): runs the frozen
+  :class:`~policies.predictor.UncertaintyPredictor` one step at a time over all given robots at
+  once, with a GRU hidden state per robot that starts from zeros at the robot's episode start
+  (:class:`~policies.predictor.PredictorRunner`), and appends the predicted next scan (metres)
+  and its per-beam sigma (normalised units), as ``UncertaintyObservation`` does.
+
+``reset(idx, obs)`` starts the episodes of robots ``idx``; ``step(idx, obs)`` advances them by one
+control step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from torch import nn
+
+
+def _split(obs: np.ndarray, n_beams: int) -> tuple[np.ndarray, np.ndarray]:
+    obs = np.asarray(obs, dtype=np.float32)
+    if obs.ndim != 2 or obs.shape[1] != n_beams + 4:
+        raise ValueError(
+            f"expected env observations of shape [robots, {n_beams + 4}] "
+            f"([scan | goal | velocity] with {n_beams} beams), got {obs.shape}"
+        )
+    return obs[:, :n_beams], obs[:, n_beams:]
+
+
+class ScanStackObserver:
+    """Three (``n_frames``) consecutive scans per robot: ``[scan_{t-2} | scan_{t-1} | scan_t |
+    goal | velocity]``."""
+
+    def __init__(self, n_robots: int, n_beams: int, n_frames: int = 3):
+        self.n_beams, self.n_frames = int(n_beams), int(n_frames)
+        self.history = np.zeros((n_robots, n_frames, n_beams), np.float32)
+
+    def reset(self, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        scan, rest = _split(obs, self.n_beams)
+        self.history[idx] = scan[:, None, :]
+        return self._observation(idx, rest)
+
+    def step(self, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        scan, rest = _split(obs, self.n_beams)
+        h = self.history[idx]
+        self.history[idx] = np.concatenate([h[:, 1:], scan[:, None, :]], axis=1)
+        return self._observation(idx, rest)
+
+    def _observation(self, idx: np.ndarray, rest: np.ndarray) -> np.ndarray:
+        return np.concatenate([self.history[idx].reshape(len(rest), -1), rest], axis=1)
+
+
+class PredictorObserver:
+    """The frozen predictor with a hidden state per robot:
+    ``[scan | goal | velocity | predicted_scan (m) | sigma]``.
+
+    Runs :class:`~policies.predictor.PredictorRunner` (recurrent mode) and clips as
+    :class:`~policies.uncertainty_observation.UncertaintyObservation` does, so the two give the
+    same observations (``tests/test_sac.py`` checks it).
+    """
+
+    def __init__(self, predictor: nn.Module, n_robots: int):
+        from policies.predictor import PredictorRunner
+
+        self.predictor = predictor.eval()
+        self.n_beams = int(predictor.n_beams)
+        self.max_range = float(predictor.max_range)
+        self.runner = PredictorRunner(predictor, n_robots, "recurrent")
+        lo, hi = predictor.log_var_bounds
+        self.sigma_bounds = (np.float32(np.exp(0.5 * lo)), np.float32(np.exp(0.5 * hi)))
+
+    def _run(self, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        scan, rest = _split(obs, self.n_beams)
+        pred, sigma = self.runner(idx, scan, rest[:, 2:4])
+        pred = np.clip(pred, 0.0, self.max_range).astype(np.float32)
+        sigma = np.clip(sigma.astype(np.float32), *self.sigma_bounds)
+        return np.concatenate([scan, rest, pred, sigma], axis=1)
+
+    def reset(self, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        self.runner.reset(np.asarray(idx, dtype=np.int64))
+        return self._run(idx, obs)
+
+    def step(self, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        return self._run(idx, obs)
+
+
+__all__ = ["PredictorObserver", "ScanStackObserver"]

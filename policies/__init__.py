@@ -1,16 +1,19 @@
 """Policies: the controllers that map observations (and env state) to actions for all robots.
 
-Torch-free parts (the heuristic controller, the classical baselines) import without torch; the
-learned networks (actors, critics, the predictor) need the ``train`` extra and load torch on first
-access (``policies.UncertaintyAwareActor``) or by importing their module.
+``import policies`` loads only the interface and the heuristic controller. The classical
+baselines (navground) and the learned networks (torch) come with the ``train`` extra and are
+imported on first access (``policies.ORCA``, ``policies.UncertaintyAwareActor``) or by importing
+their module.
 """
 
 from policies.base import Policy
-from policies.classical import ORCA, NavgroundPolicy, SocialForce
 from policies.heuristic import GoalSeeker
 
-# Torch-dependent names, imported on first access (``import policies`` loads no torch).
+# Names imported on first access (``import policies`` loads neither navground nor torch).
 _LAZY = {
+    "ORCA": "policies.classical",
+    "SocialForce": "policies.classical",
+    "NavgroundPolicy": "policies.classical",
     "uncertainty_mapping": "policies.mapping",
     "UncertaintyAwareActor": "policies.actors",
     "GaussianActor": "policies.actors",
@@ -35,4 +38,4 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY))
 
 
-__all__ = ["ORCA", "GoalSeeker", "NavgroundPolicy", "Policy", "SocialForce", *_LAZY]
+__all__ = ["GoalSeeker", "Policy", *_LAZY]

@@ -23,6 +23,7 @@ import torch
 
 from policies.actors import SquashedGaussianActor, UncertaintyAwareActor, make_actor
 from policies.base import Policy
+from policies.checkpoint_io import load_checked
 from policies.observers import PredictorObserver, ScanStackObserver
 
 POLICY_FORMAT = "uncertain-crowd/sac-policy"
@@ -61,17 +62,7 @@ def load_policy(path: str | Path) -> tuple[SquashedGaussianActor, Any]:
     """Read a policy file: (actor in eval mode, predictor or None). Raises ValueError with the
     reason when the file is missing, corrupt or not a policy file."""
     path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"policy file {path} is not a file")
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises many kinds for a damaged file
-        raise ValueError(f"policy file {path} is corrupt or not a torch file: "
-                         f"{type(err).__name__}: {err}") from None
-    if not isinstance(ckpt, dict) or ckpt.get("format") != POLICY_FORMAT:
-        found = ckpt.get("format") if isinstance(ckpt, dict) else type(ckpt).__name__
-        raise ValueError(f"{path} is not a SAC policy file (format {found!r}, expected "
-                         f"{POLICY_FORMAT!r})")
+    ckpt = load_checked(path, "policy file", POLICY_FORMAT, "a SAC policy file")
     actor = make_actor(ckpt["kind"], **ckpt["config"])
     actor.load_state_dict(ckpt["state_dict"])
     predictor = None

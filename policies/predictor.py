@@ -40,8 +40,13 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
+from policies.checkpoint_io import check_format, load_checked
+
 CHECKPOINT_FORMAT = "uncertain-crowd/predictor"
 CHECKPOINT_VERSION = 1
+# (expected format, what it is, version, what the version message calls it) for check_format.
+_CHECKPOINT_KIND = (CHECKPOINT_FORMAT, "an uncertainty-predictor checkpoint", CHECKPOINT_VERSION,
+                    "predictor checkpoint")
 RUNNER_MODES = ("recurrent", "window")
 RESIDUAL_EPS = 1e-3
 
@@ -193,13 +198,7 @@ class UncertaintyPredictor(nn.Module):
     def from_checkpoint(cls, ckpt: Any, source: str = "checkpoint",
                         n_beams: int | None = None) -> UncertaintyPredictor:
         """Build from a checkpoint dict (see :meth:`load`)."""
-        if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
-            found = ckpt.get("format") if isinstance(ckpt, dict) else type(ckpt).__name__
-            raise ValueError(f"{source} is not an uncertainty-predictor checkpoint (format "
-                             f"{found!r}, expected {CHECKPOINT_FORMAT!r})")
-        if ckpt.get("version") != CHECKPOINT_VERSION:
-            raise ValueError(f"{source} is predictor checkpoint version {ckpt.get('version')!r}; "
-                             f"this code reads version {CHECKPOINT_VERSION}")
+        check_format(ckpt, source, *_CHECKPOINT_KIND)
         config = dict(ckpt["config"])
         if n_beams is not None and int(config["n_beams"]) != int(n_beams):
             raise ValueError(f"predictor was trained for {config['n_beams']} beams, the env has "
@@ -220,13 +219,7 @@ class UncertaintyPredictor(nn.Module):
         or when ``n_beams`` is given and differs from the beam count it was trained for.
         """
         path = Path(path)
-        if not path.is_file():
-            raise ValueError(f"predictor checkpoint {path} is not a file")
-        try:
-            ckpt = torch.load(path, map_location="cpu", weights_only=True)
-        except Exception as err:  # torch raises many kinds for a damaged file
-            raise ValueError(f"predictor checkpoint {path} is corrupt or not a torch file: "
-                             f"{type(err).__name__}: {err}") from None
+        ckpt = load_checked(path, "predictor checkpoint", *_CHECKPOINT_KIND)
         return cls.from_checkpoint(ckpt, str(path), n_beams)
 
 

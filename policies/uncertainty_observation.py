@@ -33,6 +33,7 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
 from policies.predictor import PredictorRunner, UncertaintyPredictor
+from uncertain_crowd.wrappers._scan_wrapper import stack_scans_and_velocities
 
 
 class UncertaintyObservation(BaseParallelWrapper):
@@ -124,13 +125,8 @@ class UncertaintyObservation(BaseParallelWrapper):
         if not names:
             return obs
         idx = np.array([self._index[a] for a in names])
-        if self._format == "dict":
-            scans = np.stack([obs[a]["scan"] for a in names])
-            vels = np.stack([obs[a]["velocity"] for a in names])
-        else:
-            flat = np.stack([obs[a] for a in names]).astype(np.float32, copy=False)
-            scans = flat[:, self._inner_layout["scan"]]
-            vels = flat[:, self._inner_layout["velocity"]]
+        scans, vels, flat = stack_scans_and_velocities(obs, names, self._format,
+                                                       self._inner_layout)
         pred, sigma = self.runner(idx, scans, vels)
         pred = np.clip(pred, 0.0, self.max_range).astype(np.float32)
         sigma = np.clip(sigma.astype(np.float32), *self.sigma_bounds)

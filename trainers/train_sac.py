@@ -54,6 +54,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from policies.checkpoint_io import load_checked
 from trainers.replay import ReplayBuffer
 from trainers.sac import SoftActorCritic
 from trainers.sac_config import TrainConfig
@@ -434,19 +435,8 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
     if not path.is_file():
         raise ValueError(f"no checkpoint at {path} (give a run folder of `uncertain-crowd train` "
                          f"or its checkpoint.pt)")
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises many kinds for a damaged file
-        raise ValueError(f"checkpoint {path} is corrupt or not a torch file: "
-                         f"{type(err).__name__}: {err}") from None
-    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
-        found = state.get("format") if isinstance(state, dict) else type(state).__name__
-        raise ValueError(f"{path} is not a SAC training checkpoint (format {found!r}, expected "
-                         f"{CHECKPOINT_FORMAT!r})")
-    if state.get("version") != CHECKPOINT_VERSION:
-        raise ValueError(f"{path} is SAC checkpoint version {state.get('version')!r}; this code "
-                         f"reads version {CHECKPOINT_VERSION}")
-    return state
+    return load_checked(path, "checkpoint", CHECKPOINT_FORMAT, "a SAC training checkpoint",
+                        CHECKPOINT_VERSION, "SAC checkpoint")
 
 
 def train(cfg: TrainConfig, run_dir: str | Path, max_minutes: float | None = None,

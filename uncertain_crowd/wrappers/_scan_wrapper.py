@@ -11,7 +11,7 @@ construction and says which order to use.
 from __future__ import annotations
 
 import zlib
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium
 import numpy as np
@@ -74,6 +74,31 @@ def observation_format(env: ParallelEnv, wrapper: str) -> tuple[str, dict[str, s
         f"(inside) wrappers that change the observation, such as SuperSuit's frame_stack_v1 "
         f"and black_death_v3"
     )
+
+
+class StackedObservations(NamedTuple):
+    """The scans ``(n, B)`` and velocities ``(n, 2)`` of the robots of one observation dict (in
+    the dict's order), and for flat observations the stacked observations ``(n, size)`` float32
+    they were sliced from (None for dict observations)."""
+
+    scans: np.ndarray
+    velocities: np.ndarray
+    flat: np.ndarray | None
+
+
+def stack_scans_and_velocities(obs: dict[str, Any], names: list[str], fmt: str,
+                               layout: dict[str, slice] | None) -> StackedObservations:
+    """Stack the ``scan`` and ``velocity`` of ``obs[a]`` for ``a`` in ``names``.
+
+    ``fmt`` is ``"dict"`` (read the keys) or ``"flat"`` (read ``layout["scan"]`` and
+    ``layout["velocity"]``), as :func:`observation_format` gives.
+    """
+    if fmt == "dict":
+        scans = np.stack([obs[a]["scan"] for a in names])
+        velocities = np.stack([obs[a]["velocity"] for a in names])
+        return StackedObservations(scans, velocities, None)
+    flat = np.stack([obs[a] for a in names]).astype(np.float32, copy=False)
+    return StackedObservations(flat[:, layout["scan"]], flat[:, layout["velocity"]], flat)
 
 
 class ScanTransform(BaseParallelWrapper):

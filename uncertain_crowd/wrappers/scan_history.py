@@ -9,7 +9,8 @@ import numpy as np
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
-from uncertain_crowd.wrappers._scan_wrapper import observation_format
+from uncertain_crowd.wrappers._scan_wrapper import (observation_format,
+                                                    stack_scans_and_velocities)
 
 
 class ScanHistory(BaseParallelWrapper):
@@ -100,13 +101,8 @@ class ScanHistory(BaseParallelWrapper):
         if not names:
             return obs
         idx = np.array([self._index[a] for a in names])
-        if self._format == "dict":
-            scans = np.stack([obs[a]["scan"] for a in names])
-            vels = np.stack([obs[a]["velocity"] for a in names])
-        else:
-            flat = np.stack([obs[a] for a in names]).astype(np.float32, copy=False)
-            scans = flat[:, self._inner_layout["scan"]]
-            vels = flat[:, self._inner_layout["velocity"]]
+        scans, vels, flat = stack_scans_and_velocities(obs, names, self._format,
+                                                       self._inner_layout)
         if fill:
             self._scans[idx] = scans[:, None, :]
             self._velocities[idx] = vels[:, None, :]

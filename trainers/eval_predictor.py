@@ -239,9 +239,12 @@ def evaluate(model: UncertaintyPredictor, dataset: TrajectoryDataset, split: str
 
 # ------------------------------------------------------------------------------------- figures
 def _pyplot():
+    import sys
+
     import matplotlib
 
-    matplotlib.use("Agg")
+    if "matplotlib.pyplot" not in sys.modules:  # headless CLI; keep a notebook's own backend
+        matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt

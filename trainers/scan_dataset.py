@@ -325,3 +325,71 @@ class ScanWindows:
         """One window: (scans (T, B), velocities (T, 2), target (B,)), metres."""
         b = self.batch(np.array([k]))
         return b["scans"][0], b["velocities"][0], b["target"][0]
+
+
+# ------------------------------------------------------------------------------------ summary
+def _shares(counts: np.ndarray) -> list[float]:
+    total = counts.sum()
+    return (counts / total).tolist() if total else [float("nan")] * len(counts)
+
+
+def dataset_summary(dataset: TrajectoryDataset, max_steps: int = 0, seed: int = 0
+                    ) -> dict[str, Any]:
+    """What a collection holds, as a small JSON-ready dict (to keep beside a trained predictor
+    when the dataset itself is too large to share).
+
+    Keys: ``config`` (the collection config), ``n_beams``, ``max_range``, ``n_episodes``,
+    ``n_trajectories``, ``n_steps``, ``trajectory_length`` (mean, median, min, max steps),
+    ``split`` (held-out fraction, seed, trajectories per side), ``outcomes`` (trajectories per
+    outcome name), ``outcomes_by_policy`` (the same per behaviour policy), and ``hits``: the share
+    of beams per class of :data:`HIT_CLASSES` (``classes``) and per
+    :class:`~uncertain_crowd.core.lidar.HitKind` (``kinds``), over all steps or, with
+    ``max_steps`` > 0, over a seeded uniform sample of that many steps (``n_steps_counted``).
+    """
+    from uncertain_crowd.env import OUTCOME_CODES
+
+    if isinstance(max_steps, bool) or int(max_steps) != max_steps or max_steps < 0:
+        raise ValueError(f"max_steps must be an integer >= 0 (0: all steps), got {max_steps!r}")
+    t = dataset.trajectories
+    names = {code: name for name, code in OUTCOME_CODES.items()}
+
+    def outcome_counts(rows: np.ndarray) -> dict[str, int]:
+        counts = np.bincount(rows["outcome"].astype(np.int64), minlength=len(names))
+        return {names[k]: int(c) for k, c in enumerate(counts)}
+
+    lengths = t["length"].astype(np.int64)
+    shard_steps = np.array([len(s.arrays["hits"]) for s in dataset.shards], np.int64)
+    total = int(shard_steps.sum())
+    if 0 < max_steps < total:
+        picked = np.sort(np.random.default_rng(seed).choice(total, int(max_steps), replace=False))
+    else:
+        picked = None
+    code_counts = np.zeros(256, np.int64)
+    offsets = np.concatenate([[0], np.cumsum(shard_steps)])
+    for k, shard in enumerate(dataset.shards):
+        hits = shard.arrays["hits"]
+        if picked is not None:
+            rows = picked[(picked >= offsets[k]) & (picked < offsets[k + 1])] - offsets[k]
+            hits = hits[rows]
+        code_counts += np.bincount(np.asarray(hits).ravel(), minlength=256)
+    codes = np.arange(256, dtype=np.uint8)
+    class_counts = np.bincount(hit_classes(codes), weights=code_counts, minlength=len(HIT_CLASSES))
+    kind_counts = np.bincount(codes & 0x7F, weights=code_counts, minlength=128)[:len(HitKind)]
+    held = dataset.held_out
+    return {
+        "config": dataset.manifest["config"], "n_beams": dataset.n_beams,
+        "max_range": dataset.max_range,
+        "n_episodes": int(len(np.unique(t["episode"]))), "n_trajectories": int(len(t)),
+        "n_steps": int(lengths.sum()),
+        "trajectory_length": {"mean": float(lengths.mean()), "median": float(np.median(lengths)),
+                              "min": int(lengths.min()), "max": int(lengths.max())},
+        "split": {"held_out_fraction": dataset.held_out_fraction,
+                  "split_seed": dataset.split_seed, "train_trajectories": int((~held).sum()),
+                  "held_out_trajectories": int(held.sum())},
+        "outcomes": outcome_counts(t),
+        "outcomes_by_policy": {name: outcome_counts(t[t["policy"] == p])
+                               for p, name in enumerate(dataset.policies)},
+        "hits": {"n_steps_counted": int(total if picked is None else len(picked)),
+                 "classes": dict(zip(HIT_CLASSES, _shares(class_counts))),
+                 "kinds": {k.name.lower(): s for k, s in zip(HitKind, _shares(kind_counts))}},
+    }

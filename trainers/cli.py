@@ -399,11 +399,81 @@ def train_cmd(args: TrainArgs):
     return result
 
 
+@dataclass
+class EvaluateArgs:
+    """Evaluate a policy: N seeded repeats of a scenario under sensor wrappers; outcome rates
+    per robot-episode (success, collision, stuck) with 95 % Wilson intervals, mean time to goal
+    of the successful ones, per-step poses. Writes summary.json, robot_episodes.csv,
+    outcome_rates.png and poses/seed_<seed>.npz to --out (see `trainers.evaluate`)."""
+
+    policy: str = "orca"
+    """`orca`, `social_force` (navground, privileged state: the sensor wrappers do not affect
+    them), `goal_seeker`, or a SAC policy file (policy.pt from `uncertain-crowd train`, or its
+    run folder)."""
+    mode: str | None = None
+    """Mode of an uncertainty-aware policy file: `over_confident`, `balanced` or
+    `over_conservative` (None: the file's, balanced)."""
+    stochastic: bool = False
+    """Sample a policy file's actions from its squashed Gaussian (seeded by the repeat's seed)
+    instead of acting with squash(mean)."""
+    scenario: str = "sensor_malfunction"
+    """Scenario name (see `uncertain_crowd.list_scenarios()`)."""
+    repeats: int = 10
+    """Number of repeats (episodes); repeat k uses seed `seed + k`."""
+    seed: int = 0
+    """Seed of the first repeat."""
+    n_robots: int | None = None
+    """Number of robots (default: the scenario's)."""
+    max_cycles: int | None = None
+    """Time limit in control steps (default: the scenario's)."""
+    effective_fov_deg: float | None = None
+    """Effective LiDAR field of view in (0, 180] degrees (SensorMalfunction: beams outside it
+    read 0.1 m, paper V-D); None: the full field of view."""
+    lidar_noise_std: float = 0.0
+    """Gaussian range noise (m) on every beam with a return (LidarNoise, applied before
+    SensorMalfunction); 0: none."""
+    lidar_dropout: float = 0.0
+    """Probability that a beam is dropped and reads max_range (LidarNoise); 0: none."""
+    env_options: dict[str, str] = field(default_factory=dict)
+    """Extra env/scenario options as KEY VALUE pairs (values parsed as JSON when possible)."""
+    out: Path | None = None
+    """Output folder (default:
+    runs/eval/<scenario>-<policy>[-<mode>][-fov<F>]-seed<seed>-<time>)."""
+    save_poses: bool = True
+    """Write the per-step poses of every repeat (poses/seed_<seed>.npz)."""
+    workers: int = 1
+    """Processes running repeats at once, each with its own env and policy (the numbers do not
+    depend on it)."""
+    torch_threads: int = 1
+    """torch CPU threads per process for a learned policy."""
+    progress: bool = True
+    """Show a progress bar."""
+
+
+def evaluate_cmd(args: EvaluateArgs):
+    """Evaluate and print the rates; returns the :class:`~trainers.evaluate.Evaluation`."""
+    from trainers.evaluate import evaluate
+
+    result = evaluate(args)
+    s = result.summary
+    print(f"{s['robot_episodes']} robot-episodes ({s['repeats']} repeats x {s['n_robots']} "
+          f"robots), 95 % Wilson intervals:")
+    for name, r in s["rates"].items():
+        print(f"  {name:9s} {r['rate']:6.1%}  [{r['ci95'][0]:.1%}, {r['ci95'][1]:.1%}]  "
+              f"({r['count']})")
+    t = s["time_to_goal_s"]
+    if t["n"]:
+        print(f"  time to goal {t['mean_s']:.2f} s (mean of {t['n']} successes)")
+    print(f"Output folder: {result.out.resolve()}")
+    return result
+
+
 COMMANDS = {"rollout": (RolloutArgs, rollout),
             "collect": (CollectArgs, collect_cmd),
             "train-predictor": (TrainPredictorArgs, train_predictor_cmd),
             "eval-predictor": (EvalPredictorArgs, eval_predictor_cmd),
-            "train": (TrainArgs, train_cmd)}
+            "train": (TrainArgs, train_cmd),
+            "evaluate": (EvaluateArgs, evaluate_cmd)}
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -30,6 +30,8 @@ class EpisodeResult:
     robots: list[RobotOutcome]
     frames: list[np.ndarray] = field(default_factory=list)
     poses: list[np.ndarray] = field(default_factory=list)  # per step (N, 3) x, y, heading
+    active: list[np.ndarray] = field(default_factory=list)  # per step (N,) still in its episode
+    dynamic_positions: list[np.ndarray] = field(default_factory=list)  # per step (M, 2)
 
     def counts(self) -> dict[str, int]:
         out = {"success": 0, "collision": 0, "stuck": 0}
@@ -40,13 +42,18 @@ class EpisodeResult:
 
 def run_episode(env: Any, policy: Policy, seed: int, record_frames: bool = False,
                 record_poses: bool = False) -> EpisodeResult:
-    """Reset ``env`` with ``seed``, act with ``policy`` until every robot has ended."""
+    """Reset ``env`` with ``seed``, act with ``policy`` until every robot has ended.
+
+    With ``record_poses``, after the reset and after every step: the robots' poses (an ended
+    robot keeps its last one), which robots are still in their episode, and the dynamic
+    obstacles' positions.
+    """
     base = env.unwrapped
     observations, _ = env.reset(seed=seed)
     policy.reset(env, seed)
     totals = dict.fromkeys(base.possible_agents, 0.0)
     robots: list[RobotOutcome] = []
-    frames, poses = [], []
+    frames, poses, active, dynamic = [], [], [], []
 
     def snapshot() -> None:
         if record_frames:
@@ -54,6 +61,8 @@ def run_episode(env: Any, policy: Policy, seed: int, record_frames: bool = False
         if record_poses:
             w = base.world
             poses.append(np.column_stack([w.positions, w.headings]).copy())
+            active.append(w.active.copy())
+            dynamic.append(w.dynamic_positions.copy())
 
     snapshot()
     while base.agents:
@@ -66,4 +75,4 @@ def run_episode(env: Any, policy: Policy, seed: int, record_frames: bool = False
                                            base.num_cycles * base.dt, totals[agent]))
         snapshot()
     robots.sort(key=lambda r: base.possible_agents.index(r.agent))
-    return EpisodeResult(seed, base.scenario_name, robots, frames, poses)
+    return EpisodeResult(seed, base.scenario_name, robots, frames, poses, active, dynamic)

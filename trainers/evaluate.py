@@ -1,0 +1,424 @@
+"""Evaluate a policy: seeded repeats of a scenario under sensor wrappers, outcome rates per
+robot-episode with 95 % Wilson intervals, the time to goal, and per-step poses for plotting.
+
+Protocol (``uncertain-crowd evaluate``, see :class:`trainers.cli.EvaluateArgs`):
+
+- **Policy.** ``orca`` / ``social_force`` (navground, privileged state: the sensor wrappers do
+  not affect them, see :mod:`policies.classical`), ``goal_seeker``, or a SAC policy file
+  (``policy.pt`` from ``uncertain-crowd train``, or its run folder), acting deterministically
+  (``squash(mean)``), or with ``stochastic`` sampling its squashed Gaussian (the spread the
+  uncertainty mapping of eq. 6 sets) from a torch generator seeded with the repeat's seed. An
+  uncertainty-aware policy runs in the mode given (``over_confident``, ``balanced``,
+  ``over_conservative``; default: the file's, ``balanced``).
+- **Env.** ``uncertain_crowd.parallel_env(scenario, n_robots, max_cycles, **env_options)``,
+  then ``LidarNoise(std, dropout)`` when either is non-zero, then
+  ``SensorMalfunction(effective_fov_deg)`` when given (beams outside the effective FOV read
+  0.1 m, paper section V-D): noise first, so a blind beam reads exactly 0.1 m.
+- **Repeats.** Repeat ``k`` resets the env and the policy with seed ``seed + k``; a repeat
+  depends on its seed and the config only, so ``workers`` > 1 (a process pool over repeats, each
+  worker with its own env and policy) gives the same numbers as one process.
+- **Outcomes** per robot-episode (``infos[robot]["outcome"]``): success (arrived without
+  collision within the time limit), collision, stuck (time limit). Rates over all robot-episodes
+  of all repeats with 95 % Wilson score intervals (:func:`trainers.stats.wilson_interval`). The
+  interval treats robot-episodes as independent trials; robots of one repeat share a world, so
+  it is narrower than the spread over repeats would give.
+- **Time to goal**: seconds from the reset to the step of arrival, over the successful
+  robot-episodes (mean, standard deviation, median).
+
+Output folder:
+
+- ``summary.json``: the config, counts, rates with intervals, time to goal, versions.
+- ``robot_episodes.csv``: one row per robot-episode (repeat, seed, agent, outcome, steps,
+  time_s, total_reward).
+- ``outcome_rates.png``: the three rates with their Wilson intervals.
+- ``poses/seed_<seed>.npz`` (with ``save_poses``): ``poses`` (T+1, N, 3) x, y, heading after the
+  reset and after every step (an ended robot keeps its last pose), ``active`` (T+1, N) whether
+  each robot is still in its episode, ``dynamic_positions`` (T+1, M, 2), ``goals`` (N, 2).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import json
+import math
+import platform
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from policies.base import Policy
+from policies.factory import CLASSICAL_POLICIES, make_classical_policy
+from trainers.rollout import RobotOutcome, run_episode
+from trainers.stats import wilson_interval
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from trainers.cli import EvaluateArgs
+
+OUTCOMES = ("success", "collision", "stuck")
+MALFUNCTION_FILL_M = 0.1  # paper V-D: "set to a small value (0.1 m)"
+MAX_EFFECTIVE_FOV_DEG = 180.0
+ROW_FIELDS = ("repeat", "seed", "agent", "outcome", "steps", "time_s", "total_reward")
+
+
+@dataclass
+class RepeatResult:
+    """One repeat: its seed, how each robot's episode ended, and the per-step logs."""
+
+    repeat: int
+    seed: int
+    robots: list[RobotOutcome]
+    goals: np.ndarray              # (N, 2)
+    poses: np.ndarray              # (T+1, N, 3) x, y, heading
+    active: np.ndarray             # (T+1, N) bool
+    dynamic_positions: np.ndarray  # (T+1, M, 2)
+
+
+@dataclass
+class Evaluation:
+    """What :func:`evaluate` measured: ``summary`` (as in summary.json), ``rows`` (as in
+    robot_episodes.csv), the repeats with their pose logs, and the output folder."""
+
+    summary: dict[str, Any]
+    rows: list[dict[str, Any]]
+    repeats: list[RepeatResult]
+    out: Path
+
+
+# ------------------------------------------------------------------------------ inputs
+def check_effective_fov(effective_fov_deg: float | None) -> float | None:
+    """``effective_fov_deg`` as a float in (0, 180] degrees (None stays None); a ValueError
+    naming the value otherwise."""
+    if effective_fov_deg is None:
+        return None
+    value = effective_fov_deg
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(value) or not 0.0 < value <= MAX_EFFECTIVE_FOV_DEG:
+        raise ValueError(f"effective_fov_deg must be in (0, {MAX_EFFECTIVE_FOV_DEG:g}] degrees, "
+                         f"got {effective_fov_deg!r}")
+    return float(value)
+
+
+def check_mode(mode: str | None) -> str | None:
+    """``mode`` if it is None or one of the uncertainty-aware policy's evaluation modes."""
+    if mode is None:
+        return None
+    from policies.inputs import MODES
+
+    if mode not in MODES:
+        raise ValueError(f"unknown mode {mode!r}; valid modes: {list(MODES)}")
+    return mode
+
+
+def env_options(options: dict[str, Any]) -> dict[str, Any]:
+    """Env/scenario options: string values parsed as JSON where they are JSON (as the command
+    line gives them), other values as they are."""
+    from trainers.cli import _parse_options
+
+    return {**options, **_parse_options({k: v for k, v in options.items() if isinstance(v, str)})}
+
+
+def make_eval_env(args: EvaluateArgs) -> Any:
+    """The env of ``args`` with its sensor wrappers: ``LidarNoise`` (when the std or the dropout
+    is non-zero), then ``SensorMalfunction`` (when ``effective_fov_deg`` is given)."""
+    import uncertain_crowd
+    from uncertain_crowd.wrappers import LidarNoise, SensorMalfunction
+
+    fov = check_effective_fov(args.effective_fov_deg)
+    env = uncertain_crowd.parallel_env(scenario=args.scenario, n_robots=args.n_robots,
+                                       max_cycles=args.max_cycles, **env_options(args.env_options))
+    if args.lidar_noise_std != 0 or args.lidar_dropout != 0:
+        env = LidarNoise(env, std=args.lidar_noise_std, dropout=args.lidar_dropout)
+    if fov is not None:
+        env = SensorMalfunction(env, fov, fill_value=MALFUNCTION_FILL_M)
+    return env
+
+
+def policy_file(name: str) -> Path | None:
+    """The policy file ``name`` names (a ``.pt`` path, an existing file, or a run folder holding
+    ``policy.pt``), or None when ``name`` is not a path."""
+    path = Path(name)
+    if path.is_dir() and (path / "policy.pt").is_file():
+        return path / "policy.pt"
+    if path.suffix == ".pt" or path.is_file():
+        return path
+    return None
+
+
+def make_policy(name: str, mode: str | None = None,
+                stochastic: bool = False) -> tuple[Policy, dict[str, Any]]:
+    """The policy ``name`` names (a classical one, or a policy file) and what it is:
+    ``{"kind": "orca" | ... | "uncertainty" | "baseline", "mode": ..., "file": ...}``. A learned
+    policy acts with ``squash(mean)``, or with ``stochastic`` samples drawn with its
+    ``generator`` (seed it before each episode)."""
+    check_mode(mode)
+    if name in CLASSICAL_POLICIES:
+        if mode is not None:
+            raise ValueError(f"mode {mode!r} applies to an uncertainty-aware policy file; "
+                             f"{name!r} is a classical policy")
+        if stochastic:
+            raise ValueError(f"stochastic actions apply to a policy file; {name!r} is a "
+                             f"classical policy")
+        return make_classical_policy(name), {"kind": name, "mode": None, "file": None}
+    path = policy_file(name)
+    if path is None:
+        raise ValueError(f"unknown policy {name!r}; valid policies: {list(CLASSICAL_POLICIES)} or "
+                         f"a policy file (policy.pt written by `uncertain-crowd train`, or its "
+                         f"run folder)")
+    import torch
+
+    from policies.learned import LearnedPolicy, load_policy
+
+    actor, predictor = load_policy(path)
+    if mode is not None and actor.kind != "uncertainty":
+        raise ValueError(f"mode {mode!r} applies to an uncertainty-aware policy; {path} holds a "
+                         f"{actor.kind!r} policy")
+    policy = LearnedPolicy(actor, predictor, deterministic=not stochastic, mode=mode,
+                           generator=torch.Generator() if stochastic else None)
+    return policy, {"kind": actor.kind, "mode": getattr(actor, "mode", None), "file": str(path)}
+
+
+def _describe_space(space: Any) -> str:
+    import gymnasium
+
+    if isinstance(space, gymnasium.spaces.Box):
+        return f"observations of shape {tuple(space.shape)}"
+    if isinstance(space, gymnasium.spaces.Dict):
+        return f"dict observations ({', '.join(space.spaces)})"
+    return f"{type(space).__name__} observations"
+
+
+def check_policy_fits(policy: Policy, env: Any, source: str) -> None:
+    """A ValueError naming both layouts when ``policy`` is a learned one whose observation layout
+    (flat ``[scan | goal | velocity]``) or LiDAR (beams, range) is not ``env``'s."""
+    inputs = getattr(getattr(policy, "actor", None), "inputs", None)
+    if inputs is None:
+        return
+    base = env.unwrapped
+    lidar = base.lidar
+    space = env.observation_space(base.possible_agents[0])
+    want = (inputs.n_beams + 4,)
+    import gymnasium
+
+    if not isinstance(space, gymnasium.spaces.Box) or space.shape != want \
+            or lidar.n_beams != inputs.n_beams or not np.isclose(lidar.max_range, inputs.max_range):
+        raise ValueError(
+            f"policy {source} was trained for flat observations [scan | goal | velocity] of shape "
+            f"{want} from {inputs.n_beams} beams of {inputs.max_range} m; the env gives "
+            f"{_describe_space(space)} from {lidar.n_beams} beams of {lidar.max_range} m")
+
+
+# ------------------------------------------------------------------------------ repeats
+@contextlib.contextmanager
+def _torch_threads(n: int | None) -> Iterator[None]:
+    """torch's CPU threads set to ``n`` inside the block (when torch is loaded), restored after."""
+    torch = sys.modules.get("torch")
+    if n is None or torch is None:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+class _Runner:
+    """An env and a policy built from the args; runs repeat ``k``."""
+
+    def __init__(self, args: EvaluateArgs, policy: Policy | None = None):
+        self.args = args
+        self.env = make_eval_env(args)
+        if policy is None:
+            self.policy, self.info = make_policy(args.policy, args.mode, args.stochastic)
+        else:
+            self.policy = policy
+            self.info = {"kind": type(policy).__name__, "mode": None, "file": None}
+        check_policy_fits(self.policy, self.env, args.policy)
+
+    def run(self, k: int) -> RepeatResult:
+        seed = self.args.seed + k
+        generator = getattr(self.policy, "generator", None)
+        if generator is not None:
+            generator.manual_seed(seed)
+        result = run_episode(self.env, self.policy, seed, record_poses=True)
+        world = self.env.unwrapped.world
+        return RepeatResult(k, seed, result.robots, world.goals.copy(), np.stack(result.poses),
+                            np.stack(result.active), np.stack(result.dynamic_positions))
+
+
+_WORKER: dict[str, _Runner] = {}
+
+
+def _worker_init(args: EvaluateArgs, policy: Policy | None) -> None:
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(args.torch_threads)
+    _WORKER["runner"] = _Runner(args, policy)
+
+
+def _worker_run(k: int) -> RepeatResult:
+    return _WORKER["runner"].run(k)
+
+
+# ------------------------------------------------------------------------------ summary
+def summarise(rows: list[dict[str, Any]], z: float = 1.96) -> dict[str, Any]:
+    """Counts, rates with Wilson intervals (``ci95``: [low, high] at ``z``) and the time to goal
+    of the successful ones, over robot-episode ``rows`` (dicts with ``outcome`` and ``time_s``)."""
+    n = len(rows)
+    if n == 0:
+        raise ValueError("no robot-episodes to summarise")
+    unknown = {r["outcome"] for r in rows} - set(OUTCOMES)
+    if unknown:
+        raise ValueError(f"unknown outcomes {sorted(unknown)}; valid outcomes: {list(OUTCOMES)}")
+    counts = {o: sum(r["outcome"] == o for r in rows) for o in OUTCOMES}
+    rates = {o: {"count": c, "rate": c / n, "ci95": list(wilson_interval(c, n, z))}
+             for o, c in counts.items()}
+    times = np.array([r["time_s"] for r in rows if r["outcome"] == "success"], np.float64)
+    time_to_goal = {
+        "n": int(len(times)),
+        "mean_s": float(times.mean()) if len(times) else None,
+        "std_s": float(times.std(ddof=1)) if len(times) > 1 else None,
+        "median_s": float(np.median(times)) if len(times) else None,
+    }
+    return {"robot_episodes": n, "counts": counts, "rates": rates, "time_to_goal_s": time_to_goal}
+
+
+def plot_outcome_rates(summary: dict[str, Any], path: str | Path | None = None) -> Figure:
+    """Bar chart of the success, collision and stuck rates with their 95 % Wilson intervals;
+    saved to ``path`` when given."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(4.5, 3.2), layout="constrained")
+    ax = fig.add_subplot()
+    rates = summary["rates"]
+    values = np.array([rates[o]["rate"] for o in OUTCOMES])
+    ci = np.array([rates[o]["ci95"] for o in OUTCOMES])
+    err = np.stack([values - ci[:, 0], ci[:, 1] - values]).clip(min=0)
+    ax.bar(OUTCOMES, values, yerr=err, capsize=6, color=["tab:green", "tab:red", "tab:orange"])
+    for i, v in enumerate(values):
+        ax.text(i, ci[i, 1] + 0.02, f"{v:.0%}", ha="center", va="bottom", fontsize=8)
+    ax.set_ylim(0, 1.12)
+    ax.set_ylabel("rate per robot-episode")
+    label = summary.get("policy_kind") or summary.get("policy", "")
+    if summary.get("mode"):
+        label += f" ({summary['mode']})"
+    fov = summary.get("effective_fov_deg")
+    title = f"{label} on {summary.get('scenario', '')}" + (f", FOV {fov:g} deg" if fov else "")
+    ax.set_title(f"{title}\n{summary['robot_episodes']} robot-episodes, 95 % Wilson intervals",
+                 fontsize=9)
+    if path is not None:
+        fig.savefig(path, dpi=120)
+    return fig
+
+
+def _versions() -> dict[str, str]:
+    import uncertain_crowd
+
+    out = {"uncertain_crowd": uncertain_crowd.__version__, "numpy": np.__version__,
+           "python": platform.python_version()}
+    if "torch" in sys.modules:
+        out["torch"] = str(sys.modules["torch"].__version__)
+    return out
+
+
+def default_out(args: EvaluateArgs, info: dict[str, Any]) -> Path:
+    """``runs/eval/<scenario>-<policy>[-<mode>][-fov<F>]-seed<seed>-<time>``."""
+    label = info["kind"] + (f"-{info['mode']}" if info.get("mode") else "")
+    fov = f"-fov{args.effective_fov_deg:g}" if args.effective_fov_deg is not None else ""
+    return Path("runs/eval") / (f"{args.scenario}-{label}{fov}-seed{args.seed}-"
+                                f"{time.strftime('%Y%m%d-%H%M%S')}")
+
+
+def _write(out: Path, summary: dict[str, Any], rows: list[dict[str, Any]],
+           repeats: list[RepeatResult], save_poses: bool) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    with open(out / "robot_episodes.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(ROW_FIELDS))
+        writer.writeheader()
+        writer.writerows(rows)
+    plot_outcome_rates(summary, out / "outcome_rates.png")
+    if save_poses:
+        (out / "poses").mkdir(exist_ok=True)
+        for r in repeats:
+            np.savez_compressed(out / "poses" / f"seed_{r.seed}.npz", poses=r.poses,
+                                active=r.active, dynamic_positions=r.dynamic_positions,
+                                goals=r.goals)
+
+
+# ------------------------------------------------------------------------------ evaluate
+def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
+    """Run ``args.repeats`` seeded repeats and summarise them (see the module docstring).
+
+    Args:
+        args: what to evaluate and how (:class:`trainers.cli.EvaluateArgs`).
+        policy: a :class:`~policies.base.Policy` to use instead of the one ``args.policy`` names
+            (which then only labels it); with ``workers`` > 1 each worker gets a copy.
+
+    Returns:
+        the :class:`Evaluation`; its files are written to ``args.out`` (default:
+        :func:`default_out`).
+    """
+    from tqdm import tqdm
+
+    for name in ("repeats", "workers", "torch_threads"):
+        value = getattr(args, name)
+        if isinstance(value, bool) or int(value) != value or value < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    start = time.perf_counter()
+    runner = _Runner(args, policy)  # validates everything before any work starts
+    learned = hasattr(runner.policy, "actor")
+    n_workers = min(args.workers, args.repeats)
+    label = runner.info["kind"] + (f" ({runner.info['mode']})" if runner.info["mode"] else "")
+    bar = tqdm(total=args.repeats, unit="repeat", desc=f"evaluate {label} on {args.scenario}",
+               disable=not args.progress)
+    repeats: list[RepeatResult] = []
+    if n_workers == 1:
+        with _torch_threads(args.torch_threads if learned else None):
+            for k in range(args.repeats):
+                repeats.append(runner.run(k))
+                bar.update(1)
+    else:
+        import multiprocessing as mp
+
+        context = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+        with context.Pool(n_workers, _worker_init, (args, policy)) as pool:
+            for result in pool.imap_unordered(_worker_run, range(args.repeats)):
+                repeats.append(result)
+                bar.update(1)
+        repeats.sort(key=lambda r: r.repeat)
+    bar.close()
+    runner.env.close()
+
+    rows = [{"repeat": r.repeat, "seed": r.seed, **asdict(o)} for r in repeats for o in r.robots]
+    base = runner.env.unwrapped
+    summary = {
+        "policy": args.policy, "policy_kind": runner.info["kind"], "mode": runner.info["mode"],
+        "policy_file": runner.info["file"], "stochastic": args.stochastic,
+        "privileged": bool(runner.policy.privileged),
+        "scenario": args.scenario, "n_robots": len(base.possible_agents), "dt": base.dt,
+        "effective_fov_deg": check_effective_fov(args.effective_fov_deg),
+        "lidar_noise_std": args.lidar_noise_std, "lidar_dropout": args.lidar_dropout,
+        "repeats": args.repeats, "seeds": [args.seed, args.seed + args.repeats - 1],
+        **summarise(rows),
+        "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()},
+        "versions": _versions(),
+        "wall_s": time.perf_counter() - start,
+    }
+    out = Path(args.out) if args.out is not None else default_out(args, runner.info)
+    _write(out, summary, rows, repeats, args.save_poses)
+    return Evaluation(summary, rows, repeats, out)
+
+
+__all__ = ["OUTCOMES", "Evaluation", "RepeatResult", "check_effective_fov", "check_mode",
+           "check_policy_fits", "evaluate", "make_eval_env", "make_policy", "plot_outcome_rates",
+           "summarise"]

@@ -12,7 +12,7 @@ import json
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import tyro
 
@@ -468,12 +468,59 @@ def evaluate_cmd(args: EvaluateArgs):
     return result
 
 
+@dataclass
+class ReproduceArgs:
+    """Reproduce the paper's section V in one run: collect, train the predictor, train the
+    baseline and the uncertainty-aware policy, evaluate the sensor-malfunction sweep (Fig. 9) and
+    the three resilient behaviours (Fig. 6); or, with --from, only evaluate existing checkpoints.
+    Writes REPORT.md (tables, figures, the commands, a verdict per claim) to --out (see
+    `trainers.reproduce` for the protocol)."""
+
+    preset: Literal["quick", "paper"] = "quick"
+    """Budget: `quick` (a short chain, few repeats) or `paper` (the paper's training schedule, 50
+    sweep repeats, 20 behaviour repeats)."""
+    from_dir: Annotated[Path | None, tyro.conf.arg(name="from")] = None
+    """Evaluate the checkpoints in this folder instead of training: baseline/policy.pt and
+    uncertainty/policy.pt, or run folders of `uncertain-crowd train` (baseline-*, uncertainty-*)."""
+    out: Path | None = None
+    """Output folder (default: results/reproduce-<preset>-<time>; with --from: that folder)."""
+    tiny: bool = False
+    """Smoke-test budget (seconds: 2 collection episodes of 3 robots, a few predictor steps, 2
+    training episodes per policy, 1 repeat per case with 3 robots, 24 beams)."""
+    sweep_repeats: int | None = None
+    """Repeats per FOV and policy in the sensor-malfunction sweep (None: the budget's)."""
+    sweep_n_robots: int | None = None
+    """Robots in the sensor-malfunction sweep (None: the budget's, 20 but tiny)."""
+    behaviour_repeats: int | None = None
+    """Repeats per mode in each resilient-behaviour scenario (None: the budget's)."""
+    collect_episodes: int | None = None
+    """Predictor data: collection episodes (None: the budget's)."""
+    train_episodes: int | None = None
+    """SAC training episodes per policy (None: the budget's)."""
+    seed: int = 0
+    """Seed of the collection, the predictor and both trainings."""
+    workers: int = 1
+    """Processes for collection and evaluation repeats."""
+    progress: bool = True
+    """Show progress bars."""
+
+
+def reproduce_cmd(args: ReproduceArgs) -> Path:
+    """Run `trainers.reproduce.reproduce`; returns the path of REPORT.md."""
+    from trainers.reproduce import reproduce
+
+    path = reproduce(args)
+    print(f"Report: {path.resolve()}")
+    return path
+
+
 COMMANDS = {"rollout": (RolloutArgs, rollout),
             "collect": (CollectArgs, collect_cmd),
             "train-predictor": (TrainPredictorArgs, train_predictor_cmd),
             "eval-predictor": (EvalPredictorArgs, eval_predictor_cmd),
             "train": (TrainArgs, train_cmd),
-            "evaluate": (EvaluateArgs, evaluate_cmd)}
+            "evaluate": (EvaluateArgs, evaluate_cmd),
+            "reproduce": (ReproduceArgs, reproduce_cmd)}
 
 
 def main(argv: list[str] | None = None) -> None:

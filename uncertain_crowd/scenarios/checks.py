@@ -40,3 +40,18 @@ def require_count(scenario: str, **values: Any) -> None:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value \
                 or value < 0:
             raise ScenarioError(f"{scenario}: {name} must be an integer >= 0, got {value!r}")
+
+
+def require_room_for_robots(scenario: str, robot_radius: float, n_robots: int, spacing: float,
+                            **clearances: float) -> None:
+    """Each ``name=clearance`` must exceed the robot radius, and a queue of ``n_robots`` robots
+    ``spacing`` m apart must not overlap."""
+    r = robot_radius
+    for name, value in clearances.items():
+        if value <= r:
+            raise ScenarioError(f"{scenario}: {name} {value} m must exceed the robot radius {r} m")
+    if n_robots > 1 and spacing <= 2 * r:
+        raise ScenarioError(
+            f"{scenario}: queued robots {spacing} m apart overlap (radius {r} m); "
+            f"spacing must be > {2 * r} m"
+        )

@@ -9,7 +9,11 @@ import numpy as np
 from uncertain_crowd.core.geometry import Wall
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.scenarios.base import Scenario, ScenarioError, register_scenario
-from uncertain_crowd.scenarios.checks import require_count, require_positive
+from uncertain_crowd.scenarios.checks import (
+    require_count,
+    require_positive,
+    require_room_for_robots,
+)
 
 
 @register_scenario("narrow_corridor")
@@ -62,17 +66,9 @@ class NarrowCorridor(Scenario):
                 f"{self.name}: a corridor {self.width} m wide cannot pass a robot of radius {r} m; "
                 f"width must be > {2 * r} m"
             )
-        for name in ("start_distance", "goal_distance", "room_margin"):
-            if getattr(self, name) <= r:
-                raise ScenarioError(
-                    f"{self.name}: {name} {getattr(self, name)} m must exceed the robot radius "
-                    f"{r} m"
-                )
-        if self.n_robots > 1 and self.spacing <= 2 * r:
-            raise ScenarioError(
-                f"{self.name}: queued robots {self.spacing} m apart overlap (radius {r} m); "
-                f"spacing must be > {2 * r} m"
-            )
+        require_room_for_robots(self.name, r, self.n_robots, self.spacing,
+                                start_distance=self.start_distance,
+                                goal_distance=self.goal_distance, room_margin=self.room_margin)
         if self.room_width / 2 <= r:
             raise ScenarioError(
                 f"{self.name}: room_width {self.room_width} m cannot hold a robot of radius {r} m"

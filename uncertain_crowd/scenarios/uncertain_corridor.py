@@ -10,7 +10,12 @@ import numpy as np
 from uncertain_crowd.core.geometry import box_obstacle, rectangle_walls
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.scenarios.base import Scenario, ScenarioError, register_scenario
-from uncertain_crowd.scenarios.checks import require_count, require_nonnegative, require_positive
+from uncertain_crowd.scenarios.checks import (
+    require_count,
+    require_nonnegative,
+    require_positive,
+    require_room_for_robots,
+)
 
 NOISY_SIDES = ("left", "right", "random")
 
@@ -100,17 +105,8 @@ class UncertainCorridor(Scenario):
                 f"{self.corridor_width / 2} m that cannot pass a robot of radius {r} m; "
                 f"corridor_width must be > {4 * r} m"
             )
-        for name in ("approach", "room_margin"):
-            if getattr(self, name) <= r:
-                raise ScenarioError(
-                    f"{self.name}: {name} {getattr(self, name)} m must exceed the robot radius "
-                    f"{r} m"
-                )
-        if self.n_robots > 1 and self.spacing <= 2 * r:
-            raise ScenarioError(
-                f"{self.name}: queued robots {self.spacing} m apart overlap (radius {r} m); "
-                f"spacing must be > {2 * r} m"
-            )
+        require_room_for_robots(self.name, r, self.n_robots, self.spacing,
+                                approach=self.approach, room_margin=self.room_margin)
         side = self.noisy_side
         if side == "random":
             side = ("left", "right")[int(rng.integers(2))]

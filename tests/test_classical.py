@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import uncertain_crowd
+from trainers import rollout
 from policies import ORCA, NavgroundPolicy, Policy, SocialForce
 from uncertain_crowd.wrappers import SensorMalfunction
 
@@ -29,8 +30,9 @@ def run_episode(env, policy: Policy, seed: int, check=None) -> dict[str, str]:
 
 
 def rates(env, policy: Policy, seeds) -> dict[str, float]:
-    outcomes = [o for s in seeds for o in run_episode(env, policy, s).values()]
-    return {k: outcomes.count(k) / len(outcomes) for k in ("success", "collision", "stuck")}
+    counts = [rollout.run_episode(env, policy, s).counts() for s in seeds]
+    n = sum(sum(c.values()) for c in counts)
+    return {k: sum(c[k] for c in counts) / n for k in ("success", "collision", "stuck")}
 
 
 @pytest.mark.parametrize("policy_class", [ORCA, SocialForce])

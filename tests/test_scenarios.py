@@ -345,15 +345,21 @@ def test_narrow_corridor_is_the_only_way_through() -> None:
         assert spans == [[-1.5, -0.2], [0.2, 1.5]]
 
 
-def test_narrow_corridor_robot_driving_straight_passes() -> None:
-    """0.16 m clearance is enough on the axis: straight at 1 m/s arrives in about 5 s."""
-    env = uncertain_crowd.parallel_env(scenario="narrow_corridor")
-    env.reset(seed=0)
+def drive_straight(env, seed: int = 0) -> tuple[str, int]:
+    """Reset, drive robot_0 straight at 1 m/s until it ends; its outcome and the step count."""
+    env.reset(seed=seed)
     steps = 0
     while env.agents:
         _, _, _, _, infos = env.step({"robot_0": np.array([1.0, 0.0], np.float32)})
         steps += 1
-    assert infos["robot_0"]["outcome"] == "success"
+    return infos["robot_0"]["outcome"], steps
+
+
+def test_narrow_corridor_robot_driving_straight_passes() -> None:
+    """0.16 m clearance is enough on the axis: straight at 1 m/s arrives in about 5 s."""
+    env = uncertain_crowd.parallel_env(scenario="narrow_corridor")
+    outcome, steps = drive_straight(env)
+    assert outcome == "success"
     assert steps == pytest.approx(50, abs=2)
 
 
@@ -448,12 +454,8 @@ def test_uncertain_corridor_direct_path_is_open() -> None:
         p = start + t * (goal - start)
         assert min(obstacle_distance(p, o) for o in layout.obstacles) >= 1.2 - 1e-12
     env = uncertain_crowd.parallel_env(scenario="uncertain_corridor", noisy_side="random")
-    env.reset(seed=0)
-    steps = 0
-    while env.agents:
-        _, _, _, _, infos = env.step({"robot_0": np.array([1.0, 0.0], np.float32)})
-        steps += 1
-    assert infos["robot_0"]["outcome"] == "success"
+    outcome, steps = drive_straight(env)
+    assert outcome == "success"
     assert steps == pytest.approx(90, abs=2)
 
 

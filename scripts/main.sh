@@ -1,7 +1,19 @@
 #!/usr/bin/env bash
-# The main job: set up, then run the default rollout (20 robots in the sensor-malfunction scene)
-# and write an animation and an outcome table to runs/. Extra arguments go to `rollout`.
+# The main job: set up, train a small uncertainty-unaware SAC policy with the quick preset
+# (40 episodes of multi_scenario, about 7-10 minutes on 2 cores), evaluate it in the
+# sensor-malfunction scene (20 robots, 10 seeded repeats, rates with 95% Wilson intervals and a
+# figure), and record an animation of it. Everything goes to runs/main-<date-time>/.
+# Extra arguments go to `uncertain-crowd train` (e.g. `--policy uncertainty --predictor
+# results/predictor/predictor.pt` for the uncertainty-aware policy).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-.venv/bin/uncertain-crowd rollout "$@"
+run="main-$(date +%Y%m%d-%H%M%S)"
+.venv/bin/uncertain-crowd train --policy baseline --preset quick --run-name "$run" "$@"
+.venv/bin/uncertain-crowd evaluate --policy "runs/$run" --scenario sensor_malfunction \
+    --repeats 10 --out "runs/$run/eval_sensor_malfunction"
+.venv/bin/uncertain-crowd rollout --policy "runs/$run" --scenario sensor_malfunction \
+    --episodes 1 --out "runs/$run"
+echo
+echo "Training curves: tensorboard --logdir runs/$run/tb"
+echo "Evaluation:      runs/$run/eval_sensor_malfunction/ (summary.json, outcome_rates.png)"

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import uncertain_crowd
 from policies.base import Policy
 from trainers.cli import EvaluateArgs, main
 from trainers.evaluate import evaluate, make_eval_env
@@ -308,3 +309,28 @@ def test_cli_reports_bad_input_before_running(tmp_path):
     with pytest.raises(ValueError, match="unknown mode 'calm'"):
         main(["evaluate", "--policy", "orca", "--mode", "calm", "--out", str(tmp_path / "y")])
     assert not (tmp_path / "y").exists()
+
+
+def test_rollout_runs_a_policy_file_and_rejects_unknown_names(policy_files, tmp_path):
+    """`uncertain-crowd rollout` takes a trained policy file (the main job's last step) as well
+    as a classical name; the outcomes it writes are those of run_episode on the same seed."""
+    from policies.learned import LearnedPolicy, load_policy
+    from trainers.cli import RolloutArgs, rollout
+    from trainers.rollout import run_episode
+
+    args = RolloutArgs(scenario="circle", policy=str(policy_files["baseline"]), episodes=1,
+                       n_robots=3, max_cycles=15, out=tmp_path, gif=True, gif_every=5,
+                       env_options={"n_beams": str(N_BEAMS)})
+    run_dir = rollout(args)
+    assert (run_dir / "episode_0.gif").is_file()
+    with open(run_dir / "outcomes.csv") as f:
+        rows = list(csv.DictReader(f))
+    env = uncertain_crowd.parallel_env(scenario="circle", n_robots=3, max_cycles=15,
+                                       n_beams=N_BEAMS)
+    actor, _ = load_policy(policy_files["baseline"])
+    expected = run_episode(env, LearnedPolicy(actor), seed=0)
+    assert [r["outcome"] for r in rows] == [r.outcome for r in expected.robots]
+    with pytest.raises(ValueError, match="unknown policy 'nope'.*orca"):
+        rollout(replace(args, policy="nope"))
+    with pytest.raises(ValueError, match="24 beams"):
+        rollout(replace(args, env_options={}))

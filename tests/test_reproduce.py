@@ -75,6 +75,11 @@ def test_quick_preset_writes_a_report_with_every_section(quick_run):
     assert commands.count("uncertain-crowd evaluate") == 3 * len(FOVS_DEG) + 3 * 3
     assert (quick_run / "baseline" / "policy.pt").is_file()
     assert (quick_run / "uncertainty" / "policy.pt").is_file()
+    # the sweep keeps rates only; the behaviours keep the poses their metrics and figures use
+    sweep_dirs = list((quick_run / "eval" / "sensor_malfunction").iterdir())
+    assert len(sweep_dirs) == 3 * len(FOVS_DEG)
+    assert all((d / "summary.json").is_file() and not (d / "poses").exists() for d in sweep_dirs)
+    assert (quick_run / "eval" / "encounter" / "balanced" / "poses").is_dir()
 
 
 def test_from_reevaluates_the_checkpoints_to_the_same_numbers(quick_run, tmp_path):

@@ -25,10 +25,14 @@ class RolloutArgs:
 
     scenario: str = "sensor_malfunction"
     """Scenario name (see `uncertain_crowd.list_scenarios()`)."""
-    policy: Literal["orca", "social_force", "goal_seeker"] = "orca"
+    policy: str = "orca"
     """Controller: `orca` and `social_force` are navground's classical behaviours fed privileged
     state (neighbours' exact positions and velocities); `goal_seeker` heads to the goal and slows
-    down near obstacles, from its own observation only."""
+    down near obstacles, from its own observation only; or a trained policy: a `policy.pt`
+    written by `uncertain-crowd train`, or its run folder (deterministic actions)."""
+    mode: str | None = None
+    """Evaluation mode of an uncertainty-aware policy file: over_confident, balanced (its
+    default) or over_conservative."""
     episodes: int = 3
     """Number of episodes; episode k uses seed `seed + k`."""
     seed: int = 0
@@ -63,14 +67,16 @@ def rollout(args: RolloutArgs) -> Path:
     from tqdm import tqdm
 
     import uncertain_crowd
-    from policies.factory import make_classical_policy
+    from trainers.evaluate import check_policy_fits, make_policy
     from trainers.rollout import run_episode
 
+    policy, info = make_policy(args.policy, args.mode)
     env = uncertain_crowd.parallel_env(
         scenario=args.scenario, n_robots=args.n_robots, max_cycles=args.max_cycles,
         render_mode="rgb_array" if args.gif else None, **_parse_options(args.env_options))
-    policy = make_classical_policy(args.policy)
-    run_dir = args.out / f"{args.scenario}-{args.policy}-{time.strftime('%Y%m%d-%H%M%S')}"
+    check_policy_fits(policy, env, args.policy)
+    label = info["kind"] if info["file"] is None else Path(info["file"]).parent.name or info["kind"]
+    run_dir = args.out / f"{args.scenario}-{label}-{time.strftime('%Y%m%d-%H%M%S')}"
     run_dir.mkdir(parents=True, exist_ok=True)
     rows, totals = [], {"success": 0, "collision": 0, "stuck": 0}
     for k in tqdm(range(args.episodes), desc=f"{args.scenario} / {args.policy}", unit="episode"):

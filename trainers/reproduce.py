@@ -13,6 +13,7 @@ Protocol (fixed before any run; the preset only sets the budget):
   effective FOV 180, 150, 120, 90 and 60 deg (out-of-FOV beams read 0.1 m), repeats seeds
   ``EVAL_SEED`` .. ``EVAL_SEED + repeats - 1`` (paper 50), for the uncertainty-aware policy
   (balanced), the baseline and ORCA. Rates per robot-episode with 95 % Wilson intervals.
+  The sweep keeps no per-step poses (rates only; 50 repeats of 20 robots are 1.5-3 MB each).
 - **Resilient behaviours (paper V-B)**: ``encounter`` (``lateral_jitter`` 0.1 m, so the seeds
   differ; the obstacle still hits a robot that stands still), ``narrow_corridor`` and
   ``uncertain_corridor`` (noisy row on the left), one robot, the uncertainty-aware policy in each
@@ -568,6 +569,7 @@ def reproduce(args: ReproduceArgs) -> Path:
                            mode="balanced" if policy == "uncertainty" else None,
                            scenario="sensor_malfunction", repeats=budget.sweep_repeats,
                            n_robots=budget.sweep_n_robots, effective_fov_deg=fov,
+                           save_poses=False,
                            out=ev_root / "sensor_malfunction" / f"{policy}-fov{fov:g}", **common)
             m = _rates(ev)
             m["ci95"] = {o: ev.summary["rates"][o]["ci95"] for o in ("success", "stuck",

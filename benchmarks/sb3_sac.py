@@ -94,7 +94,8 @@ import numpy as np  # noqa: E402
 import tyro  # noqa: E402
 
 from policies.base import Policy  # noqa: E402
-from uncertain_crowd.wrappers._scan_wrapper import (observation_format,  # noqa: E402
+from uncertain_crowd.wrappers._scan_wrapper import (HistoryBuffer,  # noqa: E402
+                                                    observation_format,
                                                     stack_scans_and_velocities)
 
 MODES = ("train", "evaluate", "both", "compare")
@@ -461,7 +462,7 @@ class SB3Policy(Policy):
         self.model = model
         self.T = _check_int("history", history, 1)
         self.deterministic = deterministic
-        self._scans: np.ndarray | None = None
+        self._history: HistoryBuffer | None = None
         self._started = False
 
     @classmethod
@@ -494,8 +495,7 @@ class SB3Policy(Policy):
         n = len(env.possible_agents)
         self._format, self._layout = fmt, layout
         self._index = {a: i for i, a in enumerate(env.possible_agents)}
-        self._scans = np.zeros((n, self.T, n_beams), np.float32)
-        self._velocities = np.zeros((n, self.T, 2), np.float32)
+        self._history = HistoryBuffer(n, self.T, n_beams)
         self._started = False
 
     def _with_history(self, observations: dict[str, Any]) -> dict[str, np.ndarray]:
@@ -506,21 +506,13 @@ class SB3Policy(Policy):
         idx = np.array([self._index[a] for a in names])
         scans, vels, flat = stack_scans_and_velocities(observations, names, self._format,
                                                        self._layout)
-        if not self._started:
-            self._scans[idx] = scans[:, None, :]
-            self._velocities[idx] = vels[:, None, :]
-        else:
-            self._scans[idx, :-1] = self._scans[idx, 1:]
-            self._scans[idx, -1] = scans
-            self._velocities[idx, :-1] = self._velocities[idx, 1:]
-            self._velocities[idx, -1] = vels
+        hs, hv = self._history.push(idx, scans, vels, fill=not self._started)
         n = len(names)
-        out = np.concatenate([self._scans[idx].reshape(n, -1),
-                              self._velocities[idx].reshape(n, -1), flat], axis=1)
+        out = np.concatenate([hs.reshape(n, -1), hv.reshape(n, -1), flat], axis=1)
         return dict(zip(names, out))
 
     def act(self, observations: dict[str, Any], env: Any) -> dict[str, np.ndarray]:
-        if self._scans is None:
+        if self._history is None:
             raise RuntimeError("SB3Policy.act() before reset(env)")
         obs = self._with_history(observations)
         self._started = True

@@ -101,6 +101,32 @@ def stack_scans_and_velocities(obs: dict[str, Any], names: list[str], fmt: str,
     return StackedObservations(flat[:, layout["scan"]], flat[:, layout["velocity"]], flat)
 
 
+
+class HistoryBuffer:
+    """The last ``T`` scans and velocities of each of ``n_agents`` robots, oldest first.
+
+    :meth:`push` with ``fill=True`` (an episode's first observation) sets all ``T`` entries to
+    the given one; otherwise it shifts the robots' histories by one and appends. It returns the
+    histories ``(n, T, B)`` and ``(n, T, 2)`` of the robots pushed (copies).
+    """
+
+    def __init__(self, n_agents: int, T: int, n_beams: int):
+        self.scans = np.zeros((n_agents, T, n_beams), np.float32)
+        self.velocities = np.zeros((n_agents, T, 2), np.float32)
+
+    def push(self, idx: np.ndarray, scans: np.ndarray, velocities: np.ndarray,
+             fill: bool) -> tuple[np.ndarray, np.ndarray]:
+        if fill:
+            self.scans[idx] = scans[:, None, :]
+            self.velocities[idx] = velocities[:, None, :]
+        else:
+            self.scans[idx, :-1] = self.scans[idx, 1:]
+            self.scans[idx, -1] = scans
+            self.velocities[idx, :-1] = self.velocities[idx, 1:]
+            self.velocities[idx, -1] = velocities
+        return self.scans[idx], self.velocities[idx]  # copies (fancy indexing)
+
+
 class ScanTransform(BaseParallelWrapper):
     """Base of the wrappers that change the scan of every observation (reset and step).
 

@@ -9,7 +9,7 @@ import numpy as np
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
-from uncertain_crowd.wrappers._scan_wrapper import (observation_format,
+from uncertain_crowd.wrappers._scan_wrapper import (HistoryBuffer, observation_format,
                                                     stack_scans_and_velocities)
 
 
@@ -80,9 +80,7 @@ class ScanHistory(BaseParallelWrapper):
                 dtype=np.float32)
         self._space = space
         self.observation_spaces = dict.fromkeys(env.possible_agents, space)
-        n = len(env.possible_agents)
-        self._scans = np.zeros((n, t, b), np.float32)
-        self._velocities = np.zeros((n, t, 2), np.float32)
+        self._history = HistoryBuffer(len(env.possible_agents), t, b)
 
     def observation_space(self, agent: str) -> gymnasium.Space:
         self.env.observation_space(agent)  # the wrapped env's check of the name
@@ -103,15 +101,7 @@ class ScanHistory(BaseParallelWrapper):
         idx = np.array([self._index[a] for a in names])
         scans, vels, flat = stack_scans_and_velocities(obs, names, self._format,
                                                        self._inner_layout)
-        if fill:
-            self._scans[idx] = scans[:, None, :]
-            self._velocities[idx] = vels[:, None, :]
-        else:
-            self._scans[idx, :-1] = self._scans[idx, 1:]
-            self._scans[idx, -1] = scans
-            self._velocities[idx, :-1] = self._velocities[idx, 1:]
-            self._velocities[idx, -1] = vels
-        hs, hv = self._scans[idx], self._velocities[idx]  # copies (fancy indexing)
+        hs, hv = self._history.push(idx, scans, vels, fill)
         if self._format == "dict":
             return {a: {**obs[a], "scan_history": hs[k], "velocity_history": hv[k]}
                     for k, a in enumerate(names)}

@@ -63,8 +63,8 @@ stored as not done, followed by zero observations with reward 0 until the episod
 of such rows is in ``train.json``, ``black_death_fraction``).
 
 Seeding: ``SAC(seed=...)`` crashes on this vector env (``ConcatVecEnv`` has no ``seed``), so the
-script does what SB3's ``set_random_seed`` does without the env part: it seeds python's, numpy's
-and torch's global generators (SB3 draws initial weights, replay indices and actions from them:
+script calls SB3's ``set_random_seed``, which seeds python's, numpy's and torch's global
+generators (SB3 draws initial weights, replay indices and actions from them:
 no way around globals here), seeds the model's action space (the random actions of the first
 ``learning_starts`` transitions), and seeds the env through the inner vector env's
 ``reset(seed=...)``. With ``--max-env-steps`` as the budget, two runs with one seed give identical
@@ -94,9 +94,8 @@ import numpy as np  # noqa: E402
 import tyro  # noqa: E402
 
 from policies.base import Policy  # noqa: E402
-from uncertain_crowd.wrappers._scan_wrapper import (HistoryBuffer,  # noqa: E402
-                                                    observation_format,
-                                                    stack_scans_and_velocities)
+from uncertain_crowd.wrappers._scan_wrapper import (ObservationHistory,  # noqa: E402
+                                                    observation_format)
 
 MODES = ("train", "evaluate", "both", "compare")
 HUGE_TIMESTEPS = 10**12  # learn()'s step budget when only the wall clock stops it
@@ -210,12 +209,6 @@ def check_args(args: Args) -> None:
     _check_int("--workers", args.workers, 1)
 
 
-def _env_options(options: dict[str, Any]) -> dict[str, Any]:
-    from trainers.evaluate import env_options
-
-    return env_options(options)
-
-
 # ------------------------------------------------------------------------------ training
 def make_vec_env(scenario: str, n_robots: int | None, max_cycles: int | None,
                  env_options: dict[str, Any], history: int) -> tuple[Any, Any]:
@@ -225,24 +218,17 @@ def make_vec_env(scenario: str, n_robots: int | None, max_cycles: int | None,
     from stable_baselines3.common.vec_env import VecMonitor
 
     import uncertain_crowd
+    from trainers.evaluate import env_options as parse_env_options
     from uncertain_crowd.wrappers import ScanHistory
 
     env = uncertain_crowd.parallel_env(scenario=scenario, n_robots=n_robots,
-                                       max_cycles=max_cycles, **_env_options(env_options))
+                                       max_cycles=max_cycles, **parse_env_options(env_options))
     env = ss.black_death_v3(ScanHistory(env, T=history))
     vec = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(env), 1, num_cpus=0,
                                 base_class="stable_baselines3")
     with warnings.catch_warnings():  # the env has render_mode None: SB3 says so, harmlessly
         warnings.filterwarnings("ignore", "The `render_mode` attribute is not defined")
         return VecMonitor(vec), vec.venv
-
-
-def seed_everything(seed: int) -> None:
-    """What SB3's ``set_random_seed`` does, without the env part that crashes on SuperSuit's
-    vector env: python's, numpy's and torch's global generators (SB3 draws from them)."""
-    from stable_baselines3.common.utils import set_random_seed
-
-    set_random_seed(seed)
 
 
 def _snapshot_name(minutes: float) -> str:
@@ -371,6 +357,7 @@ def train(args: Args) -> dict[str, Any]:
     ``args.out``; return what train.json holds."""
     import torch
     from stable_baselines3 import SAC
+    from stable_baselines3.common.utils import set_random_seed
 
     check_args(args)
     out = Path(args.out)
@@ -386,7 +373,9 @@ def train(args: Args) -> dict[str, Any]:
     venv, inner = make_vec_env(args.scenario, args.n_robots, args.max_cycles, args.env_options,
                                args.history)
     try:
-        seed_everything(args.seed)
+        # SB3 draws initial weights, replay indices and actions from python's, numpy's and
+        # torch's global generators: no way around globals here (SAC(seed=) crashes, see above)
+        set_random_seed(args.seed)
         kwargs: dict[str, Any] = {"buffer_size": args.buffer_size}
         if args.learning_starts is not None:
             kwargs["learning_starts"] = args.learning_starts
@@ -462,7 +451,7 @@ class SB3Policy(Policy):
         self.model = model
         self.T = _check_int("history", history, 1)
         self.deterministic = deterministic
-        self._history: HistoryBuffer | None = None
+        self._history: ObservationHistory | None = None
         self._started = False
 
     @classmethod
@@ -492,29 +481,13 @@ class SB3Policy(Policy):
                 f"the model reads observations of shape {have}; the env with a {self.T}-scan "
                 f"history gives {want} ({n_beams} beams): train and evaluate on one LiDAR and "
                 f"one history length")
-        n = len(env.possible_agents)
-        self._format, self._layout = fmt, layout
-        self._index = {a: i for i, a in enumerate(env.possible_agents)}
-        self._history = HistoryBuffer(n, self.T, n_beams)
+        self._history = ObservationHistory(env.possible_agents, self.T, n_beams, fmt, layout)
         self._started = False
-
-    def _with_history(self, observations: dict[str, Any]) -> dict[str, np.ndarray]:
-        """Record ``observations`` and return ScanHistory's flat observation of each robot."""
-        names = list(observations)
-        if not names:
-            return {}
-        idx = np.array([self._index[a] for a in names])
-        scans, vels, flat = stack_scans_and_velocities(observations, names, self._format,
-                                                       self._layout)
-        hs, hv = self._history.push(idx, scans, vels, fill=not self._started)
-        n = len(names)
-        out = np.concatenate([hs.reshape(n, -1), hv.reshape(n, -1), flat], axis=1)
-        return dict(zip(names, out))
 
     def act(self, observations: dict[str, Any], env: Any) -> dict[str, np.ndarray]:
         if self._history is None:
             raise RuntimeError("SB3Policy.act() before reset(env)")
-        obs = self._with_history(observations)
+        obs = self._history.record(observations, fill=not self._started)
         self._started = True
         live = list(env.agents)
         if not live:

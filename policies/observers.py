@@ -21,6 +21,8 @@ from __future__ import annotations
 import numpy as np
 from torch import nn
 
+from uncertain_crowd.wrappers._scan_wrapper import HistoryBuffer
+
 
 def _split(obs: np.ndarray, n_beams: int) -> tuple[np.ndarray, np.ndarray]:
     obs = np.asarray(obs, dtype=np.float32)
@@ -38,21 +40,18 @@ class ScanStackObserver:
 
     def __init__(self, n_robots: int, n_beams: int, n_frames: int = 3):
         self.n_beams, self.n_frames = int(n_beams), int(n_frames)
-        self.history = np.zeros((n_robots, n_frames, n_beams), np.float32)
+        self.history = HistoryBuffer(n_robots, n_frames, n_beams)
 
     def reset(self, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:
-        scan, rest = _split(obs, self.n_beams)
-        self.history[idx] = scan[:, None, :]
-        return self._observation(idx, rest)
+        return self._push(idx, obs, fill=True)
 
     def step(self, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:
-        scan, rest = _split(obs, self.n_beams)
-        h = self.history[idx]
-        self.history[idx] = np.concatenate([h[:, 1:], scan[:, None, :]], axis=1)
-        return self._observation(idx, rest)
+        return self._push(idx, obs, fill=False)
 
-    def _observation(self, idx: np.ndarray, rest: np.ndarray) -> np.ndarray:
-        return np.concatenate([self.history[idx].reshape(len(rest), -1), rest], axis=1)
+    def _push(self, idx: np.ndarray, obs: np.ndarray, fill: bool) -> np.ndarray:
+        scan, rest = _split(obs, self.n_beams)
+        scans, _ = self.history.push(idx, scan, rest[:, -2:], fill)  # rest = [goal | velocity]
+        return np.concatenate([scans.reshape(len(rest), -1), rest], axis=1)
 
 
 class PredictorObserver:

@@ -41,6 +41,7 @@ import torch
 from torch import Tensor, nn
 
 from policies.checkpoint_io import check_format, load_checked
+from uncertain_crowd.wrappers._scan_wrapper import HistoryBuffer
 
 CHECKPOINT_FORMAT = "uncertain-crowd/predictor"
 CHECKPOINT_VERSION = 1
@@ -259,8 +260,7 @@ class PredictorRunner:
         p = predictor
         self._dtype = next(p.parameters()).dtype
         self._hidden = torch.zeros(p.num_layers, self.n_robots, p.hidden_size, dtype=self._dtype)
-        self._scans = np.zeros((self.n_robots, self.T, p.n_beams), np.float32)
-        self._vels = np.zeros((self.n_robots, self.T, 2), np.float32)
+        self._window = HistoryBuffer(self.n_robots, self.T, p.n_beams)
         self._fresh = np.ones(self.n_robots, bool)
 
     def reset(self, robots: np.ndarray | None = None) -> None:
@@ -294,16 +294,11 @@ class PredictorRunner:
             self._hidden[:, idx] = h
         else:
             fresh = self._fresh[robots]
-            first = robots[fresh]
-            self._scans[first] = scans[fresh, None, :]
-            self._vels[first] = velocities[fresh, None, :]
-            old = robots[~fresh]
-            self._scans[old] = np.concatenate(
-                [self._scans[old, 1:], scans[~fresh, None, :]], axis=1)
-            self._vels[old] = np.concatenate(
-                [self._vels[old, 1:], velocities[~fresh, None, :]], axis=1)
-            pred, log_var, _ = p(torch.as_tensor(self._scans[robots], dtype=self._dtype),
-                                 torch.as_tensor(self._vels[robots], dtype=self._dtype))
+            self._window.push(robots[fresh], scans[fresh], velocities[fresh], fill=True)
+            self._window.push(robots[~fresh], scans[~fresh], velocities[~fresh], fill=False)
+            pred, log_var, _ = p(torch.as_tensor(self._window.scans[robots], dtype=self._dtype),
+                                 torch.as_tensor(self._window.velocities[robots],
+                                                 dtype=self._dtype))
             pred, log_var = pred[:, -1], log_var[:, -1]
         self._fresh[robots] = False
         return ((pred * p.max_range).numpy().astype(np.float32),

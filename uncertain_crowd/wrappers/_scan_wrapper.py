@@ -127,6 +127,39 @@ class HistoryBuffer:
         return self.scans[idx], self.velocities[idx]  # copies (fancy indexing)
 
 
+
+class ObservationHistory:
+    """``ScanHistory``'s observations: per agent of ``agents`` the last ``T`` scans and
+    velocities (a :class:`HistoryBuffer`) put before the observation it was given.
+
+    :meth:`record` takes one observation dict (``fill=True`` at an episode's first) in the
+    wrapped format ``fmt`` (``"flat"`` with ``layout``'s ``scan`` and ``velocity`` slices, or
+    ``"dict"``) and returns ``[scan_history | velocity_history | observation]`` per agent, or
+    for dict observations the observation with the keys ``scan_history`` and
+    ``velocity_history``. Used by the wrapper and by policies that keep the history themselves.
+    """
+
+    def __init__(self, agents: list[str], T: int, n_beams: int, fmt: str,
+                 layout: dict[str, slice] | None):
+        self._index = {a: i for i, a in enumerate(agents)}
+        self._buffer = HistoryBuffer(len(agents), T, n_beams)
+        self._format, self._layout = fmt, layout
+
+    def record(self, obs: dict[str, Any], fill: bool) -> dict[str, Any]:
+        names = list(obs)
+        if not names:
+            return obs
+        idx = np.array([self._index[a] for a in names])
+        scans, vels, flat = stack_scans_and_velocities(obs, names, self._format, self._layout)
+        hs, hv = self._buffer.push(idx, scans, vels, fill)
+        if self._format == "dict":
+            return {a: {**obs[a], "scan_history": hs[k], "velocity_history": hv[k]}
+                    for k, a in enumerate(names)}
+        n = len(names)
+        out = np.concatenate([hs.reshape(n, -1), hv.reshape(n, -1), flat], axis=1)
+        return dict(zip(names, out))
+
+
 class ScanTransform(BaseParallelWrapper):
     """Base of the wrappers that change the scan of every observation (reset and step).
 

@@ -9,8 +9,7 @@ import numpy as np
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
-from uncertain_crowd.wrappers._scan_wrapper import (HistoryBuffer, observation_format,
-                                                    stack_scans_and_velocities)
+from uncertain_crowd.wrappers._scan_wrapper import ObservationHistory, observation_format
 
 
 class ScanHistory(BaseParallelWrapper):
@@ -48,7 +47,6 @@ class ScanHistory(BaseParallelWrapper):
         self._format, inner_layout = observation_format(env, "ScanHistory")
         self._inner_layout = inner_layout
         inner = env.observation_space(env.possible_agents[0])
-        self._index = {a: i for i, a in enumerate(env.possible_agents)}
         if self._format == "dict":
             scan_sp, vel_sp = inner["scan"], inner["velocity"]
             scan_lo, scan_hi = scan_sp.low, scan_sp.high
@@ -80,7 +78,8 @@ class ScanHistory(BaseParallelWrapper):
                 dtype=np.float32)
         self._space = space
         self.observation_spaces = dict.fromkeys(env.possible_agents, space)
-        self._history = HistoryBuffer(len(env.possible_agents), t, b)
+        self._history = ObservationHistory(env.possible_agents, t, b, self._format,
+                                           inner_layout)
 
     def observation_space(self, agent: str) -> gymnasium.Space:
         self.env.observation_space(agent)  # the wrapped env's check of the name
@@ -88,23 +87,8 @@ class ScanHistory(BaseParallelWrapper):
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         obs, infos = self.env.reset(seed=seed, options=options)
-        return self._record(obs, fill=True), infos
+        return self._history.record(obs, fill=True), infos
 
     def step(self, actions: dict[str, Any]):
         obs, rewards, terms, truncs, infos = self.env.step(actions)
-        return self._record(obs, fill=False), rewards, terms, truncs, infos
-
-    def _record(self, obs: dict[str, Any], fill: bool) -> dict[str, Any]:
-        names = list(obs)
-        if not names:
-            return obs
-        idx = np.array([self._index[a] for a in names])
-        scans, vels, flat = stack_scans_and_velocities(obs, names, self._format,
-                                                       self._inner_layout)
-        hs, hv = self._history.push(idx, scans, vels, fill)
-        if self._format == "dict":
-            return {a: {**obs[a], "scan_history": hs[k], "velocity_history": hv[k]}
-                    for k, a in enumerate(names)}
-        n = len(names)
-        out = np.concatenate([hs.reshape(n, -1), hv.reshape(n, -1), flat], axis=1)
-        return dict(zip(names, out))
+        return self._history.record(obs, fill=False), rewards, terms, truncs, infos

@@ -15,6 +15,15 @@ affects both alike; the table gives medians. FLOPs per update are counted with
 ``torch.utils.flop_counter.FlopCounterMode`` (matrix products and convolutions, forward and
 backward), and GFLOP/s = FLOPs per update / median time.
 
+The *ceiling* lines bound what any implementation of this update could gain on the machine: the
+machine's matrix-product rate (the median GFLOP/s of a 2048 x 2048 fp32 ``torch.mm`` at the same
+thread count, MKL's best case) applied to every FLOP of ours gives the least time ours could take,
+and the reference's measured time over it the largest speed-up any kernel work could show. The
+convolutions (32 channels, kernels 5 and 3) run well below that rate; the second, tighter
+ceiling gives them the rate of the critics' two convolutions alone (forward and backward), and
+still counts nothing for the element-wise work and Adam. ``--profile`` prints where ours spends
+its time (torch profiler, operators by self time).
+
     python benchmarks/sac_update.py                    # batch 256 and 1024, 2 threads
     python benchmarks/sac_update.py --threads 1 --batch 256 --rounds 9
     python benchmarks/sac_update.py --bf16             # also ours under CPU bf16 autocast
@@ -75,11 +84,61 @@ def make_learners(policy: str, bf16: bool, seed: int = 0):
     return out, actor.obs_dim
 
 
-def count_flops(update, batch, gen) -> float:
+def count_flops(update, batch, gen) -> tuple[float, float]:
+    """(all FLOPs, convolution FLOPs) of one call of ``update``."""
     counter = FlopCounterMode(display=False)
     with counter:
         update(batch, gen)
-    return float(counter.get_total_flops())
+    ops = counter.get_flop_counts().get("Global", {})
+    conv = sum(v for op, v in ops.items() if "convolution" in str(op))
+    return float(counter.get_total_flops()), float(conv)
+
+
+def conv_rate(n: int, repeats: int = 5) -> float:
+    """Median GFLOP/s of the twin critics' two convolutions, forward and backward (weights),
+    on ``n`` scans: the rate the update's convolutions reach at best."""
+    g = torch.Generator().manual_seed(0)
+    x = torch.rand(n, 3, N_BEAMS, generator=g)
+    w1 = torch.randn(64, 3, 5, generator=g, requires_grad=True)
+    w2 = torch.randn(64, 32, 3, generator=g, requires_grad=True)
+
+    def step():
+        h = torch.relu(torch.conv1d(x, w1, stride=2))
+        torch.conv1d(h, w2, stride=2, groups=2).sum().backward()
+
+    counter = FlopCounterMode(display=False)
+    with counter:
+        step()
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        step()
+        times.append(time.perf_counter() - t)
+    return counter.get_total_flops() / statistics.median(times) / 1e9
+
+
+def gemm_rate(n: int = 2048, repeats: int = 5) -> float:
+    """Median GFLOP/s of an ``n x n`` fp32 matrix product at the current thread count."""
+    g = torch.Generator().manual_seed(0)
+    a, b = torch.randn(n, n, generator=g), torch.randn(n, n, generator=g)
+    a @ b
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        a @ b
+        times.append(time.perf_counter() - t)
+    return 2.0 * n ** 3 / statistics.median(times) / 1e9
+
+
+def print_profile(update, batch, gen, rows: int = 15) -> None:
+    """Operators of ``update`` by self CPU time (torch profiler, 5 updates)."""
+    from torch.profiler import ProfilerActivity, profile
+
+    update(batch, gen)
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        for _ in range(5):
+            update(batch, gen)
+    print(prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=rows))
 
 
 def main() -> None:
@@ -96,6 +155,8 @@ def main() -> None:
                         help="updates timed per round (default 3)")
     parser.add_argument("--bf16", action="store_true",
                         help="also time ours under CPU bf16 autocast")
+    parser.add_argument("--profile", action="store_true",
+                        help="also print ours' operators by self time (torch profiler)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     print(f"# SAC update, {args.policy} networks, {N_BEAMS} beams; "
@@ -104,12 +165,14 @@ def main() -> None:
           f"load average {os.getloadavg()[0]:.1f}\n")
     print("| batch | update | ms / update | updates / s | GFLOP / update | GFLOP/s | speed-up |")
     print("|---|---|---|---|---|---|---|")
+    ceilings, profiles = [], []
     for n in args.batch:
         learners, obs_dim = make_learners(args.policy, args.bf16)
         g = torch.Generator().manual_seed(n)
         batch = make_batch(obs_dim, n, args.policy == "uncertainty", g)
         gens = {k: torch.Generator().manual_seed(1) for k in learners}
-        flops = {k: count_flops(f, batch, gens[k]) for k, f in learners.items()}
+        counted = {k: count_flops(f, batch, gens[k]) for k, f in learners.items()}
+        flops = {k: v[0] for k, v in counted.items()}
         for k, f in learners.items():  # warm-up
             f(batch, gens[k])
         times: dict[str, list[float]] = {k: [] for k in learners}
@@ -124,6 +187,24 @@ def main() -> None:
             m = statistics.median(times[k])
             print(f"| {n} | {k} | {1e3 * m:.1f} | {1 / m:.2f} | {flops[k] / 1e9:.2f} | "
                   f"{flops[k] / 1e9 / m:.1f} | {ref / m:.2f}x |")
+        ceilings.append((n, *counted["ours"], ref))
+        if args.profile:
+            profiles.append((n, learners["ours"], batch, gens["ours"]))
+    rate = gemm_rate()
+    print(f"\nceiling: matrix products run at {rate:.1f} GFLOP/s here ({args.threads} threads, "
+          "2048 x 2048 fp32)")
+    for n, f, conv, ref in ceilings:
+        least = f / 1e9 / rate
+        c_rate = conv_rate(n)
+        tighter = (f - conv) / 1e9 / rate + conv / 1e9 / c_rate
+        print(f"- batch {n}: every FLOP of ours at that rate: {1e3 * least:.1f} ms per update, "
+              f"at most {ref / least:.2f}x the reference's {1e3 * ref:.1f} ms; with the "
+              f"convolutions ({100 * conv / f:.0f} % of the FLOPs) at their own best rate "
+              f"({c_rate:.1f} GFLOP/s, forward and backward) and nothing else costing time: "
+              f"{1e3 * tighter:.1f} ms, at most {ref / tighter:.2f}x")
+    for n, update, batch, gen in profiles:
+        print(f"\n# ours, batch {n}: operators by self time")
+        print_profile(update, batch, gen)
 
 
 if __name__ == "__main__":

@@ -12,11 +12,13 @@ Presets:
   10 robots (UTD 0.1). About an hour per 100 episodes on 2 cores (see the README).
 - ``quick``: a small policy in a few minutes on 2 cores: the same trunk with half the filters
   and half the FC widths (16; 128, 64), 40 episodes of ``multi_scenario`` with 6 robots, time
-  limit 250 steps, batch 64, UTD 0.25 (about 12,000 updates), and the schedules compressed to
+  limit 250 steps, batch 128, UTD 0.25 (11,000-12,700 updates), and the schedules compressed to
   it (the learning rate drops at episode 30; alpha reaches alpha_l after 8,000 updates instead
-  of 22,000). Measured on a 2-core machine shared with other jobs (load ~3): 7 minutes; the
-  baseline went from 0% to 67% evaluation success (12 robot-episodes, no collision), the
-  uncertainty-aware policy (with a 3-epoch predictor) to 8%, no collision.
+  of 22,000). Measured on the 2-core development machine, otherwise idle (``results/
+  quick_preset/``): the baseline trains in 347-358 s and reaches 87.5 %, 51.5 % and 99 %
+  success in ``sensor_malfunction`` (20 robots, 10 repeats) for seeds 0, 1, 2 (batch 64, the
+  earlier value: 242-261 s and 11 %, 35 %, 91.5 %); the run-to-run spread at this budget is
+  large.
 """
 
 from __future__ import annotations
@@ -125,7 +127,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
     "quick": {
         "n_robots": 6, "max_cycles": 250, "episodes": 40, "buffer_size": 100_000,
-        "batch_size": 64, "utd": 0.25, "learning_starts": 1_000, "random_transitions": 1_000,
+        "batch_size": 128, "utd": 0.25, "learning_starts": 1_000, "random_transitions": 1_000,
         "lr_drop_episode": 30, "v_decay": 0.11 / 8_000, "conv_channels": 16,
         "fc_sizes": (128, 64), "eval_every": 10, "eval_episodes": 2, "checkpoint_every": 10,
     },

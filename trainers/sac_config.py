@@ -15,9 +15,9 @@ Presets:
   limit 250 steps, batch 128, UTD 0.25 (11,000-12,700 updates), and the schedules compressed to
   it (the learning rate drops at episode 30; alpha reaches alpha_l after 8,000 updates instead
   of 22,000). Measured on the 2-core development machine, otherwise idle (``results/
-  quick_preset/``): the baseline trains in 347-358 s and reaches 87.5 %, 51.5 % and 99 %
+  quick_preset/``): the baseline trains in 341-353 s and reaches 87.5 %, 51.5 % and 99 %
   success in ``sensor_malfunction`` (20 robots, 10 repeats) for seeds 0, 1, 2 (batch 64, the
-  earlier value: 242-261 s and 11 %, 35 %, 91.5 %); the run-to-run spread at this budget is
+  earlier value: 236-256 s and 11 %, 35 %, 91.5 %); the run-to-run spread at this budget is
   large.
 """
 

@@ -262,7 +262,43 @@ def test_the_wrapper_stack_is_the_one_asked_for():
                           (LidarNoise, SensorMalfunction))
 
 
+def test_blind_beams_read_the_fill_value_asked_for(tmp_path):
+    env = make_eval_env(EvaluateArgs(scenario="circle", n_robots=2, effective_fov_deg=90.0,
+                                     malfunction_fill_m=4.0))
+    obs, _ = env.reset(seed=0)
+    scan = obs["robot_0"][:180]
+    assert np.all(scan[~env.inside] == np.float32(4.0))
+    plain, _ = make_eval_env(EvaluateArgs(scenario="circle", n_robots=2)).reset(seed=0)
+    np.testing.assert_array_equal(scan[env.inside], plain["robot_0"][:180][env.inside])
+    result = evaluate(EvaluateArgs(scenario="circle", n_robots=2, max_cycles=5, repeats=1,
+                                   effective_fov_deg=90.0, malfunction_fill_m=4.0,
+                                   out=tmp_path / "e", save_poses=False, progress=False))
+    assert result.summary["malfunction_fill_m"] == 4.0
+    default = evaluate(EvaluateArgs(scenario="circle", n_robots=2, max_cycles=5, repeats=1,
+                                    effective_fov_deg=90.0, out=tmp_path / "d",
+                                    save_poses=False, progress=False))
+    assert default.summary["malfunction_fill_m"] == 0.1
+
+
 # ------------------------------------------------------------------------------ bad input
+@pytest.mark.parametrize("fill", [-0.5, 4.5, math.nan])
+def test_a_fill_value_outside_the_range_is_a_clear_error(fill, tmp_path):
+    with pytest.raises(ValueError, match=r"malfunction_fill_m: fill_value must be (a finite "
+                                         r"real number )?in \[0, max_range\] = \[0, 4.0\] m, "
+                                         r"got"):
+        evaluate(EvaluateArgs(scenario="circle", n_robots=2, effective_fov_deg=90.0,
+                              malfunction_fill_m=fill, out=tmp_path, progress=False))
+    assert not any(tmp_path.iterdir())
+
+
+def test_a_fill_value_without_an_effective_fov_is_a_clear_error(tmp_path):
+    with pytest.raises(ValueError, match=r"malfunction_fill_m=0.4 only applies with "
+                                         r"effective_fov_deg"):
+        evaluate(EvaluateArgs(scenario="circle", n_robots=2, malfunction_fill_m=0.4,
+                              out=tmp_path, progress=False))
+    assert not any(tmp_path.iterdir())
+
+
 @pytest.mark.parametrize("fov", [0.0, -30.0, 181.0, 360.0, math.nan])
 def test_a_fov_outside_0_180_is_a_clear_error(fov, tmp_path):
     with pytest.raises(ValueError, match=r"effective_fov_deg must be in \(0, 180\] degrees, got"):

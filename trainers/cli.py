@@ -435,6 +435,9 @@ class EvaluateArgs:
     effective_fov_deg: float | None = None
     """Effective LiDAR field of view in (0, 180] degrees (SensorMalfunction: beams outside it
     read 0.1 m, paper V-D); None: the full field of view."""
+    malfunction_fill_m: float | None = None
+    """What a beam outside the effective field of view reads, in metres, in [0, max_range]
+    (None: 0.1 m, the paper's value); only with --effective-fov-deg."""
     lidar_noise_std: float = 0.0
     """Gaussian range noise (m) on every beam with a return (LidarNoise, applied before
     SensorMalfunction); 0: none."""

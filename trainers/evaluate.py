@@ -13,7 +13,8 @@ Protocol (``uncertain-crowd evaluate``, see :class:`trainers.cli.EvaluateArgs`):
 - **Env.** ``uncertain_crowd.parallel_env(scenario, n_robots, max_cycles, **env_options)``,
   then ``LidarNoise(std, dropout)`` when either is non-zero, then
   ``SensorMalfunction(effective_fov_deg)`` when given (beams outside the effective FOV read
-  0.1 m, paper section V-D): noise first, so a blind beam reads exactly 0.1 m.
+  0.1 m, paper section V-D, or ``malfunction_fill_m``): noise first, so a blind beam reads
+  exactly that value.
 - **Repeats.** Repeat ``k`` resets the env and the policy with seed ``seed + k``; a repeat
   depends on its seed and the config only, so ``workers`` > 1 (a process pool over repeats, each
   worker with its own env and policy) gives the same numbers as one process.
@@ -63,7 +64,7 @@ if TYPE_CHECKING:
     from trainers.cli import EvaluateArgs
 
 OUTCOMES = ("success", "collision", "stuck")
-MALFUNCTION_FILL_M = 0.1  # paper V-D: "set to a small value (0.1 m)"
+MALFUNCTION_FILL_M = 0.1  # paper V-D: "set to a small value (0.1 m)"; --malfunction-fill-m
 MAX_EFFECTIVE_FOV_DEG = 180.0
 ROW_FIELDS = ("repeat", "seed", "agent", "outcome", "steps", "time_s", "total_reward")
 
@@ -117,6 +118,19 @@ def check_mode(mode: str | None) -> str | None:
     return mode
 
 
+def malfunction_fill(args: EvaluateArgs) -> float | None:
+    """What a blind beam reads under ``args`` (None without ``effective_fov_deg``); a
+    ValueError when ``malfunction_fill_m`` is given without an effective field of view (the
+    range itself is checked by :class:`~uncertain_crowd.wrappers.SensorMalfunction`)."""
+    if args.effective_fov_deg is None:
+        if args.malfunction_fill_m is not None:
+            raise ValueError(f"malfunction_fill_m={args.malfunction_fill_m!r} only applies with "
+                             "effective_fov_deg (the blind beams of SensorMalfunction); give "
+                             "both or neither")
+        return None
+    return MALFUNCTION_FILL_M if args.malfunction_fill_m is None else args.malfunction_fill_m
+
+
 def env_options(options: dict[str, Any]) -> dict[str, Any]:
     """Env/scenario options: string values parsed as JSON where they are JSON (as the command
     line gives them), other values as they are."""
@@ -132,12 +146,16 @@ def make_eval_env(args: EvaluateArgs) -> Any:
     from uncertain_crowd.wrappers import LidarNoise, SensorMalfunction
 
     fov = check_effective_fov(args.effective_fov_deg)
+    fill = malfunction_fill(args)
     env = uncertain_crowd.parallel_env(scenario=args.scenario, n_robots=args.n_robots,
                                        max_cycles=args.max_cycles, **env_options(args.env_options))
     if args.lidar_noise_std != 0 or args.lidar_dropout != 0:
         env = LidarNoise(env, std=args.lidar_noise_std, dropout=args.lidar_dropout)
     if fov is not None:
-        env = SensorMalfunction(env, fov, fill_value=MALFUNCTION_FILL_M)
+        try:
+            env = SensorMalfunction(env, fov, fill_value=fill)
+        except ValueError as e:  # the FOV is checked above: this is the fill value
+            raise ValueError(f"malfunction_fill_m: {e}") from e
     return env
 
 
@@ -313,6 +331,9 @@ def plot_outcome_rates(summary: dict[str, Any], path: str | Path | None = None) 
         label += f" ({summary['mode']})"
     fov = summary.get("effective_fov_deg")
     title = f"{label} on {summary.get('scenario', '')}" + (f", FOV {fov:g} deg" if fov else "")
+    fill = summary.get("malfunction_fill_m")
+    if fov and fill is not None and fill != MALFUNCTION_FILL_M:
+        title += f" (blind beams {fill:g} m)"
     ax.set_title(f"{title}\n{summary['robot_episodes']} robot-episodes, 95 % Wilson intervals",
                  fontsize=9)
     if path is not None:
@@ -334,6 +355,8 @@ def default_out(args: EvaluateArgs, info: dict[str, Any]) -> Path:
     """``runs/eval/<scenario>-<policy>[-<mode>][-fov<F>]-seed<seed>-<time>``."""
     label = info["kind"] + (f"-{info['mode']}" if info.get("mode") else "")
     fov = f"-fov{args.effective_fov_deg:g}" if args.effective_fov_deg is not None else ""
+    if args.malfunction_fill_m is not None:
+        fov += f"-fill{args.malfunction_fill_m:g}"
     return Path("runs/eval") / (f"{args.scenario}-{label}{fov}-seed{args.seed}-"
                                 f"{time.strftime('%Y%m%d-%H%M%S')}")
 
@@ -407,6 +430,7 @@ def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
         "privileged": bool(runner.policy.privileged),
         "scenario": args.scenario, "n_robots": len(base.possible_agents), "dt": base.dt,
         "effective_fov_deg": check_effective_fov(args.effective_fov_deg),
+        "malfunction_fill_m": malfunction_fill(args),
         "lidar_noise_std": args.lidar_noise_std, "lidar_dropout": args.lidar_dropout,
         "repeats": args.repeats, "seeds": [args.seed, args.seed + args.repeats - 1],
         **summarise(rows),
@@ -420,5 +444,5 @@ def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
 
 
 __all__ = ["OUTCOMES", "Evaluation", "RepeatResult", "check_effective_fov", "check_mode",
-           "check_policy_fits", "evaluate", "make_eval_env", "make_policy", "plot_outcome_rates",
-           "summarise"]
+           "check_policy_fits", "evaluate", "make_eval_env", "malfunction_fill", "make_policy",
+           "plot_outcome_rates", "summarise"]

@@ -18,4 +18,18 @@ for policy in baseline uncertainty; do
     done
   done
 done
+# the uncertainty-aware policy's other two modes, every FOV and fill (0.1 m included: the report
+# ran the sweep in the balanced mode only)
+for mode in over_confident over_conservative; do
+  for fov in 150 120 90 60; do
+    for fill in 0.1 0.4 1 4; do
+      .venv/bin/uncertain-crowd evaluate --policy results/sac/uncertainty --mode "$mode" \
+          --scenario sensor_malfunction --repeats 50 --seed 10000 --effective-fov-deg "$fov" \
+          --malfunction-fill-m "$fill" --workers 2 --no-save-poses --no-progress \
+          --out "$out/uncertainty-$mode-fov$fov-fill$fill" > /dev/null
+      echo "uncertainty $mode fov $fov fill $fill done"
+    done
+  done
+done
+find "$out" -name outcome_rates.png -delete
 .venv/bin/python results/malfunction_fill/plot.py

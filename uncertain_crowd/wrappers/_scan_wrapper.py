@@ -127,7 +127,6 @@ class HistoryBuffer:
         return self.scans[idx], self.velocities[idx]  # copies (fancy indexing)
 
 
-
 class ObservationHistory:
     """``ScanHistory``'s observations: per agent of ``agents`` the last ``T`` scans and
     velocities (a :class:`HistoryBuffer`) put before the observation it was given.

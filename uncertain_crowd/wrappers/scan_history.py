@@ -45,7 +45,6 @@ class ScanHistory(BaseParallelWrapper):
         super().__init__(env)
         self.T = int(T)
         self._format, inner_layout = observation_format(env, "ScanHistory")
-        self._inner_layout = inner_layout
         inner = env.observation_space(env.possible_agents[0])
         if self._format == "dict":
             scan_sp, vel_sp = inner["scan"], inner["velocity"]

@@ -47,6 +47,7 @@ from torch.utils.flop_counter import FlopCounterMode
 
 from policies.actors import GaussianActor, UncertaintyAwareActor
 from policies.critics import TwinQCritic
+from trainers.hardware import cpu_has_bf16, resolve_precision
 from trainers.sac import SoftActorCritic
 from trainers.sac_reference import ReferenceSAC
 from trainers.schedules import TemperatureSchedule
@@ -79,7 +80,7 @@ def make_learners(policy: str, bf16: bool, seed: int = 0):
                b, gen, alpha=ours.alpha if schedule is not None else None))}
     if bf16:
         a16, c16 = copy.deepcopy(actor), copy.deepcopy(critic)
-        o16 = SoftActorCritic(a16, c16, schedule, alpha_init=0.1, autocast_bf16=True)
+        o16 = SoftActorCritic(a16, c16, schedule, alpha_init=0.1, precision="bf16")
         out["ours (bf16 autocast)"] = lambda b, gen: o16.update(b, gen)
     return out, actor.obs_dim
 
@@ -162,7 +163,9 @@ def main() -> None:
     print(f"# SAC update, {args.policy} networks, {N_BEAMS} beams; "
           f"{time.strftime('%Y-%m-%d')}, {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} CPUs, torch {torch.__version__}, {args.threads} threads, "
-          f"load average {os.getloadavg()[0]:.1f}\n")
+          f"load average {os.getloadavg()[0]:.1f}; bf16 units: "
+          f"{'yes' if cpu_has_bf16() else 'no'} (--precision auto picks "
+          f"{resolve_precision('auto', torch.device('cpu'))})\n")
     print("| batch | update | ms / update | updates / s | GFLOP / update | GFLOP/s | speed-up |")
     print("|---|---|---|---|---|---|---|")
     ceilings, profiles = [], []

@@ -94,8 +94,8 @@ import numpy as np  # noqa: E402
 import tyro  # noqa: E402
 
 from policies.base import Policy  # noqa: E402
-from uncertain_crowd.wrappers._scan_wrapper import (ObservationHistory,  # noqa: E402
-                                                    observation_format)
+from uncertain_crowd.env import outcome_name  # noqa: E402
+from uncertain_crowd.wrappers._scan_wrapper import ObservationHistory, observation_format  # noqa: E402
 
 MODES = ("train", "evaluate", "both", "compare")
 HUGE_TIMESTEPS = 10**12  # learn()'s step budget when only the wall clock stops it
@@ -282,8 +282,8 @@ def _make_budget_callback(minutes: float, snapshot_minutes: float, max_env_steps
                 for info in infos:
                     if "outcome_code" in info:  # black_death gives finished robots {} infos
                         self.live_rows += 1
-                    if "outcome" in info:
-                        self.outcomes[info["outcome"]] += 1
+                    if info.get("outcome_code", 0):  # 0: still running
+                        self.outcomes[outcome_name(info["outcome_code"])] += 1
             self.elapsed = time.perf_counter() - self.start
             while self.snapshot_s > 0 and self.elapsed >= self.next_snapshot * self.snapshot_s \
                     and self.next_snapshot * self.snapshot_s < self.budget_s:

@@ -6,7 +6,7 @@ imported on first access (``policies.ORCA``, ``policies.UncertaintyAwareActor``)
 their module.
 """
 
-from policies.base import Policy
+from policies.base import Policy, observation_fields
 from policies.heuristic import GoalSeeker
 
 # Names imported on first access (``import policies`` loads neither navground nor torch).
@@ -38,4 +38,4 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY))
 
 
-__all__ = ["GoalSeeker", "Policy", *_LAZY]
+__all__ = ["GoalSeeker", "Policy", "observation_fields", *_LAZY]

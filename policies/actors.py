@@ -26,7 +26,7 @@ from torch import Tensor, nn
 
 from policies import squashed_gaussian as sg
 from policies.inputs import MODES, NetworkInputs, ScanStackInput, UncertaintyInput
-from policies.mapping import uncertainty_mapping
+from policies.mapping import mapped_uncertainty, speed_cap, uncertainty_mapping
 from policies.trunk import LongTrunk
 
 NEGATIVE_ALPHA = ("gaussian", "action")
@@ -56,22 +56,32 @@ class SquashedGaussianActor(nn.Module):
         """``[B, obs_dim]`` -> (mean, log_std), each ``[B, 2]`` (pre-tanh)."""
         return self.distribution_from(self.inputs(obs))
 
+    def action_bounds(self, inputs: NetworkInputs) -> tuple[Tensor, Tensor]:
+        """(low, high) of the squashed actions: the env's bounds (``[2]``), or per robot
+        (``[B, 2]``) where an actor narrows them."""
+        return self.action_low, self.action_high
+
+    def policy(self, obs: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        """``[B, obs_dim]`` -> (mean, log_std, low, high): the squashed Gaussian's parameters."""
+        inputs = self.inputs(obs)
+        return (*self.distribution_from(inputs), *self.action_bounds(inputs))
+
     def sample(self, obs: Tensor, noise: Tensor) -> tuple[Tensor, Tensor, Tensor]:
         """Reparameterised actions for standard-normal ``noise [B, 2]``, their log-probabilities
         (action units) and the log-determinant of the squashing (see
         :func:`policies.squashed_gaussian.sample`)."""
-        mean, log_std = self.distribution(obs)
-        return sg.sample(mean, log_std, self.action_low, self.action_high, noise)
+        mean, log_std, low, high = self.policy(obs)
+        return sg.sample(mean, log_std, low, high, noise)
 
     @torch.no_grad()
     def act(self, obs: Tensor, deterministic: bool = True,
             generator: torch.Generator | None = None) -> Tensor:
         """Actions for a batch of robots: ``squash(mean)``, or a sample drawn with ``generator``."""
-        mean, log_std = self.distribution(obs)
+        mean, log_std, low, high = self.policy(obs)
         if deterministic:
-            return sg.squash(mean, self.action_low, self.action_high)
-        noise = torch.randn(mean.shape, generator=generator, dtype=mean.dtype)
-        return sg.sample(mean, log_std, self.action_low, self.action_high, noise)[0]
+            return sg.squash(mean, low, high)
+        noise = torch.randn(mean.shape, generator=generator, dtype=mean.dtype).to(mean.device)
+        return sg.sample(mean, log_std, low, high, noise)[0]
 
     def config(self) -> dict[str, Any]:
         raise NotImplementedError
@@ -97,6 +107,11 @@ class UncertaintyAwareActor(SquashedGaussianActor):
         mode: evaluation mode, one of ``over_confident``, ``balanced``, ``over_conservative``.
         conv_channels, fc_sizes: trunk widths (Long et al.: 32, (256, 128)).
         negative_alpha: ``"gaussian"`` (default) or ``"action"``, see above.
+        speed_cap_gain: the structural caution option (not in the paper; 0, the default, is the
+            paper's actor): the top linear speed of each robot becomes ``v_max / (1 + gain *
+            sigma_bar_a)`` (:func:`policies.mapping.speed_cap`), sigma_bar_a the mapped
+            uncertainty of eq. 6, so that more predicted uncertainty can only lower the speed
+            the squashed Gaussian can reach (its log-densities use the narrowed bounds).
         generator: for the initial weights.
     """
 
@@ -106,11 +121,16 @@ class UncertaintyAwareActor(SquashedGaussianActor):
                  sigma_hi: float = 1.0, log_std_min: float = -2.0, log_std_max: float = 2.0,
                  mode: str = "balanced", conv_channels: int = 32,
                  fc_sizes: tuple[int, int] = (256, 128), negative_alpha: str = "gaussian",
-                 generator: torch.Generator | None = None):
+                 speed_cap_gain: float = 0.0, generator: torch.Generator | None = None):
         super().__init__()
         if negative_alpha not in NEGATIVE_ALPHA:
             raise ValueError(f"unknown negative_alpha {negative_alpha!r}; valid choices: "
                              f"{list(NEGATIVE_ALPHA)}")
+        gain = speed_cap_gain
+        if isinstance(gain, bool) or not isinstance(gain, (int, float)) or not 0 <= gain < 1e6:
+            raise ValueError(f"speed_cap_gain must be a finite number >= 0 (0: no cap, the "
+                             f"paper's actor), got {speed_cap_gain!r}")
+        self.speed_cap_gain = float(gain)
         self.negative_alpha = negative_alpha
         self.inputs = UncertaintyInput(n_beams, max_range, sigma_lo, sigma_hi, mode)
         self.log_std_min, self.log_std_max = float(log_std_min), float(log_std_max)
@@ -137,12 +157,23 @@ class UncertaintyAwareActor(SquashedGaussianActor):
                                       self.inputs.sigma_hi, self.log_std_min, self.log_std_max)
         return mean, log_std.unsqueeze(-1).expand_as(mean)
 
+    def action_bounds(self, inputs: NetworkInputs) -> tuple[Tensor, Tensor]:
+        if self.speed_cap_gain == 0.0:
+            return self.action_low, self.action_high
+        sigma_bar_a = mapped_uncertainty(inputs.scan_norm, inputs.sigma, self.inputs.sigma_lo,
+                                         self.inputs.sigma_hi)
+        cap = speed_cap(sigma_bar_a, self.speed_cap_gain)
+        low, high = self.action_low, self.action_high
+        v_high = low[0] + (high[0] - low[0]) * cap
+        return low, torch.stack([v_high, high[1].expand_as(v_high)], dim=-1)
+
     def config(self) -> dict[str, Any]:
         return {"n_beams": self.inputs.n_beams, "max_range": self.inputs.max_range,
                 "sigma_lo": float(self.inputs.sigma_lo), "sigma_hi": float(self.inputs.sigma_hi),
                 "log_std_min": self.log_std_min, "log_std_max": self.log_std_max,
                 "mode": self.mode, "conv_channels": self.trunk.conv_channels,
-                "fc_sizes": list(self.trunk.fc_sizes), "negative_alpha": self.negative_alpha}
+                "fc_sizes": list(self.trunk.fc_sizes), "negative_alpha": self.negative_alpha,
+                "speed_cap_gain": self.speed_cap_gain}
 
 
 class GaussianActor(SquashedGaussianActor):
@@ -186,5 +217,5 @@ def make_actor(kind: str, **config: Any) -> SquashedGaussianActor:
     return ACTORS[kind](**config)
 
 
-__all__ = ["ACTORS", "MODES", "NEGATIVE_ALPHA", "GaussianActor", "SquashedGaussianActor", "UncertaintyAwareActor",
-           "make_actor"]
+__all__ = ["ACTORS", "MODES", "NEGATIVE_ALPHA", "GaussianActor", "SquashedGaussianActor",
+           "UncertaintyAwareActor", "make_actor"]

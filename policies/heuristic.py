@@ -1,4 +1,4 @@
-"""A simple observation-only controller: head to the goal, slow down and steer away near obstacles."""
+"""An observation-only controller: head to the goal, slow down and steer away near obstacles."""
 
 from __future__ import annotations
 
@@ -6,15 +6,16 @@ from typing import Any
 
 import numpy as np
 
-from policies.base import Policy
+from policies.base import Policy, observation_fields
 
 
 class GoalSeeker(Policy):
     """Turn towards the goal; slow down as the nearest beam ahead gets short; veer from it.
 
-    Uses only a robot's own observation (scan, relative goal, velocity), so it runs under every
-    wrapper. It is a smoke-test controller, not a baseline: it has no notion of other robots'
-    motion.
+    Uses only a robot's own observation (scan, relative goal), read with the layout of the env
+    it is given (:func:`~policies.base.observation_fields`), so it runs under every wrapper of
+    ``uncertain_crowd.wrappers``, ``ScanHistory`` included. It is a smoke-test controller, not a
+    baseline: it has no notion of other robots' motion.
     """
 
     def __init__(self, slow_distance: float = 1.0, stop_distance: float = 0.3,
@@ -29,13 +30,8 @@ class GoalSeeker(Policy):
         names = [a for a in base.agents if a in observations]
         if not names:
             return {}
-        if base.obs_format == "dict":
-            scans = np.stack([observations[a]["scan"] for a in names])
-            goals = np.stack([observations[a]["goal"] for a in names])
-        else:
-            flat = np.stack([observations[a] for a in names])
-            scans = flat[:, base.obs_layout["scan"]]
-            goals = flat[:, base.obs_layout["goal"]]
+        read = observation_fields(observations, names, env, ("scan", "goal"))
+        scans, goals = read["scan"], read["goal"]
         angles = base.lidar.angles
         front = np.abs(angles) < np.deg2rad(45)
         ahead = scans[:, front]

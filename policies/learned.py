@@ -3,9 +3,9 @@
 :class:`LearnedPolicy` keeps the per-robot perception state (the three-scan stack of the
 baseline, or the frozen predictor's hidden state of the uncertainty-aware actor, see
 :mod:`policies.observers`) and acts for all live robots at once, deterministically
-(``squash(mean)``) by default. Give it the env's own observations ``[scan | goal | velocity]``
-(possibly under ``SensorMalfunction`` / ``LidarNoise``), not ``UncertaintyObservation``'s: it runs
-the predictor itself.
+(``squash(mean)``) by default. It reads the scan, goal and velocity of the observations it is
+given with the layout of the env it is given (:func:`~policies.base.observation_fields`), under
+the sensor wrappers and ``ScanHistory`` alike, flat or dict; the predictor it runs itself.
 
 A policy file (``policy.pt``, written by ``uncertain-crowd train``) is self-contained: the actor's
 kind, configuration and weights, and for the uncertainty-aware actor the predictor's checkpoint::
@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from policies.actors import SquashedGaussianActor, UncertaintyAwareActor, make_actor
-from policies.base import Policy
+from policies.base import Policy, observation_fields
 from policies.checkpoint_io import load_checked
 from policies.observers import PredictorObserver, ScanStackObserver
 
@@ -40,7 +40,7 @@ def policy_checkpoint(actor: SquashedGaussianActor, predictor: Any = None,
     return {
         "format": POLICY_FORMAT, "version": POLICY_VERSION, "kind": actor.kind,
         "config": actor.config(),
-        "state_dict": {k: v.detach().clone() for k, v in actor.state_dict().items()},
+        "state_dict": {k: v.detach().cpu().clone() for k, v in actor.state_dict().items()},
         "predictor": None if predictor is None else predictor.checkpoint(),
         "versions": {"torch": str(torch.__version__),
                      "uncertain_crowd": uncertain_crowd.__version__},
@@ -130,10 +130,13 @@ class LearnedPolicy(Policy):
         if not live:
             return {}
         idx = np.array([self._index[a] for a in live])
-        raw = np.stack([observations[a] for a in live])
+        read = observation_fields(observations, live, env)  # under any wrapper, flat or dict
+        raw = np.concatenate([read["scan"], read["goal"], read["velocity"]], axis=1)
         x = (self._observer.step if self._started else self._observer.reset)(idx, raw)
         self._started = True
-        a = self.actor.act(torch.from_numpy(x), self.deterministic, self.generator).numpy()
+        device = next(self.actor.parameters()).device
+        a = self.actor.act(torch.from_numpy(x).to(device), self.deterministic,
+                           self.generator).cpu().numpy()
         return dict(zip(live, a))
 
 

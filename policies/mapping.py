@@ -61,10 +61,24 @@ def uncertainty_mapping(
         raise ValueError(
             f"log_std_max must exceed log_std_min, got {log_std_min!r}, {log_std_max!r}"
         )
-    n_beams = scan_norm.shape[-1]
-    sigma_bar_z = normalised_uncertainty(sigma, sigma_lo, sigma_hi)
-    sigma_bar_a = (sigma_bar_z * (2.0 - scan_norm)).sum(-1) / (2 * n_beams)  # eq. (6)
+    sigma_bar_a = mapped_uncertainty(scan_norm, sigma, sigma_lo, sigma_hi)
     return log_std_min + (log_std_max - log_std_min) * sigma_bar_a  # eq. (6)
 
 
-__all__ = ["normalised_uncertainty", "uncertainty_mapping"]
+def mapped_uncertainty(scan_norm: Tensor, sigma: Tensor, sigma_lo: float | Tensor,
+                       sigma_hi: float | Tensor) -> Tensor:
+    """sigma_bar_a of eq. (6), in [0, 1]: ``sum_i sigma_bar_z^i (2 - o_bar^i) / (2N)`` per
+    robot (``[..., N]`` -> ``[...]``), the uncertainty that the log-std rescales."""
+    n_beams = scan_norm.shape[-1]
+    sigma_bar_z = normalised_uncertainty(sigma, sigma_lo, sigma_hi)
+    return (sigma_bar_z * (2.0 - scan_norm)).sum(-1) / (2 * n_beams)  # eq. (6)
+
+
+def speed_cap(sigma_bar_a: Tensor, gain: float) -> Tensor:
+    """The share of the top linear speed allowed at mapped uncertainty ``sigma_bar_a``:
+    ``1 / (1 + gain * sigma_bar_a)``, 1 at no uncertainty and strictly decreasing in it for
+    ``gain > 0`` (the structural caution option, not in the paper; ``gain = 0``: no cap)."""
+    return 1.0 / (1.0 + gain * sigma_bar_a)
+
+
+__all__ = ["mapped_uncertainty", "normalised_uncertainty", "speed_cap", "uncertainty_mapping"]

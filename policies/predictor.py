@@ -259,7 +259,9 @@ class PredictorRunner:
         self.T = int(window_length or predictor.window_length)
         p = predictor
         self._dtype = next(p.parameters()).dtype
-        self._hidden = torch.zeros(p.num_layers, self.n_robots, p.hidden_size, dtype=self._dtype)
+        self._device = next(p.parameters()).device
+        self._hidden = torch.zeros(p.num_layers, self.n_robots, p.hidden_size, dtype=self._dtype,
+                                   device=self._device)
         self._window = HistoryBuffer(self.n_robots, self.T, p.n_beams)
         self._fresh = np.ones(self.n_robots, bool)
 
@@ -267,7 +269,7 @@ class PredictorRunner:
         """Forget the state of ``robots`` (all robots by default): their episode starts anew."""
         sel = slice(None) if robots is None else np.asarray(robots, dtype=np.int64)
         if isinstance(sel, np.ndarray):
-            self._hidden[:, torch.as_tensor(sel)] = 0.0
+            self._hidden[:, torch.as_tensor(sel, device=self._device)] = 0.0
         else:
             self._hidden.zero_()
         self._fresh[sel] = True
@@ -287,19 +289,20 @@ class PredictorRunner:
         velocities = np.asarray(velocities, np.float32)
         p = self.predictor
         if self.mode == "recurrent":
-            idx = torch.as_tensor(robots)
-            pred, log_var, h = p.step(torch.as_tensor(scans, dtype=self._dtype),
-                                      torch.as_tensor(velocities, dtype=self._dtype),
+            idx = torch.as_tensor(robots, device=self._device)
+            pred, log_var, h = p.step(self._tensor(scans), self._tensor(velocities),
                                       self._hidden[:, idx].contiguous())
             self._hidden[:, idx] = h
         else:
             fresh = self._fresh[robots]
             self._window.push(robots[fresh], scans[fresh], velocities[fresh], fill=True)
             self._window.push(robots[~fresh], scans[~fresh], velocities[~fresh], fill=False)
-            pred, log_var, _ = p(torch.as_tensor(self._window.scans[robots], dtype=self._dtype),
-                                 torch.as_tensor(self._window.velocities[robots],
-                                                 dtype=self._dtype))
+            pred, log_var, _ = p(self._tensor(self._window.scans[robots]),
+                                 self._tensor(self._window.velocities[robots]))
             pred, log_var = pred[:, -1], log_var[:, -1]
         self._fresh[robots] = False
-        return ((pred * p.max_range).numpy().astype(np.float32),
-                p.sigma(log_var).numpy().astype(np.float32))
+        return ((pred * p.max_range).cpu().numpy().astype(np.float32),
+                p.sigma(log_var).cpu().numpy().astype(np.float32))
+
+    def _tensor(self, a: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(a, dtype=self._dtype, device=self._device)

@@ -7,7 +7,7 @@
 # results/predictor/predictor.pt` for the uncertainty-aware policy).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+bash scripts/setup.sh train
 run="main-$(date +%Y%m%d-%H%M%S)"
 .venv/bin/uncertain-crowd train --policy baseline --preset quick --run-name "$run" "$@"
 .venv/bin/uncertain-crowd evaluate --policy "runs/$run" --scenario sensor_malfunction \

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 import uncertain_crowd
-from trainers import rollout
 from policies import ORCA, NavgroundPolicy, Policy, SocialForce
+from trainers import rollout
+from uncertain_crowd.env import outcome_name
 from uncertain_crowd.wrappers import SensorMalfunction
 
 
@@ -25,7 +26,8 @@ def run_episode(env, policy: Policy, seed: int, check=None) -> dict[str, str]:
         if check is not None:
             check(actions, env)
         obs, _, _, _, infos = env.step(actions)
-        outcomes.update({a: i["outcome"] for a, i in infos.items() if "outcome" in i})
+        outcomes.update({a: outcome_name(i["outcome_code"]) for a, i in infos.items()
+                         if i["outcome_code"]})
     return outcomes
 
 
@@ -69,7 +71,7 @@ def test_orca_brings_one_robot_to_its_goal_about_as_fast_as_a_straight_line() ->
         while env.agents:
             obs, _, _, _, infos = env.step(policy.act(obs, env))
             steps += 1
-        assert infos["robot_0"]["outcome"] == "success"
+        assert outcome_name(infos["robot_0"]["outcome_code"]) == "success"
         # reference: the straight line at 1 m/s, plus turning on the spot (at most pi rad at
         # 1 rad/s) and slowing down at the goal
         assert steps * env.unwrapped.dt <= distance / 1.0 + np.pi + 2.0

@@ -11,6 +11,7 @@ from uncertain_crowd.core.dynamic import DynamicObstacle
 from uncertain_crowd.core.geometry import Wall
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.core.lidar import HitKind
+from uncertain_crowd.env import outcome_name
 
 RADIUS = 0.12
 DT = 0.1
@@ -54,7 +55,7 @@ def test_robot_into_wall_collides_on_contact_step(layout_env, x0, heading, v):
         "ambiguous start: the skin decides the step")
     k, rewards, infos = _run_until_collision(env, {"robot_0": (v, 0.0)})
     assert k in (k_star, k_star + 1), (k, k_star)
-    assert infos["robot_0"]["outcome"] == "collision"
+    assert outcome_name(infos["robot_0"]["outcome_code"]) == "collision"
     assert rewards["robot_0"] == -20.0
     assert env.world.collided_with[0] == (HitKind.WALL, 0)
     assert env.agents == []
@@ -69,10 +70,10 @@ def test_head_on_robots_collide_together(layout_env):
     k, rewards, infos = _run_until_collision(
         env, {"robot_0": (1.0, 0.0), "robot_1": (1.0, 0.0), "robot_2": (0.0, 0.0)})
     assert k in (4, 5)
-    assert infos["robot_0"]["outcome"] == "collision"
-    assert infos["robot_1"]["outcome"] == "collision"
+    assert outcome_name(infos["robot_0"]["outcome_code"]) == "collision"
+    assert outcome_name(infos["robot_1"]["outcome_code"]) == "collision"
     assert rewards["robot_0"] == rewards["robot_1"] == -20.0
-    assert "outcome" not in infos["robot_2"] and rewards["robot_2"] == 0.0
+    assert infos["robot_2"]["outcome_code"] == 0 and rewards["robot_2"] == 0.0
     assert env.agents == ["robot_2"]
     assert env.world.collided_with[0] == (HitKind.ROBOT, 1)
     assert env.world.collided_with[1] == (HitKind.ROBOT, 0)
@@ -96,7 +97,7 @@ def test_standing_robot_hit_by_dynamic_obstacle(layout_env, speed):
     assert gap(k_star - 1) > contact + MARGIN and gap(k_star) < contact - MARGIN
     k, rewards, infos = _run_until_collision(env, {"robot_0": (0.0, 0.0)})
     assert k in (k_star, k_star + 1), (k, k_star)
-    assert infos["robot_0"]["outcome"] == "collision"
+    assert outcome_name(infos["robot_0"]["outcome_code"]) == "collision"
     assert rewards["robot_0"] == -20.0
     assert env.world.collided_with[0] == (HitKind.DYNAMIC, 0)
 
@@ -125,4 +126,4 @@ def test_wall_skin_counts_as_contact(layout_env, final_gap, collides):
     _, _, terms, _, infos = env.step({"robot_0": np.array([1.0, 0.0], np.float32)})
     assert WALL_X - env.world.positions[0, 0] == pytest.approx(final_gap, abs=1e-5)
     assert terms["robot_0"] is collides
-    assert (infos["robot_0"].get("outcome") == "collision") is collides
+    assert (outcome_name(infos["robot_0"]["outcome_code"]) == "collision") is collides

@@ -26,19 +26,34 @@ def small_robot_count(scenario: str, n: int = 4) -> dict:
     return {"n_robots": n}
 
 
-def rollout(env, seed: int, action_seed: int, n_steps: int = N_STEPS) -> list:
+def rollout(env, seed: int, action_seed: int, n_steps: int = N_STEPS,
+            render: bool = False) -> list:
     """Reset with ``seed``, then ``n_steps`` steps (resetting unseeded when every robot has ended)
-    with actions from ``np.random.default_rng(action_seed)``; every output, in order."""
+    with actions from ``np.random.default_rng(action_seed)``; every output, in order.
+
+    ``render=True`` calls ``env.render()`` after the reset and after every step, and asserts that
+    the call left the env's generator where it was."""
     rng = np.random.default_rng(action_seed)
+
+    def rendered() -> None:
+        if render:
+            before = env.unwrapped.np_random.bit_generator.state
+            env.render()
+            assert env.unwrapped.np_random.bit_generator.state == before, \
+                "render() drew from the env's generator"
+
     obs, infos = env.reset(seed=seed)
+    rendered()
     trace = [("reset", obs, infos)]
     for _ in range(n_steps):
         if not env.agents:
             obs, infos = env.reset()
+            rendered()
             trace.append(("reset", obs, infos))
             continue
         actions = {a: rng.uniform([0.0, -1.0], [1.0, 1.0]).astype(np.float32) for a in env.agents}
         trace.append(("step", *env.step(actions)))
+        rendered()
     return trace
 
 
@@ -126,3 +141,53 @@ def test_unseeded_reset_continues_the_generator() -> None:
     assert_same(second_a, second_b)
     first, _ = env.reset(seed=4)
     assert not np.array_equal(first["robot_0"], second_a["robot_0"])
+
+
+# (scenario, extra env options): every scenario, plus perception noise on a scenario without it
+RENDER_CASES = [(s, {}) for s in SCENARIOS] + [
+    ("random", {"n_obstacles": 4, "obstacle_noise_std": 0.2, "obs_format": "dict"})]
+
+
+@pytest.mark.parametrize(("scenario", "options"), RENDER_CASES,
+                         ids=[c[0] + ("-noisy_dict" if c[1] else "") for c in RENDER_CASES])
+def test_rendering_with_rays_does_not_change_the_episode(scenario: str, options: dict) -> None:
+    """Drawing every frame with rays gives the episode of an env that never renders.
+
+    The rays are the scan the robots observed (``world.last_scan``); a renderer that scanned
+    again drew perception noise from the env's generator, so noisy obstacles (the pillars of
+    ``uncertain_corridor``) made the two episodes part."""
+    kwargs = {"scenario": scenario, **small_robot_count(scenario), **options}
+    plain = rollout(uncertain_crowd.parallel_env(**kwargs), seed=5, action_seed=3, n_steps=30)
+    env = uncertain_crowd.parallel_env(**kwargs, render_mode="rgb_array", render_rays=True)
+    drawn = rollout(env, seed=5, action_seed=3, n_steps=30, render=True)
+    env.close()
+    assert_same(plain, drawn)
+
+
+def test_human_rendering_with_rays_does_not_change_the_episode(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """In ``human`` mode the env renders inside ``reset`` and ``step``; same episode."""
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    plain = rollout(uncertain_crowd.parallel_env(scenario="uncertain_corridor"), seed=5,
+                    action_seed=3, n_steps=10)
+    env = uncertain_crowd.parallel_env(scenario="uncertain_corridor", render_mode="human",
+                                       render_rays=True)
+    drawn = rollout(env, seed=5, action_seed=3, n_steps=10)
+    env.close()
+    assert_same(plain, drawn)
+
+
+def test_rays_are_drawn_from_the_observed_scan() -> None:
+    """The rays change the frame, and the scan they are drawn from is the observation's."""
+    kwargs = {"scenario": "uncertain_corridor", "render_mode": "rgb_array"}
+    frames = []
+    for rays in (False, True):
+        env = uncertain_crowd.parallel_env(**kwargs, render_rays=rays)
+        obs, _ = env.reset(seed=5)
+        obs, *_ = env.step({"robot_0": np.array([0.5, 0.1], np.float32)})
+        frames.append(env.render())
+        scan = env.world.last_scan
+        np.testing.assert_array_equal(scan.robots, [0])
+        np.testing.assert_array_equal(scan.ranges[0], obs["robot_0"][env.obs_layout["scan"]])
+        env.close()
+    assert not np.array_equal(*frames)

@@ -90,6 +90,29 @@ def test_unknown_choice(argument: str, value: str, choices: list[str]) -> None:
         uncertain_crowd.parallel_env(scenario="circle", n_robots=3, **{argument: value})
 
 
+def test_normalize_obs_must_be_a_bool() -> None:
+    with pytest.raises(ValueError, match=r"normalize_obs must be True or False, got 'yes'"):
+        uncertain_crowd.parallel_env(scenario="circle", n_robots=3, normalize_obs="yes")
+
+
+@pytest.mark.parametrize("bad", [0.0, -3.0, float("inf"), float("nan"), "far", True])
+def test_max_goal_distance_must_be_positive_and_finite(bad) -> None:
+    with pytest.raises(ValueError, match=r"max_goal_distance must be a positive finite number of "
+                                         r"metres or None .*, got " + re.escape(repr(bad))):
+        uncertain_crowd.parallel_env(scenario="circle", n_robots=3, max_goal_distance=bad)
+
+
+def test_a_layout_outside_the_declared_extent() -> None:
+    """A scenario whose bounds change with the draw must say so (override ``extent``)."""
+    from uncertain_crowd.scenarios.circle import Circle
+
+    env = uncertain_crowd.parallel_env(scenario="circle", n_robots=3)
+    env.scenario = Circle(n_robots=3, radius=5.0)  # its layouts are larger than the extent
+    with pytest.raises(ValueError, match=r"scenario 'circle' built a layout with bounds .* outside "
+                                         r"its extent .*override Scenario.extent"):
+        env.reset(seed=0)
+
+
 # ------------------------------------------------------------------------------------- stepping
 def test_step_before_reset() -> None:
     env = uncertain_crowd.parallel_env(scenario="circle", n_robots=3)
@@ -133,20 +156,43 @@ def test_action_for_a_robot_that_does_not_exist() -> None:
         env.step(go(env, robot_7=np.array([0.5, 0.0])))
 
 
-def test_action_for_a_robot_that_has_ended() -> None:
+def test_action_for_a_robot_that_has_ended_is_ignored() -> None:
     # robot_0 faces the centre of a 2 m circle and its goal is 4 m away: at 1 m/s it arrives in
     # ~40 steps, the others stand still and stay live
-    env = reset_env(goal_tolerance=0.3)
+    env, twin = reset_env(goal_tolerance=0.3), reset_env(goal_tolerance=0.3)
     for _ in range(60):
-        _, _, terms, _, _ = env.step(go(env, robot_0=np.array([1.0, 0.0]), robot_1=np.zeros(2),
-                                        robot_2=np.zeros(2)))
+        actions = go(env, robot_0=np.array([1.0, 0.0]), robot_1=np.zeros(2), robot_2=np.zeros(2))
+        _, _, terms, _, _ = env.step(actions)
+        twin.step(actions)
         if "robot_0" not in env.agents:
             break
     assert terms["robot_0"] and env.agents == ["robot_1", "robot_2"]
-    with pytest.raises(KeyError, match=r"\['robot_0'\], whose episode has ended; live agents: "
-                                       r"\['robot_1', 'robot_2'\]"):
-        env.step({a: np.zeros(2) for a in ["robot_0", "robot_1", "robot_2"]})
-    env.step({a: np.zeros(2) for a in env.agents})  # without it, stepping goes on
+    # accepted and ignored, whatever it holds (TorchRL sends one for every robot of a group) ...
+    stop = {a: np.zeros(2) for a in env.agents}
+    with_ended = env.step({**stop, "robot_0": np.array([np.nan, 7.0, 1.0])})
+    assert env.agents == ["robot_1", "robot_2"] and set(with_ended[0]) == set(env.agents)
+    # ... the step is the one without it; a live robot's bad action and unknown names still raise
+    np.testing.assert_equal(with_ended, twin.step(stop))
+    with pytest.raises(ValueError, match=r"action for 'robot_1' is not finite"):
+        env.step({**stop, "robot_0": np.zeros(2), "robot_1": np.array([np.nan, 0.0])})
+    with pytest.raises(KeyError, match=r"no action for live agent\(s\) \['robot_2'\]"):
+        env.step({"robot_0": np.zeros(2), "robot_1": np.zeros(2)})
+    with pytest.raises(KeyError, match=r"'robot_9'.*does not exist"):
+        env.step({**stop, "robot_9": np.zeros(2)})
+
+
+def test_no_live_robot_takes_an_empty_action_dict() -> None:
+    """After the last robot ended, ``step({})`` (RLlib's extra call, SuperSuit's phantom step) or a
+    step with the ended robots' actions returns five empty dicts and moves nothing."""
+    env = reset_env(max_cycles=2)
+    for _ in range(2):
+        env.step({a: np.zeros(2) for a in env.agents})
+    assert env.agents == [] and env.num_cycles == 2
+    assert env.step({}) == ({}, {}, {}, {}, {})
+    assert env.step({a: np.zeros(2) for a in env.possible_agents}) == ({}, {}, {}, {}, {})
+    assert env.num_cycles == 2
+    with pytest.raises(KeyError, match=r"'pilot'.*does not exist"):
+        env.step({"pilot": np.zeros(2)})
 
 
 def test_missing_action_for_a_live_robot() -> None:

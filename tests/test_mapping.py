@@ -93,3 +93,68 @@ def test_actor_log_std_is_the_mapping_and_the_modes_change_only_the_uncertainty_
     assert (log_std_x >= log_std_b).all() and (log_std_x > log_std_b).any()
     with pytest.raises(ValueError, match="unknown mode 'careful'.*over_confident"):
         actor.mode = "careful"
+
+
+# ------------------------------------------------------------- structural caution (speed cap)
+def test_speed_cap_worked_example_and_monotone():
+    from policies.mapping import mapped_uncertainty, speed_cap
+
+    # the robot-0 example above: sigma_bar_a = 0.21875; gain 2: cap = 1 / (1 + 0.4375) = 0.69565
+    scan = torch.tensor([[0.0, 0.5, 1.0, 0.25]])
+    sigma = torch.tensor([[0.05, 0.2, 0.5, 0.1]])
+    a = mapped_uncertainty(scan, sigma, 0.1, 0.3)
+    torch.testing.assert_close(a, torch.tensor([0.21875]), rtol=0, atol=1e-7)
+    torch.testing.assert_close(speed_cap(a, 2.0), torch.tensor([1 / 1.4375]), rtol=0, atol=1e-7)
+    grid = torch.linspace(0, 1, 11)
+    caps = speed_cap(grid, 3.0)
+    assert caps[0] == 1.0 and (caps[1:] < caps[:-1]).all()       # strictly decreasing
+    assert torch.equal(speed_cap(grid, 0.0), torch.ones(11))      # gain 0: no cap
+
+
+def test_speed_cap_actor_bounds_v_by_the_mapped_uncertainty_and_keeps_log_probs_exact():
+    from policies import squashed_gaussian as sg
+    from policies.mapping import mapped_uncertainty, speed_cap
+
+    n = 20
+    g = torch.Generator().manual_seed(4)
+    kw = dict(n_beams=n, max_range=4.0, sigma_lo=0.05, sigma_hi=0.25, conv_channels=4,
+              fc_sizes=(16, 8))
+    plain = UncertaintyAwareActor(generator=torch.Generator().manual_seed(4), **kw)
+    capped = UncertaintyAwareActor(speed_cap_gain=2.0, generator=g, **kw)
+    scan = 4.0 * torch.rand(6, n, generator=g)
+    sigma = 0.3 * torch.rand(6, n, generator=g)
+    obs = _uncertainty_obs(scan, sigma, n)
+    cap = speed_cap(mapped_uncertainty(scan / 4.0, sigma, 0.05, 0.25), 2.0)
+    assert (cap < 1).all()
+    # the same weights: the capped actor's deterministic v is the plain one's times the cap,
+    # w is unchanged
+    a_plain, a_cap = plain.act(obs), capped.act(obs)
+    torch.testing.assert_close(a_cap[:, 0], a_plain[:, 0] * cap, rtol=1e-6, atol=1e-7)
+    torch.testing.assert_close(a_cap[:, 1], a_plain[:, 1])
+    # samples stay under the cap, and their log-probabilities are the change of variables with
+    # the narrowed bounds: log p_plain(a / cap) - log cap
+    noise = torch.randn(6, 2, generator=g)
+    s_cap, lp_cap, _ = capped.sample(obs, noise)
+    s_plain, lp_plain, _ = plain.sample(obs, noise)
+    assert (s_cap[:, 0] <= cap + 1e-7).all()
+    torch.testing.assert_close(lp_cap, lp_plain - torch.log(cap), rtol=1e-5, atol=1e-5)
+    mean, log_std, low, high = capped.policy(obs)
+    u = mean + log_std.exp() * noise
+    torch.testing.assert_close(lp_cap, sg.log_prob(u, mean, log_std, low, high))
+    # the modes: more uncertainty, a lower cap (over_confident: no cap at all)
+    caps = {}
+    for mode in ("over_confident", "balanced", "over_conservative"):
+        capped.mode = mode
+        caps[mode] = capped.policy(obs)[3][:, 0]
+    assert torch.equal(caps["over_confident"], torch.ones(6))
+    assert (caps["over_conservative"] <= caps["balanced"]).all()
+    assert (caps["balanced"] < 1).all()
+    # the policy file keeps the gain; 0 (the paper's actor) and bad values
+    from policies.actors import make_actor
+
+    assert make_actor("uncertainty", **capped.config()).speed_cap_gain == 2.0
+    assert make_actor("uncertainty", **{k: v for k, v in plain.config().items()
+                                        if k != "speed_cap_gain"}).speed_cap_gain == 0.0
+    for bad in (-1.0, float("nan"), True, "2"):
+        with pytest.raises(ValueError, match="speed_cap_gain must be a finite number >= 0"):
+            UncertaintyAwareActor(speed_cap_gain=bad, **kw)

@@ -17,6 +17,7 @@ from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, render
 from pettingzoo.utils.conversions import parallel_to_aec
 
 import uncertain_crowd
+from uncertain_crowd.env import INFO_KEYS, OUTCOME_NAMES
 from uncertain_crowd.scenarios import ScenarioError, make_scenario
 
 # the registered scenarios a user can pick (tests register private ones named "_...")
@@ -78,11 +79,10 @@ def test_parallel_api_sensor_malfunction_default_robot_count() -> None:
     parallel_api_test(env, num_cycles=1000)
 
 
-# api_test's advice that does not apply here: the goal distance is unbounded by design (its space
-# is fixed before any world is drawn), and a Dict observation is by definition not one array.
-# Every other warning of api_test is a failure.
+# api_test's advice that does not apply here: a Dict observation is by definition not one array.
+# Every other warning of api_test is a failure (the bounds are finite: no "infinity" warning).
 API_TEST_ADVICE = {
-    "flat": {"Agent's maximum observation space value is infinity. This is probably too high"},
+    "flat": set(),
     "dict": {"Observation is not a NumPy array",
              "Observation space for each agent probably should be gymnasium.spaces.box or "
              "gymnasium.spaces.discrete"},
@@ -233,3 +233,112 @@ def test_observations_in_space_float32(scenario: str, obs_format: str) -> None:
             assert all(p.dtype == np.float32 for p in parts)
     leaves = space.values() if obs_format == "dict" else [space]
     assert all(s.dtype == np.float32 for s in leaves)
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_bounds_are_finite_and_hold_every_layout(scenario: str) -> None:
+    """The goal distance's bound is the diagonal of the scenario's extent, which contains the
+    bounds (and so the starts and goals) of every layout drawn."""
+    env = make_env(scenario)
+    for space in (env.observation_space("robot_0"), make_env(scenario, obs_format="dict")
+                  .observation_space("robot_0")["goal"]):
+        assert np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high))
+    xmin, ymin, xmax, ymax = env.extent
+    assert env.max_goal_distance == pytest.approx(np.hypot(xmax - xmin, ymax - ymin))
+    assert env.observation_space("robot_0").high[env.obs_layout["goal"]][0] == \
+        np.float32(env.max_goal_distance)
+    for seed in range(5):
+        env.reset(seed=seed)
+        bx0, by0, bx1, by1 = env.layout.bounds
+        assert xmin <= bx0 and ymin <= by0 and bx1 <= xmax and by1 <= ymax
+        d = np.hypot(*(env.world.goals - env.world.positions).T)
+        assert np.all(d <= env.max_goal_distance)
+
+
+def test_goal_distance_reads_the_cap_outside_an_open_region() -> None:
+    """In an open scene a robot can drive away from its goal past the region's diagonal: the
+    observation reads the cap (inside the space), rewards and infos the true distance."""
+    # an open plane; the region runs x -4..10, y -2..2 (14 x 4 m)
+    env = make_env("encounter", n_robots=1)
+    obs, _ = env.reset(seed=0)
+    cap = env.max_goal_distance
+    assert cap == pytest.approx(np.hypot(14.0, 4.0))
+    env.world.positions[0] = env.world.goals[0] - [cap + 2.0, 0.0]  # put it past the cap
+    obs = env._observe(np.array([0]))
+    assert obs["robot_0"][env.obs_layout["goal"]][0] == np.float32(cap)
+    assert env.observation_space("robot_0").contains(obs["robot_0"])
+
+
+@pytest.mark.parametrize("obs_format", ["flat", "dict"])
+def test_normalized_observations(obs_format: str) -> None:
+    """``normalize_obs=True``: the same episode, scan / max_range, distance / max_goal_distance,
+    bearing / pi, velocity unchanged; inside the normalised space."""
+    raw = make_env("random_obstacles", obs_format=obs_format)
+    unit = make_env("random_obstacles", obs_format=obs_format, normalize_obs=True)
+    space = unit.observation_space("robot_0")
+    leaves = space.spaces if obs_format == "dict" else {"all": space}
+    for leaf in leaves.values():
+        assert np.all(leaf.low >= -1.0) and np.all(leaf.high <= 1.0)
+    scale = {"scan": raw.lidar.max_range,
+             "goal": np.array([raw.max_goal_distance, np.pi]), "velocity": 1.0}
+    n_obs = 0
+    for obs_raw, obs_unit in zip(run_random_steps(raw, 2, 80), run_random_steps(unit, 2, 80)):
+        assert set(obs_raw) == set(obs_unit)
+        for a in obs_raw:
+            assert unit.observation_space(a).contains(obs_unit[a])
+            for key, sl in raw.obs_layout.items():
+                r = obs_raw[a][key] if obs_format == "dict" else obs_raw[a][sl]
+                u = obs_unit[a][key] if obs_format == "dict" else obs_unit[a][sl]
+                np.testing.assert_allclose(u, r / scale[key], rtol=1e-6, atol=1e-7)
+            n_obs += 1
+    assert n_obs > 80
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_one_numeric_info_schema_from_reset_on(scenario: str) -> None:
+    """Every robot's infos have the same keys, numbers only, at reset and in every step (TorchRL
+    fixes the layout at the first reset and rejects strings); the outcome code is set in the
+    step a robot ends, 0 before."""
+    env = make_env(scenario, max_cycles=60)
+    _, infos = env.reset(seed=1)
+    rng = np.random.default_rng(1)
+    seen = [infos]
+    ended = set()
+    while env.agents:
+        actions = {a: rng.uniform([0.0, -1.0], [1.0, 1.0]) for a in env.agents}
+        _, _, terms, truncs, infos = env.step(actions)
+        seen.append(infos)
+        for a, info in infos.items():
+            assert (info["outcome_code"] != 0) == (terms[a] or truncs[a])
+            if info["outcome_code"]:
+                ended.add(a)
+                assert uncertain_crowd.outcome_name(info["outcome_code"]) in (
+                    "success", "collision", "stuck")
+    assert ended == set(env.possible_agents)
+    for infos in seen:
+        for info in infos.values():
+            assert tuple(info) == INFO_KEYS
+            assert type(info["outcome_code"]) is int
+            assert all(type(info[k]) is float for k in INFO_KEYS if k != "outcome_code")
+
+
+def test_outcome_name() -> None:
+    assert [uncertain_crowd.outcome_name(c) for c in range(4)] == list(OUTCOME_NAMES)
+    assert uncertain_crowd.outcome_name(np.int64(2)) == "collision"
+    for bad in (4, -1, 1.5, "success", True, None):
+        with pytest.raises(ValueError, match=r"unknown outcome code .*valid codes: 0 \(running\)"):
+            uncertain_crowd.outcome_name(bad)
+
+
+def test_max_goal_distance_sets_the_cap_and_the_scale() -> None:
+    """One ``max_goal_distance`` for scenes of different sizes: the same observation scale."""
+    for scenario in ("circle", "sensor_malfunction"):
+        env = make_env(scenario, normalize_obs=True, max_goal_distance=17.0)
+        raw = make_env(scenario, max_goal_distance=17.0)
+        assert env.max_goal_distance == raw.max_goal_distance == 17.0
+        assert raw.observation_space("robot_0").high[raw.obs_layout["goal"]][0] == 17.0
+        obs, _ = env.reset(seed=0)
+        obs_raw, _ = raw.reset(seed=0)
+        goal = env.obs_layout["goal"]
+        for a in obs:
+            assert obs[a][goal][0] == pytest.approx(obs_raw[a][goal][0] / 17.0, rel=1e-6)

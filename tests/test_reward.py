@@ -7,7 +7,7 @@ import pytest
 
 from uncertain_crowd.core.geometry import Wall
 from uncertain_crowd.core.layout import Layout
-from uncertain_crowd.env import UncertainCrowdEnv
+from uncertain_crowd.env import UncertainCrowdEnv, outcome_name
 
 PARTS = ("reward_arrival", "reward_collision", "reward_progress", "reward_rotation")
 BOUNDS = (-6.0, -6.0, 6.0, 6.0)
@@ -31,7 +31,7 @@ def test_arrival_is_exactly_plus_20(layout_env):
     assert rewards["robot_0"] == 20.0
     assert infos["robot_0"]["reward_arrival"] == 20.0
     assert infos["robot_0"]["reward_progress"] == 0.0
-    assert infos["robot_0"]["outcome"] == "success"
+    assert outcome_name(infos["robot_0"]["outcome_code"]) == "success"
     assert terms["robot_0"] and not truncs["robot_0"] and env.agents == []
     _assert_parts_sum(rewards, infos)
 
@@ -40,7 +40,7 @@ def test_just_outside_tolerance_is_progress_not_arrival(layout_env):
     layout = Layout(starts=[(1.0, 1.0, 0.0)], goals=[(1.25, 1.0)], bounds=BOUNDS)
     env = layout_env(layout)
     _, rewards, terms, _, infos = env.step({"robot_0": _act(1.0, 0.0)})
-    assert not terms["robot_0"] and "outcome" not in infos["robot_0"]
+    assert not terms["robot_0"] and infos["robot_0"]["outcome_code"] == 0
     assert rewards["robot_0"] == pytest.approx(2.5 * 0.1, abs=1e-6)  # moved 0.1 m closer
 
 
@@ -57,7 +57,7 @@ def test_collision_is_exactly_minus_20(layout_env):
     for agent in rewards:
         assert infos[agent]["reward_collision"] == -20.0
         assert infos[agent]["reward_progress"] == 0.0
-        assert infos[agent]["outcome"] == "collision"
+        assert outcome_name(infos[agent]["outcome_code"]) == "collision"
 
 
 def test_collision_takes_precedence_over_arrival(layout_env):
@@ -71,7 +71,7 @@ def test_collision_takes_precedence_over_arrival(layout_env):
     assert np.hypot(*(env.world.goals[0] - env.world.positions[0])) < 0.1
     assert rewards["robot_0"] == -20.0
     assert infos["robot_0"]["reward_arrival"] == 0.0
-    assert infos["robot_0"]["outcome"] == "collision"
+    assert outcome_name(infos["robot_0"]["outcome_code"]) == "collision"
 
 
 def test_progress_is_2_5_times_distance_decrease(layout_env):
@@ -130,9 +130,10 @@ def test_parts_sum_to_reward_in_a_crowded_run():
         obs, rewards, _, _, infos = env.step(actions)
         _assert_parts_sum(rewards, infos)
         for agent, info in infos.items():
-            if "outcome" in info:
-                outcomes.add(info["outcome"])
-                expected = {"success": 20.0, "collision": -20.0}.get(info["outcome"])
+            if info["outcome_code"]:
+                outcome = outcome_name(info["outcome_code"])
+                outcomes.add(outcome)
+                expected = {"success": 20.0, "collision": -20.0}.get(outcome)
                 if expected is not None:
                     assert rewards[agent] == pytest.approx(expected + info["reward_rotation"])
     assert {"success", "collision"} <= outcomes, outcomes

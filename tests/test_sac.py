@@ -5,6 +5,7 @@ bit-for-bit resume, the CLI, and the errors."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import math
 import subprocess
@@ -383,7 +384,11 @@ def test_cli_trains_resumes_and_writes_a_usable_policy(predictor_file, tmp_path,
                          fc_sizes=(8, 8), eval_every=1, eval_episodes=1, torch_threads=1,
                          episodes=2)
     saved = TrainConfig.from_json(json.loads((run / "config.json").read_text()))
-    assert saved == cfg
+    # config.json holds the precision that --precision auto resolved to on this machine
+    from trainers.hardware import resolve_precision
+
+    resolved = resolve_precision("auto", torch.device("cpu"))
+    assert saved == dataclasses.replace(cfg, precision=resolved)
     train(cfg, tmp_path / "whole", progress=False)
     sa = read_checkpoint(tmp_path / "whole")["learner"]
     sb = read_checkpoint(run)["learner"]
@@ -391,9 +396,8 @@ def test_cli_trains_resumes_and_writes_a_usable_policy(predictor_file, tmp_path,
     for part in ("actor", "critic", "target"):
         for k in sa[part]:
             assert torch.equal(sa[part][k], sb[part][k]), (part, k)
-    from policies.learned import LearnedPolicy
-
     import uncertain_crowd
+    from policies.learned import LearnedPolicy
     from trainers.rollout import run_episode
 
     policy = LearnedPolicy.load(run / "policy.pt")
@@ -446,3 +450,26 @@ def test_bad_input_gives_clear_errors(predictor_file, tmp_path, capsys):
     assert exit_info.value.code != 0
     err = capsys.readouterr().err
     assert "fast" in err and "quick" in err
+
+
+def test_uncertainty_runs_log_the_probe_and_keep_its_states_across_resume(
+        predictor_file, tmp_path, monkeypatch):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    import trainers.train_sac as train_sac
+    from trainers.train_sac import read_checkpoint, resume, train
+
+    monkeypatch.setattr(train_sac, "PROBE_STATES", 16)
+    train(tiny_config("uncertainty", predictor_file), tmp_path / "whole", progress=False)
+    train(tiny_config("uncertainty", predictor_file), tmp_path / "split", max_minutes=0.0,
+          progress=False)
+    resume(tmp_path / "split", progress=False)
+    states = [read_checkpoint(tmp_path / r)["probe_states"] for r in ("whole", "split")]
+    assert states[0].shape == (16, 3 * N_BEAMS + 4)
+    assert torch.equal(states[0], states[1])            # drawn once, the same after a resume
+    acc = EventAccumulator(str(tmp_path / "whole" / "tb")).Reload()
+    tags = set(acc.Tags()["scalars"])
+    assert {"sensitivity/speed_change", "sensitivity/mean_v_c0",
+            "sensitivity/mean_v_c2"} <= tags
+    v0 = [e.value for e in acc.Scalars("sensitivity/mean_v_c0")]
+    assert len(v0) == 2 and all(0.0 <= v <= 1.0 for v in v0)   # at episodes 2 and 4 (eval_every)

@@ -109,7 +109,7 @@ def test_wall_clock_budget_stops_training_and_takes_snapshots(tmp_path) -> None:
 def test_training_is_deterministic_for_a_seed(trained, tmp_path) -> None:
     out, record = trained
     again = sb3_sac.train(tiny_args(tmp_path / "again"))
-    other = sb3_sac.train(tiny_args(tmp_path / "other", seed=1))
+    sb3_sac.train(tiny_args(tmp_path / "other", seed=1))
     a, b, c = (_parameters(p / "model.zip") for p in (out, tmp_path / "again",
                                                       tmp_path / "other"))
     assert a.keys() == b.keys()

@@ -18,6 +18,7 @@ import uncertain_crowd
 from uncertain_crowd.core.geometry import CircleObstacle, PolygonObstacle
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.core.lidar import HitKind
+from uncertain_crowd.env import outcome_name
 from uncertain_crowd.scenarios import ScenarioError, make_scenario
 
 R = 0.12  # the env's default robot radius
@@ -294,7 +295,7 @@ def test_encounter_obstacle_hits_a_robot_standing_still() -> None:
     while env.agents:
         _, _, _, _, infos = env.step({"robot_0": np.zeros(2, np.float32)})
         steps += 1
-    assert infos["robot_0"]["outcome"] == "collision"
+    assert outcome_name(infos["robot_0"]["outcome_code"]) == "collision"
     assert env.world.collided_with[0][0] == HitKind.DYNAMIC
     assert abs(steps * env.dt - (6.0 - 0.32) / 0.5) <= 2 * env.dt
 
@@ -352,7 +353,7 @@ def drive_straight(env, seed: int = 0) -> tuple[str, int]:
     while env.agents:
         _, _, _, _, infos = env.step({"robot_0": np.array([1.0, 0.0], np.float32)})
         steps += 1
-    return infos["robot_0"]["outcome"], steps
+    return outcome_name(infos["robot_0"]["outcome_code"]), steps
 
 
 def test_narrow_corridor_robot_driving_straight_passes() -> None:
@@ -555,7 +556,7 @@ def test_uncertain_corridor_orca_is_not_trapped() -> None:
         policy.reset(env, seed)
         while env.agents:
             obs, _, _, _, infos = env.step(policy.act(obs, env))
-        outcomes.append(infos["robot_0"]["outcome"])
+        outcomes.append(outcome_name(infos["robot_0"]["outcome_code"]))
     assert outcomes.count("success") >= 4, outcomes
 
 

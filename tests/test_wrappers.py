@@ -256,6 +256,23 @@ def test_the_wrappers_compose(obs_format: str) -> None:
             assert np.any(seen != true)  # and the beams it keeps are noisy
 
 
+def test_sensor_wrappers_over_normalized_observations() -> None:
+    """Over ``normalize_obs=True`` the wrappers work in metres and give back units of max_range:
+    the stack's scans are the metre stack's divided by ``max_range``."""
+    metres = full_stack("flat")
+    units = full_stack("flat", normalize_obs=True)
+    assert units.observation_space("robot_0").high[units.obs_layout["scan_history"]].max() == 1.0
+    n = 0
+    for obs_m, obs_u in lockstep(metres, units, seed=9, n_steps=6):
+        for a in obs_m:
+            for key in ("scan_history", "scan"):
+                sl = units.obs_layout[key]
+                np.testing.assert_allclose(obs_u[a][sl], obs_m[a][sl] / MAX_RANGE, rtol=1e-6)
+            assert units.observation_space(a).contains(obs_u[a])
+            n += 1
+    assert n > 4
+
+
 WRAPPED = {
     "SensorMalfunction": lambda f: SensorMalfunction(make_env(f, max_cycles=60), 120.0),
     "LidarNoise": lambda f: LidarNoise(make_env(f, max_cycles=60), 0.05, 0.1),
@@ -264,10 +281,10 @@ WRAPPED = {
 }
 
 
-# api_test's advice that does not apply (as in test_pettingzoo_api.py): the goal distance is
-# unbounded by design, and a Dict observation is not one array. Every other warning fails.
+# api_test's advice that does not apply (as in test_pettingzoo_api.py): a Dict observation is
+# not one array. Every other warning fails.
 API_TEST_ADVICE = {
-    "flat": {"Agent's maximum observation space value is infinity. This is probably too high"},
+    "flat": set(),
     "dict": {"Observation is not a NumPy array",
              "Observation space for each agent probably should be gymnasium.spaces.box or "
              "gymnasium.spaces.discrete"},

@@ -16,6 +16,7 @@ from typing import Annotated, Literal
 
 import tyro
 
+from trainers.probe import ProbeArgs, probe_cmd
 
 
 @dataclass
@@ -198,6 +199,9 @@ class TrainPredictorArgs:
     """Seed of the initial weights and the window order."""
     threads: int = 2
     """torch CPU threads."""
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    """Where the predictor trains (auto: CUDA when torch sees a GPU, else the CPU); checkpoints
+    are written from CPU copies and load on any device."""
     resume: bool = False
     """Continue the run in --out from its last epoch checkpoint (model, optimiser, RNG states)."""
     log_every: int = 20
@@ -260,8 +264,9 @@ class TrainArgs:
 
     policy: Literal["uncertainty", "baseline"] | None = None
     """`uncertainty` (needs --predictor) or `baseline`; required unless --resume."""
-    preset: Literal["quick", "paper"] = "quick"
-    """Budget preset that fills the options left at None."""
+    preset: Literal["quick", "study", "paper"] = "quick"
+    """Budget preset that fills the options left at None: quick (the main job, minutes),
+    study (a policy for multi-seed studies in at most 20 minutes), paper (section V-A)."""
     predictor: Path | None = None
     """Predictor checkpoint (predictor.pt from `uncertain-crowd train-predictor`); required for
     --policy uncertainty. Its beam count and range must be the env's."""
@@ -330,6 +335,11 @@ class TrainArgs:
     still penalised; or `action`, the squashed action's entropy as in plain SAC (diverges once
     alpha < 0: the tanh correction then rewards saturated actions without bound). (None:
     preset, gaussian.)"""
+    speed_cap_gain: float | None = None
+    """Structural caution (uncertainty; not in the paper): cap each robot's top linear speed at
+    v_max / (1 + gain * sigma_bar_a), sigma_bar_a the mapped uncertainty of eq. 6, so that more
+    predicted uncertainty can only lower the reachable speed (None: preset, 0 = no cap, the
+    paper's actor)."""
     conv_channels: int | None = None
     """Filters per convolution of actor and critics (None: preset, quick 16, paper 32 as Long
     et al.)."""
@@ -351,9 +361,13 @@ class TrainArgs:
     preset, True)."""
     torch_threads: int | None = None
     """torch CPU threads (None: preset, 2); the env is single-threaded."""
-    autocast_bf16: bool | None = None
-    """Run the networks' forward passes under bf16 autocast (None: preset, False; slower on CPUs
-    without native bf16)."""
+    device: Literal["auto", "cpu", "cuda"] | None = None
+    """Where networks, replay batches and the predictor run; the env stays on the CPU (None:
+    preset, auto = CUDA when torch sees a GPU, else the CPU)."""
+    precision: Literal["auto", "fp32", "bf16"] | None = None
+    """Forward passes in fp32 or under bf16 autocast (None: preset, auto = bf16 on a CPU with
+    bf16 units, AVX512-BF16 or AMX, detected at start; fp32 elsewhere). The resolved value is
+    saved in config.json."""
 
 
 _RESUME_OPTIONS = ("resume", "episodes", "max_minutes", "progress")
@@ -455,6 +469,9 @@ class EvaluateArgs:
     depend on it)."""
     torch_threads: int = 1
     """torch CPU threads per process for a learned policy."""
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    """Where a learned policy's networks run (auto: CUDA when torch sees a GPU, else the CPU);
+    the env always runs on the CPU."""
     progress: bool = True
     """Show a progress bar."""
 
@@ -510,6 +527,9 @@ class ReproduceArgs:
     """Seed of the collection, the predictor and both trainings."""
     workers: int = 1
     """Processes for collection and evaluation repeats."""
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    """Where the predictor, both policies and the evaluated networks run (auto: CUDA when torch
+    sees a GPU, else the CPU); the envs run on the CPU."""
     progress: bool = True
     """Show progress bars."""
 
@@ -524,6 +544,7 @@ def reproduce_cmd(args: ReproduceArgs) -> Path:
 
 
 COMMANDS = {"rollout": (RolloutArgs, rollout),
+            "probe": (ProbeArgs, probe_cmd),
             "collect": (CollectArgs, collect_cmd),
             "train-predictor": (TrainPredictorArgs, train_predictor_cmd),
             "eval-predictor": (EvalPredictorArgs, eval_predictor_cmd),

@@ -52,7 +52,6 @@ from trainers.scan_dataset import (
     write_shard,
 )
 from uncertain_crowd.core.lidar import HitKind
-from uncertain_crowd.env import OUTCOME_CODES
 
 if TYPE_CHECKING:
     from trainers.cli import CollectArgs
@@ -148,7 +147,7 @@ def run_recorded_episode(env: Any, policy: Policy, seed: int, action_noise: floa
         obs, _, terms, truncs, infos = env.step(actions)
         for agent in obs:
             if terms[agent] or truncs[agent]:
-                outcome[index[agent]] = OUTCOME_CODES[infos[agent]["outcome"]]
+                outcome[index[agent]] = infos[agent]["outcome_code"]
         observe(obs)
     out = []
     for i, r in enumerate(record):

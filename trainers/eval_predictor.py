@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import json
 import math
+import textwrap
 from pathlib import Path
 from statistics import NormalDist
 from typing import TYPE_CHECKING, Any
@@ -61,10 +62,12 @@ def predict_windows(model: UncertaintyPredictor, windows: ScanWindows, indices: 
     for s in range(0, n, batch_size):
         idx = indices[s:s + batch_size]
         batch = windows.batch(idx, with_hits=with_hits)
-        pred, log_var, _ = model(torch.from_numpy(batch["scans"]),
-                                 torch.from_numpy(batch["velocities"]), last_only=True)
-        out["pred"][s:s + len(idx)] = pred[:, -1].numpy()
-        out["log_var"][s:s + len(idx)] = log_var[:, -1].numpy()
+        device = next(model.parameters()).device
+        pred, log_var, _ = model(torch.from_numpy(batch["scans"]).to(device),
+                                 torch.from_numpy(batch["velocities"]).to(device),
+                                 last_only=True)
+        out["pred"][s:s + len(idx)] = pred[:, -1].cpu().numpy()
+        out["log_var"][s:s + len(idx)] = log_var[:, -1].cpu().numpy()
         out["target"][s:s + len(idx)] = batch["target"] / model.max_range
         out["last"][s:s + len(idx)] = batch["scans"][:, -1] / model.max_range
         if with_hits:
@@ -297,7 +300,10 @@ def plot_predictions(predictions: dict[str, np.ndarray], angles: np.ndarray, max
     sig_all = np.exp(0.5 * predictions["log_var"][rows]) * max_range
     vmin, vmax = float(np.percentile(sig_all, 1)), float(np.percentile(sig_all, 99))
     vmax = max(vmax, vmin * 1.01 + 1e-6)
-    fig, axes = plt.subplots(1, len(rows), figsize=(3.6 * len(rows), 3.8), squeeze=False)
+    # panels of (0.5 + max_range) x (2 max_range) m at equal aspect; constrained layout keeps
+    # the titles, labels and the colour bar apart
+    fig, axes = plt.subplots(1, len(rows), figsize=(2.4 * len(rows) + 1.2, 4.6), squeeze=False,
+                             layout="constrained")
     sc = None
     for ax, r in zip(axes[0], rows):
         gt = predictions["target"][r] * max_range
@@ -313,13 +319,18 @@ def plot_predictions(predictions: dict[str, np.ndarray], angles: np.ndarray, max
         ax.add_patch(plt.Circle((0, 0), 0.12, color="k", fill=False))
         ax.arrow(0, 0, 0.3, 0, width=0.02, color="k")
         present = [HIT_CLASSES[k] for k in np.unique(cls) if HIT_CLASSES[k] != "none"]
-        ax.set(aspect="equal", xlim=(-0.5, max_range), ylim=(-max_range, max_range),
-               title=f"window {int(predictions['window_indices'][r])}: " + ", ".join(present))
+        ax.set(aspect="equal", xlim=(-0.5, max_range), ylim=(-max_range, max_range))
+        ax.set_title(f"window {int(predictions['window_indices'][r])}\n" + ", ".join(present),
+                     fontsize=9)
         ax.set_xlabel("x (m, ahead)")
     axes[0][0].set_ylabel("y (m, left)")
     axes[0][0].legend(loc="lower left", fontsize=7)
     if sc is not None:
         fig.colorbar(sc, ax=axes[0].tolist(), label="predicted sigma (m)", shrink=0.8)
+    title = ("Next scan in the robot frame: prediction (red, brighter = more uncertain) over "
+             "the ground truth (blue)")
+    width = fig.get_figwidth()  # about 11 characters of 10 pt per inch
+    fig.suptitle(textwrap.fill(title, max(30, int(11 * width))), fontsize=10)
     if path is not None:
         fig.savefig(path, dpi=120)
     return fig

@@ -18,9 +18,10 @@ Protocol (``uncertain-crowd evaluate``, see :class:`trainers.cli.EvaluateArgs`):
 - **Repeats.** Repeat ``k`` resets the env and the policy with seed ``seed + k``; a repeat
   depends on its seed and the config only, so ``workers`` > 1 (a process pool over repeats, each
   worker with its own env and policy) gives the same numbers as one process.
-- **Outcomes** per robot-episode (``infos[robot]["outcome"]``): success (arrived without
-  collision within the time limit), collision, stuck (time limit). Rates over all robot-episodes
-  of all repeats with 95 % Wilson score intervals (:func:`trainers.stats.wilson_interval`). The
+- **Outcomes** per robot-episode (``outcome_name(infos[robot]["outcome_code"])``): success
+  (arrived without collision within the time limit), collision, stuck (time limit). Rates over
+  all robot-episodes of all repeats with 95 % Wilson score intervals
+  (:func:`trainers.stats.wilson_interval`). The
   interval treats robot-episodes as independent trials; robots of one repeat share a world, so
   it is narrower than the spread over repeats would give.
 - **Time to goal**: seconds from the reset to the step of arrival, over the successful
@@ -170,12 +171,13 @@ def policy_file(name: str) -> Path | None:
     return None
 
 
-def make_policy(name: str, mode: str | None = None,
-                stochastic: bool = False) -> tuple[Policy, dict[str, Any]]:
+def make_policy(name: str, mode: str | None = None, stochastic: bool = False,
+                device: str = "cpu") -> tuple[Policy, dict[str, Any]]:
     """The policy ``name`` names (a classical one, or a policy file) and what it is:
     ``{"kind": "orca" | ... | "uncertainty" | "baseline", "mode": ..., "file": ...}``. A learned
     policy acts with ``squash(mean)``, or with ``stochastic`` samples drawn with its
-    ``generator`` (seed it before each episode)."""
+    ``generator`` (seed it before each episode); its networks run on ``device``
+    (:func:`trainers.hardware.resolve_device`)."""
     check_mode(mode)
     if name in CLASSICAL_POLICIES:
         if mode is not None:
@@ -193,8 +195,12 @@ def make_policy(name: str, mode: str | None = None,
     import torch
 
     from policies.learned import LearnedPolicy, load_policy
+    from trainers.hardware import resolve_device
 
+    where = resolve_device(device)
     actor, predictor = load_policy(path)
+    actor = actor.to(where)
+    predictor = None if predictor is None else predictor.to(where)
     if mode is not None and actor.kind != "uncertainty":
         raise ValueError(f"mode {mode!r} applies to an uncertainty-aware policy; {path} holds a "
                          f"{actor.kind!r} policy")
@@ -256,7 +262,8 @@ class _Runner:
         self.args = args
         self.env = make_eval_env(args)
         if policy is None:
-            self.policy, self.info = make_policy(args.policy, args.mode, args.stochastic)
+            self.policy, self.info = make_policy(args.policy, args.mode, args.stochastic,
+                                                 args.device)
         else:
             self.policy = policy
             self.info = {"kind": type(policy).__name__, "mode": None, "file": None}
@@ -413,7 +420,10 @@ def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
     else:
         import multiprocessing as mp
 
-        context = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+        # a process forked after CUDA is initialised cannot use it: spawn for a GPU policy
+        on_gpu = learned and next(runner.policy.actor.parameters()).is_cuda
+        fork = "fork" in mp.get_all_start_methods() and not on_gpu
+        context = mp.get_context("fork" if fork else "spawn")
         with context.Pool(n_workers, _worker_init, (args, policy)) as pool:
             for result in pool.imap_unordered(_worker_run, range(args.repeats)):
                 repeats.append(result)

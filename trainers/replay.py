@@ -59,18 +59,21 @@ class ReplayBuffer:
         self.size = min(self.size + k, self.capacity)
         self.added += k
 
-    def sample(self, batch_size: int, rng: np.random.Generator) -> dict[str, torch.Tensor]:
-        """A uniform batch (with replacement) as float32 tensors."""
+    def sample(self, batch_size: int, rng: np.random.Generator,
+               device: torch.device | str = "cpu") -> dict[str, torch.Tensor]:
+        """A uniform batch (with replacement) as float32 tensors on ``device`` (the indices are
+        drawn from ``rng`` on the CPU, so a seed gives the same batches on any device; on CUDA
+        the rows are gathered into pinned memory and copied without blocking)."""
         if self.size == 0:
             raise RuntimeError("cannot sample from an empty replay buffer")
         i = rng.integers(0, self.size, batch_size)
-        return {
-            "obs": torch.from_numpy(self.obs[i]),
-            "action": torch.from_numpy(self.action[i]),
-            "reward": torch.from_numpy(self.reward[i]),
-            "next_obs": torch.from_numpy(self.next_obs[i]),
-            "terminated": torch.from_numpy(self.terminated[i]),
-        }
+        device = torch.device(device)
+        rows = {"obs": self.obs, "action": self.action, "reward": self.reward,
+                "next_obs": self.next_obs, "terminated": self.terminated}
+        if device.type == "cpu":
+            return {k: torch.from_numpy(v[i]) for k, v in rows.items()}
+        return {k: torch.from_numpy(v[i]).pin_memory().to(device, non_blocking=True)
+                for k, v in rows.items()}
 
     def save(self, path: str | Path) -> None:
         """Write the held transitions and the write position to ``path`` (``.npz``)."""

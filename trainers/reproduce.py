@@ -172,7 +172,8 @@ def train_chain(args: ReproduceArgs, budget: Budget, out: Path,
     commands.append(_command("collect", c))
     collect(c)
     p = TrainPredictorArgs(data=out / "data", out=out / "predictor", preset=args.preset,
-                           seed=args.seed, progress=args.progress, **budget.predictor)
+                           seed=args.seed, progress=args.progress, device=args.device,
+                           **budget.predictor)
     commands.append(_command("train-predictor", p))
     predictor = train_predictor(p)
     files = {}
@@ -181,7 +182,7 @@ def train_chain(args: ReproduceArgs, budget: Budget, out: Path,
         opts["env_options"] = _env_options(budget, opts.get("env_options"))
         t = TrainArgs(policy=policy, preset=args.preset, out=out, run_name=policy,
                       predictor=Path(predictor) if policy == "uncertainty" else None,
-                      seed=args.seed, progress=args.progress, **opts)
+                      seed=args.seed, progress=args.progress, device=args.device, **opts)
         commands.append(_command("train", t))
         result = train_cmd(t)
         files[policy] = Path(result.run_dir) / "policy.pt"
@@ -560,6 +561,7 @@ def reproduce(args: ReproduceArgs) -> Path:
     (out / "figures").mkdir(exist_ok=True)
     ev_root = out / "eval"
     common = dict(max_cycles=budget.eval_max_cycles, seed=EVAL_SEED, workers=args.workers,
+                  device=args.device,
                   progress=args.progress, env_options=_env_options(budget))
     sweep: dict[str, dict[float, dict[str, Any]]] = {p: {} for p in SWEEP_POLICIES}
     for fov in FOVS_DEG:

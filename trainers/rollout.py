@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from policies.base import Policy
+from uncertain_crowd.env import outcome_name
 
 
 @dataclass
@@ -71,7 +72,8 @@ def run_episode(env: Any, policy: Policy, seed: int, record_frames: bool = False
         for agent, r in rewards.items():
             totals[agent] += r
             if terms[agent] or truncs[agent]:
-                robots.append(RobotOutcome(agent, infos[agent]["outcome"], base.num_cycles,
+                outcome = outcome_name(infos[agent]["outcome_code"])
+                robots.append(RobotOutcome(agent, outcome, base.num_cycles,
                                            base.num_cycles * base.dt, totals[agent]))
         snapshot()
     robots.sort(key=lambda r: base.possible_agents.index(r.agent))

@@ -27,9 +27,11 @@ averaging of the targets with tau), and does less work:
   pass (as Stable-Baselines3 and the SAC authors' code do; CleanRL draws fresh ones);
 - the target update is one fused ``_foreach_lerp_``.
 
-Optionally the forward passes run under bf16 autocast (``autocast_bf16``); on CPUs without
-native bf16 (AVX2-only) it is slower, see ``benchmarks/sac_update.py``.
-All noise comes from a caller's ``torch.Generator``.
+With ``precision="bf16"`` the forward passes run under bf16 autocast on the networks' device
+(:mod:`trainers.hardware` chooses it where the CPU has bf16 units; on CPUs without them it is
+slower, see ``benchmarks/sac_update.py``). All noise comes from a caller's CPU
+``torch.Generator`` and is moved to the networks' device, so a seed gives the same noise on any
+device.
 """
 
 from __future__ import annotations
@@ -97,13 +99,13 @@ class SoftActorCritic:
         gamma, tau: discount and Polyak rate (0.99, 0.005).
         lr: Adam learning rate of all optimisers (see :meth:`set_lr`).
         target_entropy, alpha_init: automatic temperature only.
-        autocast_bf16: run the forward passes under CPU bf16 autocast.
+        precision: ``fp32``, or ``bf16`` to run the forward passes under bf16 autocast.
     """
 
     def __init__(self, actor: nn.Module, critic: nn.Module,
                  temperature: TemperatureSchedule | None = None, gamma: float = 0.99,
                  tau: float = 0.005, lr: float = 1e-3, target_entropy: float = -2.0,
-                 alpha_init: float = 0.1, autocast_bf16: bool = False):
+                 alpha_init: float = 0.1, precision: str = "fp32"):
         if not 0.0 <= gamma <= 1.0:
             raise ValueError(f"gamma must be in [0, 1], got {gamma}")
         if not 0.0 < tau <= 1.0:
@@ -114,7 +116,11 @@ class SoftActorCritic:
         self.target = copy.deepcopy(critic).requires_grad_(False)
         self.temperature = temperature
         self.gamma, self.tau, self.target_entropy = float(gamma), float(tau), float(target_entropy)
-        self.autocast_bf16 = bool(autocast_bf16)
+        if precision not in ("fp32", "bf16"):
+            raise ValueError(f"unknown precision {precision!r}; valid precisions: "
+                             f"['fp32', 'bf16']")
+        self.precision = precision
+        self.device = next(actor.parameters()).device
         self.negative = getattr(actor, "negative_alpha", "action")
         self.actor_params = list(actor.parameters())
         self.critic_params = list(critic.parameters())
@@ -124,7 +130,8 @@ class SoftActorCritic:
         self.log_alpha: Tensor | None = None
         self.alpha_opt: torch.optim.Optimizer | None = None
         if temperature is None:
-            self.log_alpha = torch.tensor(math.log(alpha_init), requires_grad=True)
+            self.log_alpha = torch.tensor(math.log(alpha_init), device=self.device,
+                                          requires_grad=True)
             self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=lr)
         self.updates = 0
 
@@ -146,8 +153,8 @@ class SoftActorCritic:
                 group["lr"] = lr
 
     def _autocast(self):
-        if self.autocast_bf16:
-            return torch.autocast("cpu", dtype=torch.bfloat16)
+        if self.precision == "bf16":
+            return torch.autocast(self.device.type, dtype=torch.bfloat16)
         return contextlib.nullcontext()
 
     # -------------------------------------------------------------------------------- update
@@ -157,8 +164,8 @@ class SoftActorCritic:
         obs, action = batch["obs"], batch["action"]
         n = obs.shape[0]
         alpha = self.alpha
-        noise_next = torch.randn(n, 2, generator=generator)
-        noise_pi = torch.randn(n, 2, generator=generator)
+        noise_next = torch.randn(n, 2, generator=generator).to(self.device)
+        noise_pi = torch.randn(n, 2, generator=generator).to(self.device)
 
         with torch.no_grad(), self._autocast():
             next_action, next_lp, next_det = self.actor.sample(batch["next_obs"], noise_next)

@@ -19,6 +19,15 @@ Presets:
   success in ``sensor_malfunction`` (20 robots, 10 repeats) for seeds 0, 1, 2 (batch 64, the
   earlier value: 236-256 s and 11 %, 35 %, 91.5 %); the run-to-run spread at this budget is
   large.
+- ``study``: a policy for studies over training seeds, in at most 20 minutes of training on one
+  core: the quick preset's half-width trunk, batch 128, UTD 0.25, on ``multi_scenario`` with its
+  own robot count and time limits, 70 episodes, constant learning
+  rate (the drop is at the last episode), alpha reaching alpha_l after 15,000 updates, and
+  in-training evaluations in ``sensor_malfunction`` (3 episodes every 10), the scene the
+  targets are measured in. Measured results: ``results/study/``.
+
+Device and precision (``device``, ``precision``; :mod:`trainers.hardware`) default to ``auto``
+in every preset: CUDA when torch sees a GPU, and bf16 autocast on a CPU with bf16 units.
 """
 
 from __future__ import annotations
@@ -26,6 +35,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
+
+from trainers.hardware import DEVICES, PRECISIONS
 
 POLICIES = ("uncertainty", "baseline")
 
@@ -58,6 +69,7 @@ class TrainConfig:
     target_entropy: float = -2.0
     alpha_init: float = 0.1
     negative_alpha: str = "gaussian"
+    speed_cap_gain: float = 0.0
     conv_channels: int = 32
     fc_sizes: tuple[int, int] = (256, 128)
     eval_every: int = 25
@@ -68,7 +80,8 @@ class TrainConfig:
     save_buffer: bool = True
     seed: int = 0
     torch_threads: int = 2
-    autocast_bf16: bool = False
+    device: str = "auto"
+    precision: str = "auto"
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad value."""
@@ -92,6 +105,11 @@ class TrainConfig:
         if not (self.lr > 0 and self.lr_after > 0):
             raise ValueError(f"learning rates must be > 0, got lr={self.lr}, "
                              f"lr_after={self.lr_after}")
+        if self.device not in DEVICES:
+            raise ValueError(f"unknown device {self.device!r}; valid devices: {list(DEVICES)}")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"unknown precision {self.precision!r}; valid precisions: "
+                             f"{list(PRECISIONS)}")
         if self.negative_alpha not in ("gaussian", "action"):
             raise ValueError(f"unknown negative_alpha {self.negative_alpha!r}; valid choices: "
                              f"['gaussian', 'action']")
@@ -102,6 +120,12 @@ class TrainConfig:
                 "--policy uncertainty needs --predictor PATH (a predictor checkpoint from "
                 "`uncertain-crowd train-predictor`); the baseline (--policy baseline) needs none"
             )
+        if not (isinstance(self.speed_cap_gain, (int, float)) and 0 <= self.speed_cap_gain < 1e6):
+            raise ValueError(f"speed_cap_gain must be a finite number >= 0, got "
+                             f"{self.speed_cap_gain!r}")
+        if self.policy == "baseline" and self.speed_cap_gain:
+            raise ValueError("--speed-cap-gain is for --policy uncertainty (it caps the speed by "
+                             "the predicted uncertainty); the baseline has none")
         if self.policy == "baseline" and self.predictor:
             raise ValueError("--predictor is for --policy uncertainty; the baseline reads three "
                              "stacked scans and no predictor")
@@ -114,10 +138,12 @@ class TrainConfig:
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> TrainConfig:
         names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(d) - names)
+        unknown = sorted(set(d) - names - {"autocast_bf16"})
         if unknown:
             raise ValueError(f"unknown config field(s) {unknown}; valid fields: {sorted(names)}")
         d = dict(d)
+        if "autocast_bf16" in d:  # configs written before --precision
+            d.setdefault("precision", "bf16" if d.pop("autocast_bf16") else "fp32")
         if "fc_sizes" in d:
             d["fc_sizes"] = tuple(d["fc_sizes"])
         return cls(**d)
@@ -130,6 +156,13 @@ PRESETS: dict[str, dict[str, Any]] = {
         "batch_size": 128, "utd": 0.25, "learning_starts": 1_000, "random_transitions": 1_000,
         "lr_drop_episode": 30, "v_decay": 0.11 / 8_000, "conv_channels": 16,
         "fc_sizes": (128, 64), "eval_every": 10, "eval_episodes": 2, "checkpoint_every": 10,
+    },
+    "study": {
+        "episodes": 70, "buffer_size": 200_000, "batch_size": 128, "utd": 0.25,
+        "learning_starts": 2_000, "random_transitions": 2_000, "lr_drop_episode": 70,
+        "v_decay": 0.11 / 15_000, "conv_channels": 16, "fc_sizes": (128, 64),
+        "eval_every": 10, "eval_episodes": 3, "eval_scenario": "sensor_malfunction",
+        "checkpoint_every": 10,
     },
 }
 

@@ -4,8 +4,8 @@ The yardstick for :class:`trainers.sac.SoftActorCritic` (``benchmarks/sac_update
 ``tests/test_sac.py`` checks that they compute the same update): two separate critic networks
 (plain ``Conv1d`` / ``Linear`` layers), each run on its own; the actor loss through full critic
 forward and backward passes; a fresh actor pass for the temperature loss; a Python loop for the
-target update. Same networks, same losses (with :func:`trainers.sac.entropy_log_prob`), same order as CleanRL with
-``policy_frequency = 1``.
+target update. Same networks, same losses (with :func:`trainers.sac.entropy_log_prob`), same
+order as CleanRL with ``policy_frequency = 1``.
 """
 
 from __future__ import annotations

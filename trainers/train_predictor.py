@@ -43,6 +43,7 @@ from trainers.eval_predictor import (
     sample_windows,
     summary_metrics,
 )
+from trainers.hardware import resolve_device
 from trainers.scan_dataset import ScanWindows, TrajectoryDataset
 
 if TYPE_CHECKING:
@@ -98,9 +99,10 @@ def calibrate(model: UncertaintyPredictor, windows: ScanWindows, indices: np.nda
     return float(lo), float(hi)
 
 
-def _tensors(batch: dict[str, np.ndarray], max_range: float) -> tuple[torch.Tensor, ...]:
-    return (torch.from_numpy(batch["scans"]), torch.from_numpy(batch["velocities"]),
-            torch.from_numpy(batch["target"]) / max_range)
+def _tensors(batch: dict[str, np.ndarray], max_range: float,
+             device: torch.device) -> tuple[torch.Tensor, ...]:
+    return tuple(torch.from_numpy(a).to(device) for a in (
+        batch["scans"], batch["velocities"], batch["target"] / np.float32(max_range)))
 
 
 def _save_state(path: Path, state: dict[str, Any]) -> None:
@@ -116,6 +118,7 @@ def train_predictor(args: TrainPredictorArgs) -> Path:
 
     hp = resolve(args)
     torch.set_num_threads(int(hp["threads"]))
+    device = resolve_device(hp["device"])
     out = Path(args.out)
     state_path = out / "train_state.pt"
     if state_path.exists() and not args.resume:
@@ -135,9 +138,6 @@ def train_predictor(args: TrainPredictorArgs) -> Path:
     model = UncertaintyPredictor(dataset.n_beams, hp["hidden_size"], hp["num_layers"],
                                  dataset.max_range, tuple(hp["log_var_bounds"]), T,
                                  hp["residual"])
-    opt = torch.optim.Adam(model.parameters(), lr=hp["lr"])
-    rng = np.random.default_rng(hp["seed"])
-    start_epoch, step, history = 0, 0, []
     if args.resume:
         st = torch.load(state_path, map_location="cpu", weights_only=True)
         changed = [k for k in _FIXED_ON_RESUME if st["config"].get(k) != hp[k]]
@@ -146,6 +146,11 @@ def train_predictor(args: TrainPredictorArgs) -> Path:
             raise ValueError(f"cannot resume {out} with other settings ({details}); use the "
                              f"original options")
         model.load_state_dict(st["model"])
+    model = model.to(device)  # the optimiser's state follows the parameters' device
+    opt = torch.optim.Adam(model.parameters(), lr=hp["lr"])
+    rng = np.random.default_rng(hp["seed"])
+    start_epoch, step, history = 0, 0, []
+    if args.resume:
         opt.load_state_dict(st["optimizer"])
         rng.bit_generator.state = st["numpy_rng"]
         torch.set_rng_state(st["torch_rng"])
@@ -177,7 +182,7 @@ def train_predictor(args: TrainPredictorArgs) -> Path:
         log = {"loss": 0.0, "se": 0.0, "c1": 0.0, "c2": 0.0, "n": 0}
         t0, seen = time.perf_counter(), 0
         for s in range(0, n_per_epoch, bs):
-            scans, vels, target = _tensors(train_w.batch(order[s:s + bs]), r)
+            scans, vels, target = _tensors(train_w.batch(order[s:s + bs]), r, device)
             pred, log_var, _ = model(scans, vels, last_only=True)
             pred, log_var = pred[:, -1], log_var[:, -1]
             loss = heteroscedastic_loss(pred, target, log_var)  # paper eq. 5
@@ -250,7 +255,8 @@ def train_predictor(args: TrainPredictorArgs) -> Path:
             "settings": hp,
         })
         _save_state(state_path, {
-            "config": hp, "model": model.state_dict(), "optimizer": opt.state_dict(),
+            "config": hp, "optimizer": opt.state_dict(),
+            "model": {k: v.cpu() for k, v in model.state_dict().items()},
             "epoch": epoch + 1, "step": step, "numpy_rng": rng.bit_generator.state,
             "torch_rng": torch.get_rng_state(), "history": history,
         })

@@ -43,6 +43,7 @@ the ``multi_scenario`` member drawn. ``eval.csv`` / ``eval/*``: the evaluations.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import platform
 import time
@@ -55,10 +56,13 @@ import numpy as np
 import torch
 
 from policies.checkpoint_io import load_checked
+from trainers.hardware import resolve_device, resolve_precision
 from trainers.replay import ReplayBuffer
+from trainers.run_lock import RunLock
 from trainers.sac import SoftActorCritic
 from trainers.sac_config import TrainConfig
 from trainers.schedules import LearningRateSchedule, TemperatureSchedule
+from uncertain_crowd.env import outcome_name
 
 CHECKPOINT_FORMAT = "uncertain-crowd/sac-checkpoint"
 CHECKPOINT_VERSION = 1
@@ -67,6 +71,7 @@ METRIC_FIELDS = (
     "collision_rate", "stuck_rate", "alpha", "policy_entropy", "critic_loss", "actor_loss",
     "alpha_loss", "q_mean", "learning_rate", "sps", "updates_per_s", "member", "gaussian_entropy",
 )
+PROBE_STATES = 1000  # buffer states of the in-training uncertainty probe
 EVAL_FIELDS = ("episode", "updates", "transitions", "wall_s", "robot_episodes", "success_rate",
                "collision_rate", "stuck_rate", "reward", "time_to_goal_s")
 
@@ -107,22 +112,27 @@ def load_predictor(path: str | Path, env: Any) -> Any:
 
 
 def build_learner(cfg: TrainConfig, n_beams: int, max_range: float, predictor: Any = None,
-                  generator: torch.Generator | None = None) -> SoftActorCritic:
-    """Actor, twin critics and learner for ``cfg`` (weights initialised from ``generator``)."""
+                  generator: torch.Generator | None = None,
+                  device: torch.device | str = "cpu") -> SoftActorCritic:
+    """Actor, twin critics and learner for ``cfg`` (weights initialised on the CPU from
+    ``generator``, then moved to ``device``, so a seed gives the same initial weights anywhere);
+    ``cfg.precision`` must be resolved (``fp32`` or ``bf16``)."""
     from policies.actors import GaussianActor, UncertaintyAwareActor
     from policies.critics import TwinQCritic
 
     widths = {"conv_channels": cfg.conv_channels, "fc_sizes": tuple(cfg.fc_sizes)}
     if cfg.policy == "uncertainty":
         actor = UncertaintyAwareActor.from_predictor(
-            predictor, negative_alpha=cfg.negative_alpha, generator=generator, **widths)
+            predictor, negative_alpha=cfg.negative_alpha, speed_cap_gain=cfg.speed_cap_gain,
+            generator=generator, **widths)
         temperature = TemperatureSchedule(cfg.alpha_h, cfg.alpha_l, cfg.v_decay)
     else:
         actor = GaussianActor(n_beams, max_range, generator=generator, **widths)
         temperature = None
     critic = TwinQCritic.for_actor(actor, generator=generator)
+    actor, critic = actor.to(device), critic.to(device)
     return SoftActorCritic(actor, critic, temperature, cfg.gamma, cfg.tau, cfg.lr,
-                           cfg.target_entropy, cfg.alpha_init, cfg.autocast_bf16)
+                           cfg.target_entropy, cfg.alpha_init, cfg.precision)
 
 
 def make_observer(cfg: TrainConfig, predictor: Any, n_robots: int, n_beams: int) -> Any:
@@ -175,17 +185,21 @@ class Trainer:
 
     def __init__(self, cfg: TrainConfig, run_dir: Path, state: dict[str, Any] | None = None):
         cfg.validate()
+        self.device = resolve_device(cfg.device)
+        # the precision is resolved once and saved, so a resumed run keeps it
+        cfg = dataclasses.replace(cfg, precision=resolve_precision(cfg.precision, self.device))
         self.cfg, self.run_dir = cfg, Path(run_dir)
         torch.set_num_threads(cfg.torch_threads)
         self.env = make_env(cfg)
         base = self.env.unwrapped
         self.n_robots = len(base.possible_agents)
         self.n_beams, self.max_range = base.lidar.n_beams, base.lidar.max_range
-        self.predictor = (load_predictor(cfg.predictor, self.env)
+        self.predictor = (load_predictor(cfg.predictor, self.env).to(self.device)
                           if cfg.policy == "uncertainty" else None)
         init = torch.Generator().manual_seed(int(np.random.SeedSequence([cfg.seed, 1])
                                                  .generate_state(1)[0]))
-        self.sac = build_learner(cfg, self.n_beams, self.max_range, self.predictor, init)
+        self.sac = build_learner(cfg, self.n_beams, self.max_range, self.predictor, init,
+                                 self.device)
         self.observer = make_observer(cfg, self.predictor, self.n_robots, self.n_beams)
         self.buffer = ReplayBuffer(cfg.buffer_size, self.sac.actor.obs_dim)
         self.lr_schedule = LearningRateSchedule(cfg.lr, cfg.lr_after, cfg.lr_drop_episode)
@@ -193,6 +207,11 @@ class Trainer:
         self.act_gen = torch.Generator().manual_seed(int(seeds[0]))
         self.update_gen = torch.Generator().manual_seed(int(seeds[1]))
         self.replay_rng = np.random.default_rng(int(seeds[2]))
+        # the in-training uncertainty probe's fixed states: drawn once from the buffer with a
+        # generator of their own (training's random streams stay as they are), checkpointed
+        self.probe_rng = np.random.default_rng(int(np.random.SeedSequence([cfg.seed, 3])
+                                                   .generate_state(1)[0]))
+        self.probe_states: torch.Tensor | None = None
         self.episode = 0
         self.credit = 0.0
         self.elapsed_s = 0.0
@@ -238,7 +257,8 @@ class Trainer:
                 u = torch.rand(len(live), 2, generator=self.act_gen)
                 actions = (self.low + (self.high - self.low) * u).numpy()
             else:
-                actions = sac.actor.act(torch.from_numpy(x), False, self.act_gen).numpy()
+                actions = sac.actor.act(torch.from_numpy(x).to(self.device), False,
+                                        self.act_gen).cpu().numpy()
             obs, rewards, terms, truncs, infos = env.step(
                 {names[i]: actions[k] for k, i in enumerate(live)})
             next_x = self.observer.step(live, np.stack([obs[names[i]] for i in live]))
@@ -249,14 +269,15 @@ class Trainer:
             returns[live] += reward
             for i in live:
                 if terms[names[i]] or truncs[names[i]]:
-                    outcomes.append(infos[names[i]]["outcome"])
+                    outcomes.append(outcome_name(infos[names[i]]["outcome_code"]))
             steps += 1
             transitions += len(live)
             if buf.added >= cfg.learning_starts:
                 self.credit += len(live) * cfg.utd
                 tu = time.perf_counter()
                 while self.credit >= 1.0:
-                    s = sac.update(buf.sample(cfg.batch_size, self.replay_rng), self.update_gen)
+                    batch = buf.sample(cfg.batch_size, self.replay_rng, self.device)
+                    s = sac.update(batch, self.update_gen)
                     for k, v in s.items():
                         stats.setdefault(k, []).append(v)
                     self.credit -= 1.0
@@ -315,6 +336,8 @@ class Trainer:
                     "replay": self.replay_rng.bit_generator.state,
                     "env_seed_of_next_episode": episode_seed(self.cfg.seed, self.episode)},
             "buffer_saved": self.cfg.save_buffer, "last_eval": self.last_eval,
+            "probe_states": self.probe_states,
+            "probe_rng": self.probe_rng.bit_generator.state,
             "versions": versions(),
         }
 
@@ -345,6 +368,9 @@ class Trainer:
         self.credit = float(state["credit"])
         self.elapsed_s = float(state["elapsed_s"])
         self.last_eval = state.get("last_eval")
+        self.probe_states = state.get("probe_states")
+        if "probe_rng" in state:
+            self.probe_rng.bit_generator.state = state["probe_rng"]
         buffer_file = self.run_dir / "replay_buffer.npz"
         if state.get("buffer_saved") and buffer_file.exists():
             self.buffer.load(buffer_file)
@@ -379,6 +405,7 @@ class Trainer:
                     if cfg.eval_episodes:
                         self.last_eval = self.evaluate()
                         self._log_eval(ep)
+                    self._log_sensitivity(ep)
                 self.elapsed_s += time.perf_counter() - t
                 row["wall_s"] = self.elapsed_s
                 self._log_episode(row)
@@ -413,6 +440,24 @@ class Trainer:
             if k in row:
                 w.add_scalar(f"losses/{k.removesuffix('_loss')}", row[k], ep)
 
+    def _log_sensitivity(self, ep: int) -> None:
+        """TensorBoard ``sensitivity/*``: the deterministic action's response to scaling the
+        uncertainty input from c = 0 to 2 on fixed buffer states (:func:`trainers.probe.
+        sensitivity`; uncertainty-aware policy only), so a run shows whether the mechanism is
+        learned."""
+        from trainers.probe import sensitivity
+
+        if self.cfg.policy != "uncertainty" or self.buffer.size < PROBE_STATES:
+            return
+        if self.probe_states is None:
+            idx = self.probe_rng.choice(self.buffer.size, PROBE_STATES, replace=False)
+            self.probe_states = torch.from_numpy(self.buffer.obs[idx].copy())
+        base = self.env.unwrapped
+        for k, v in sensitivity(self.sac.actor, self.probe_states, base.lidar.angles,
+                                base.robot_radius).items():
+            self.writer.add_scalar(f"sensitivity/{k}", v, ep)
+        self.sac.actor.train()
+
     def _log_eval(self, ep: int) -> None:
         e = self.last_eval
         self.evals.add({"episode": ep, "updates": self.sac.updates,
@@ -443,14 +488,15 @@ def train(cfg: TrainConfig, run_dir: str | Path, max_minutes: float | None = Non
           progress: bool = True) -> TrainResult:
     """Start a new run in ``run_dir`` (which must not hold a checkpoint yet)."""
     run_dir = Path(run_dir)
-    if (run_dir / "checkpoint.pt").exists():
-        raise ValueError(f"{run_dir} already holds a run; continue it with --resume {run_dir} "
-                         f"or choose another --run-name")
-    trainer = Trainer(cfg, run_dir)
-    try:
-        return trainer.run(max_minutes, progress)
-    finally:
-        trainer.close()
+    with RunLock(run_dir):  # one program per run folder; RunFolderLocked names the holder
+        if (run_dir / "checkpoint.pt").exists():
+            raise ValueError(f"{run_dir} already holds a run; continue it with --resume "
+                             f"{run_dir} or choose another --run-name")
+        trainer = Trainer(cfg, run_dir)
+        try:
+            return trainer.run(max_minutes, progress)
+        finally:
+            trainer.close()
 
 
 def resume(path: str | Path, episodes: int | None = None, max_minutes: float | None = None,
@@ -458,19 +504,22 @@ def resume(path: str | Path, episodes: int | None = None, max_minutes: float | N
     """Continue the run whose folder (or checkpoint.pt) is ``path``, optionally to a larger
     ``episodes`` budget."""
     path = Path(path)
-    state = read_checkpoint(path)
     run_dir = path if path.is_dir() else path.parent
-    cfg = TrainConfig.from_json(state["config"])
-    if episodes is not None:
-        if episodes < int(state["episode"]):
-            raise ValueError(f"--episodes {episodes} is below the {state['episode']} episodes "
-                             f"this run has done")
-        cfg.episodes = int(episodes)
-    trainer = Trainer(cfg, run_dir, state)
-    try:
-        return trainer.run(max_minutes, progress)
-    finally:
-        trainer.close()
+    if not run_dir.is_dir():
+        read_checkpoint(path)  # the ValueError "no checkpoint at ..."
+    with RunLock(run_dir, create=False):  # read the checkpoint only once the run is ours
+        state = read_checkpoint(path)
+        cfg = TrainConfig.from_json(state["config"])
+        if episodes is not None:
+            if episodes < int(state["episode"]):
+                raise ValueError(f"--episodes {episodes} is below the {state['episode']} "
+                                 f"episodes this run has done")
+            cfg.episodes = int(episodes)
+        trainer = Trainer(cfg, run_dir, state)
+        try:
+            return trainer.run(max_minutes, progress)
+        finally:
+            trainer.close()
 
 
 __all__ = ["CHECKPOINT_FORMAT", "TrainResult", "Trainer", "build_learner", "episode_seed",

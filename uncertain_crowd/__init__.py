@@ -16,7 +16,7 @@ from typing import Any
 import pettingzoo
 from pettingzoo.utils.conversions import parallel_to_aec
 
-from uncertain_crowd.env import UncertainCrowdEnv
+from uncertain_crowd.env import UncertainCrowdEnv, outcome_name
 from uncertain_crowd.scenarios import list_scenarios
 
 __version__ = "0.1.0"
@@ -39,4 +39,5 @@ if ENV_ID not in pettingzoo.parallel_registry:
     pettingzoo.register("parallel", ENV_ID, entry_point="uncertain_crowd:parallel_env")
     pettingzoo.register("aec", ENV_ID, entry_point="uncertain_crowd:env")
 
-__all__ = ["ENV_ID", "UncertainCrowdEnv", "env", "list_scenarios", "parallel_env", "raw_env"]
+__all__ = ["ENV_ID", "UncertainCrowdEnv", "env", "list_scenarios", "outcome_name", "parallel_env",
+           "raw_env"]

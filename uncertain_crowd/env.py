@@ -4,25 +4,42 @@ Agents ``robot_0 … robot_{N-1}`` are differential-drive discs with a 2D LiDAR 
 
 =====================  =============================================================================
 Agents                 ``robot_i``, N set by the scenario or ``n_robots``
-Action space           ``Box([0, -1], [1, 1], float32)``: linear velocity v (m/s), angular velocity w
-                       (rad/s). Finite out-of-range actions are clipped to the bounds; NaN or
-                       infinite actions raise ``ValueError``.
+Action space           ``Box([0, -1], [1, 1], float32)``: linear velocity v (m/s), angular
+                       velocity w (rad/s). Finite out-of-range actions are clipped to the bounds;
+                       a live robot's NaN, infinite or wrongly shaped action raises ``ValueError``,
+                       a missing action for a live robot or an unknown name ``KeyError``.
+Ended robots           an action for a robot whose episode has ended is accepted and ignored (not
+                       checked): clients such as TorchRL send one for every robot of a group.
+                       With no robot live, ``step({})`` (RLlib, SuperSuit's ``black_death_v3``)
+                       returns five empty dicts and moves nothing.
 Observation (flat)     ``Box(float32)`` of ``n_beams + 4``: ``[scan | goal | velocity]``; slices in
-                       ``env.unwrapped.obs_layout``.
+                       ``env.unwrapped.obs_layout``. Every bound is finite.
 Observation (dict)     ``Dict(scan, goal, velocity)`` with ``obs_format="dict"``.
-scan                   ``n_beams`` ranges (m) from the robot centre, clipped to ``max_range``; beam 0
-                       at -fov/2 (the robot's right), the last at +fov/2 (its left).
-goal                   relative goal in polar form, robot frame: (distance m, bearing rad in [-pi, pi]).
+scan                   ``n_beams`` ranges (m) from the robot centre, clipped to ``max_range``;
+                       beam 0 at -fov/2 (the robot's right), the last at +fov/2 (its left).
+goal                   relative goal in polar form, robot frame: (distance m, bearing rad in
+                       [-pi, pi]). The distance reads at most ``max_goal_distance``: by default
+                       the diagonal of the scenario's region (``Scenario.extent``), so only a
+                       robot that has left the region of an open scene can be farther (it reads
+                       the cap; rewards and ``infos`` use the true distance).
 velocity               the command in effect (v, w), as wheel odometry reports it.
+Normalised             ``normalize_obs=True``: scan / ``max_range`` and distance /
+                       ``max_goal_distance`` in [0, 1], bearing / pi in [-1, 1], velocity as is
+                       (already in [0, 1] x [-1, 1]); the spaces say so. What off-the-shelf
+                       learners (SB3, RLlib, TorchRL) expect; the sensor wrappers still take metres.
+                       A policy that moves between scenarios (trained in ``multi_scenario``,
+                       evaluated in ``sensor_malfunction``) needs one ``max_goal_distance`` for
+                       all of them, e.g. 17.0 (``sensor_malfunction``'s diagonal is 16.97 m).
 Reward (paper eq. 3)   +20 when the goal is within ``goal_tolerance`` (0.1 m), -20 on collision,
                        else ``2.5 * (d_prev - d)``; optional rotation penalty ``-0.1 |w|`` when
                        ``|w| > 0.7`` (Long et al. 2018), off by default. A collision takes
                        precedence over an arrival in the same step.
 Termination            arrival or collision. Time limit (``max_cycles``): truncation.
-Infos                  every step, every live robot: ``reward_arrival``, ``reward_collision``,
-                       ``reward_progress``, ``reward_rotation``, ``distance_to_goal``,
-                       ``outcome_code`` (0 running, 1 success, 2 collision, 3 stuck); on its last
-                       step also ``outcome`` in {"success", "collision", "stuck"}.
+Infos                  one schema from ``reset`` on, every robot in the dicts, numbers only (TorchRL
+                       fixes the info layout at the first reset): ``reward_arrival``,
+                       ``reward_collision``, ``reward_progress``, ``reward_rotation``,
+                       ``distance_to_goal`` (floats), ``outcome_code`` (int: 0 running, 1 success,
+                       2 collision, 3 stuck; :func:`outcome_name` gives the word).
 =====================  =============================================================================
 
 A robot that ends leaves ``agents`` in the step it ends; the dicts of that step still hold it.
@@ -35,13 +52,17 @@ scenario's default), ``max_cycles`` (None: the scenario's time limit), ``render_
 ``robot_radius`` (0.12 m), ``dt`` (0.1 s), ``n_beams`` (180), ``fov_deg`` (180), ``max_range``
 (4 m), ``goal_tolerance`` (0.1 m), ``rotation_penalty`` (False), ``ended_robots``,
 ``render_rays`` (False), ``render_trails`` (True), ``lidar_backend`` (``"numba"``, the compiled
-kernel; ``"box2d"`` casts every beam with Box2D's ``RayCast``, the slow reference), and any option of the scenario (a misspelt
+kernel; ``"box2d"`` casts every beam with Box2D's ``RayCast``, the slow reference),
+``normalize_obs`` (False), ``max_goal_distance`` (None: the diagonal of the scenario's region;
+metres, the cap of the observed goal distance), and any option of the scenario (a misspelt
 option is an error that lists the valid ones).
 
 Pickling (``pickle``, ``cloudpickle``) rebuilds the env from its constructor arguments
 (``EzPickle``): the copy must be reset before use.
 
-Version history: v0, first release.
+Version history: v0, first release; within v0: one numeric info schema (the string ``outcome``
+left the infos: use :func:`outcome_name`), ended robots' actions ignored, a finite goal-distance
+bound, ``normalize_obs``.
 """
 
 from __future__ import annotations
@@ -60,7 +81,25 @@ from uncertain_crowd.scenarios import make_scenario
 OBS_FORMATS = ("flat", "dict")
 RENDER_MODES = ("human", "rgb_array")
 V_MAX, W_MAX = 1.0, 1.0
-OUTCOME_CODES = {"running": 0, "success": 1, "collision": 2, "stuck": 3}
+OUTCOME_NAMES = ("running", "success", "collision", "stuck")  # index = infos[robot]["outcome_code"]
+OUTCOME_CODES = {name: code for code, name in enumerate(OUTCOME_NAMES)}
+INFO_KEYS = ("reward_arrival", "reward_collision", "reward_progress", "reward_rotation",
+             "distance_to_goal", "outcome_code")
+
+
+def outcome_name(code: int) -> str:
+    """The word for an ``outcome_code`` of the infos: "running", "success", "collision", "stuck".
+
+    >>> outcome_name(infos["robot_0"]["outcome_code"])  # doctest: +SKIP
+    'success'
+    """
+    valid = isinstance(code, (int, np.integer, float, np.floating)) and not isinstance(code, bool)
+    if not valid or code not in range(len(OUTCOME_NAMES)):
+        raise ValueError(
+            f"unknown outcome code {code!r}; valid codes: "
+            f"{', '.join(f'{c} ({n})' for c, n in enumerate(OUTCOME_NAMES))}"
+        )
+    return OUTCOME_NAMES[int(code)]
 
 
 def _wrap_angle(a: np.ndarray) -> np.ndarray:
@@ -95,6 +134,8 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         render_rays: bool = False,
         render_trails: bool = True,
         lidar_backend: str = "numba",
+        normalize_obs: bool = False,
+        max_goal_distance: float | None = None,
         **scenario_options: Any,
     ):
         EzPickle.__init__(
@@ -103,7 +144,8 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             n_beams=n_beams, fov_deg=fov_deg, max_range=max_range,
             goal_tolerance=goal_tolerance, rotation_penalty=rotation_penalty,
             ended_robots=ended_robots, render_rays=render_rays, render_trails=render_trails,
-            lidar_backend=lidar_backend, **scenario_options,
+            lidar_backend=lidar_backend, normalize_obs=normalize_obs,
+            max_goal_distance=max_goal_distance, **scenario_options,
         )
         if n_robots is not None and (
             isinstance(n_robots, bool) or int(n_robots) != n_robots or n_robots < 1
@@ -114,7 +156,9 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
                 f"unknown render_mode {render_mode!r}; valid choices: {list(RENDER_MODES)} or None"
             )
         if obs_format not in OBS_FORMATS:
-            raise ValueError(f"unknown obs_format {obs_format!r}; valid choices: {list(OBS_FORMATS)}")
+            raise ValueError(
+                f"unknown obs_format {obs_format!r}; valid choices: {list(OBS_FORMATS)}"
+            )
         if lidar_backend not in LIDAR_BACKENDS:
             raise ValueError(
                 f"unknown lidar_backend {lidar_backend!r}; valid choices: {list(LIDAR_BACKENDS)}"
@@ -144,6 +188,21 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self.render_rays = bool(render_rays)
         self.render_trails = bool(render_trails)
         self.lidar_backend = lidar_backend
+        if not isinstance(normalize_obs, (bool, np.bool_)):
+            raise ValueError(f"normalize_obs must be True or False, got {normalize_obs!r}")
+        self.normalize_obs = bool(normalize_obs)
+        self.extent = tuple(float(x) for x in self.scenario.extent(self.robot_radius))
+        xmin, ymin, xmax, ymax = self.extent
+        if max_goal_distance is None:
+            max_goal_distance = float(np.hypot(xmax - xmin, ymax - ymin))
+        elif (isinstance(max_goal_distance, bool) or not isinstance(max_goal_distance, (int, float))
+              or not np.isfinite(max_goal_distance) or max_goal_distance <= 0):
+            raise ValueError(
+                f"max_goal_distance must be a positive finite number of metres or None (the "
+                f"diagonal of the scenario's region), got {max_goal_distance!r}"
+            )
+        #: The goal distance an observation reads at most (m).
+        self.max_goal_distance = float(max_goal_distance)
 
         n = self.scenario.n_robots
         self.possible_agents = [f"robot_{i}" for i in range(n)]
@@ -152,9 +211,14 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         b = self.lidar.n_beams
         self.obs_layout = {"scan": slice(0, b), "goal": slice(b, b + 2),
                            "velocity": slice(b + 2, b + 4)}
-        scan_space = gymnasium.spaces.Box(0.0, self.lidar.max_range, (b,), np.float32)
+        # what one unit of the observation is: metres, metres and radians, or 1 when normalised
+        self._scan_unit = self.lidar.max_range if self.normalize_obs else 1.0
+        self._goal_unit = ((self.max_goal_distance, np.pi) if self.normalize_obs else (1.0, 1.0))
+        scan_space = gymnasium.spaces.Box(0.0, self.lidar.max_range / self._scan_unit, (b,),
+                                          np.float32)
+        d_hi, bearing_hi = self.max_goal_distance / self._goal_unit[0], np.pi / self._goal_unit[1]
         goal_space = gymnasium.spaces.Box(
-            np.array([0.0, -np.pi], np.float32), np.array([np.inf, np.pi], np.float32),
+            np.array([0.0, -bearing_hi], np.float32), np.array([d_hi, bearing_hi], np.float32),
             dtype=np.float32)
         vel_space = gymnasium.spaces.Box(
             np.array([0.0, -W_MAX], np.float32), np.array([V_MAX, W_MAX], np.float32),
@@ -199,6 +263,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         if seed is not None or self.np_random is None:
             self.np_random, self.np_random_seed = seeding.np_random(seed)
         layout = self.scenario.build(self.np_random, self.robot_radius)
+        self._check_bounds(layout)
         self.layout = layout
         self.world = World(layout, self.robot_radius, self.lidar, self.dt, self.ended_robots,
                            self.np_random, self.lidar_backend)
@@ -211,7 +276,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         zero = {"reward_arrival": 0.0, "reward_collision": 0.0, "reward_progress": 0.0,
                 "reward_rotation": 0.0}
         infos = {a: {**zero, "distance_to_goal": float(self._distance[i]), "outcome_code": 0}
-                 for i, a in enumerate(self.agents)}
+                 for i, a in enumerate(self.agents)}  # the keys of INFO_KEYS, as every step's
         if self._renderer is not None:
             self._renderer.reset()
         if self.render_mode == "human":
@@ -222,6 +287,8 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         if self.world is None:
             raise RuntimeError("step() called before reset(); call env.reset(seed=...) first")
         commands = self._validate_actions(actions)
+        if not self.agents:  # every robot has ended: nothing moves (RLlib, black_death_v3)
+            return {}, {}, {}, {}, {}
         world = self.world
         alive = np.array([self._index[a] for a in self.agents], dtype=np.int64)
         world.step(commands)
@@ -261,7 +328,6 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             }
             if terminated[k] or truncated[k]:
                 outcome = "collision" if collided[k] else "success" if arrived[k] else "stuck"
-                info["outcome"] = outcome
                 info["outcome_code"] = OUTCOME_CODES[outcome]
             else:
                 survivors.append(a)
@@ -277,18 +343,12 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
     def _validate_actions(self, actions: dict[str, Any]) -> np.ndarray:
         if not isinstance(actions, dict):
             raise TypeError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
-        extra = [a for a in actions if a not in self.agents]
-        if extra:
-            for a in extra:
-                if a not in self._index:
-                    raise KeyError(
-                        f"action for agent {a!r}, which does not exist; valid agents: "
-                        f"{self.agents}"
-                    )
-            raise KeyError(
-                f"action for agent(s) {extra}, whose episode has ended; live agents: "
-                f"{self.agents}"
-            )
+        for a in actions:  # an ended robot's action is ignored; an unknown name is an error
+            if a not in self._index:
+                raise KeyError(
+                    f"action for agent {a!r}, which does not exist; valid agents: {self.agents} "
+                    f"(live) of robot_0 … robot_{len(self.possible_agents) - 1}"
+                )
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise KeyError(f"no action for live agent(s) {missing}; every live agent must act")
@@ -311,7 +371,9 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         try:
             act = np.asarray(action, dtype=np.float64)
         except (ValueError, TypeError) as err:
-            raise ValueError(f"action for {agent!r} is not a numeric (v, w) pair: {action!r}") from err
+            raise ValueError(
+                f"action for {agent!r} is not a numeric (v, w) pair: {action!r}"
+            ) from err
         if act.size != 2:
             raise ValueError(
                 f"action for {agent!r} must have shape (2,) = (v, w), got shape {act.shape}"
@@ -320,6 +382,17 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         if not np.all(np.isfinite(act)):
             raise ValueError(f"action for {agent!r} is not finite: {act.tolist()}")
         return act
+
+    def _check_bounds(self, layout) -> None:
+        xmin, ymin, xmax, ymax = self.extent
+        bx0, by0, bx1, by1 = layout.bounds
+        eps = 1e-9
+        if bx0 < xmin - eps or by0 < ymin - eps or bx1 > xmax + eps or by1 > ymax + eps:
+            raise ValueError(
+                f"scenario {self.scenario_name!r} built a layout with bounds {layout.bounds}, "
+                f"outside its extent {self.extent} (which bounds the observation space); a "
+                f"scenario whose bounds depend on the draw must override Scenario.extent"
+            )
 
     # ---------------------------------------------------------------------------- observations
     def _goal_distance(self, idx: np.ndarray) -> np.ndarray:
@@ -333,7 +406,11 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self.last_scan_robots = idx
         delta = w.goals[idx] - w.positions[idx]
         bearing = _wrap_angle(np.arctan2(delta[:, 1], delta[:, 0]) - w.headings[idx])
-        goal = np.column_stack([np.hypot(delta[:, 0], delta[:, 1]), bearing]).astype(np.float32)
+        distance = np.minimum(np.hypot(delta[:, 0], delta[:, 1]), self.max_goal_distance)
+        goal = np.column_stack([distance / self._goal_unit[0], bearing / self._goal_unit[1]])
+        goal = goal.astype(np.float32)
+        if self.normalize_obs:
+            scans = (scans / self._scan_unit).astype(np.float32)
         vel = w.commands[idx].astype(np.float32)
         names = [self.possible_agents[i] for i in idx]
         if self.obs_format == "flat":

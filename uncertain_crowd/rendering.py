@@ -4,6 +4,10 @@ Drawn: walls and static obstacles (black; noisy ones red), dynamic obstacles (pu
 (crosses in each robot's colour), robots (discs with a heading tick), optional LiDAR rays
 (``render_rays``) and trails (``render_trails``). Ended robots that were removed are not drawn;
 parked ones are drawn grey.
+
+Rendering reads the env and changes nothing in it: the rays are the scan the robots last observed
+(``world.last_scan``, perception noise included), never a new scan, so an episode is the same
+with or without rendering.
 """
 
 from __future__ import annotations
@@ -75,7 +79,8 @@ class Renderer:
         for obs in env.layout.obstacles:
             color = NOISY if obs.noise_std > 0 else PLAIN
             if isinstance(obs, CircleObstacle):
-                pg.draw.circle(surf, color, self.px(obs.center), max(1, int(obs.radius * self.scale)))
+                pg.draw.circle(surf, color, self.px(obs.center),
+                               max(1, int(obs.radius * self.scale)))
             else:
                 pg.draw.polygon(surf, color, [self.px(v) for v in obs.vertices])
         for j, spec in enumerate(env.layout.dynamic_obstacles):
@@ -92,11 +97,11 @@ class Renderer:
                 self.trails[i].append(self.px(w.positions[i]))
             if env.render_trails and len(self.trails[i]) > 1:
                 pg.draw.lines(surf, color, False, self.trails[i], 1)
-        if env.render_rays and len(env.agents):
-            idx = env.last_scan_robots
+        if env.render_rays and len(env.agents) and w.last_scan is not None:
+            # the scan the robots observed: scanning again would draw perception noise from the
+            # env's generator and change the episode
+            idx, ranges = w.last_scan.robots, w.last_scan.ranges
             angles = env.lidar.angles
-            scans = getattr(env, "_last_scans", None)
-            ranges, _, _ = w.scan(idx) if scans is None else scans
             for k, i in enumerate(idx):
                 if not w.active[i]:
                     continue

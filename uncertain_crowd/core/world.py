@@ -10,6 +10,8 @@ disc comes within 1 cm of the surface; discs have no skin. The LiDAR measures th
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from Box2D import b2_staticBody, b2World
 
@@ -22,6 +24,19 @@ ENDED_ROBOTS = ("remove", "park")
 LIDAR_BACKENDS = ("numba", "box2d")
 VELOCITY_ITERATIONS = 8
 POSITION_ITERATIONS = 3
+
+
+class LidarReading(NamedTuple):
+    """One scan of some robots, as :meth:`World.scan` returned it (perception noise included).
+
+    ``robots`` (n,) the robot indices, in row order; ``ranges`` (n, B) float32 metres; ``kind``
+    (n, B) :class:`HitKind` codes; ``owner`` (n, B) the index of what each beam hit (-1: nothing).
+    """
+
+    robots: np.ndarray
+    ranges: np.ndarray
+    kind: np.ndarray
+    owner: np.ndarray
 
 
 class World:
@@ -100,6 +115,10 @@ class World:
         self.dynamic_radii = np.array([s.radius for s in layout.dynamic_obstacles]).reshape(-1)
         self._angles = lidar.angles
         self._da = float(self._angles[1] - self._angles[0]) if lidar.n_beams > 1 else 1.0
+        #: The most recent :meth:`scan` (None before the first): what the robots last observed.
+        #: The renderer draws its rays from it, so drawing never scans again (a scan with noisy
+        #: obstacles draws from the generator and would change the episode).
+        self.last_scan: LidarReading | None = None
         self._rebuild_lookup()
 
     # ----------------------------------------------------------------------------- construction
@@ -216,7 +235,8 @@ class World:
         """LiDAR for the given robot indices: ranges (n, B) float32, hit kind (n, B) int8, owner.
 
         Beams that hit an obstacle with a perception-noise level get Gaussian range noise of that
-        standard deviation from the world's generator, clipped to ``[0, max_range]``.
+        standard deviation from the world's generator, clipped to ``[0, max_range]``. The result
+        is also kept (copied) in :attr:`last_scan`.
         """
         n, b = len(robots), self.lidar.n_beams
         if self.lidar_backend == "box2d":
@@ -247,4 +267,6 @@ class World:
             if noisy.any():
                 ranges[noisy] += self.rng.normal(0.0, 1.0, int(noisy.sum())) * std[noisy]
                 np.clip(ranges, 0.0, self.lidar.max_range, out=ranges)
-        return ranges.astype(np.float32), kind, owner
+        ranges = ranges.astype(np.float32)
+        self.last_scan = LidarReading(np.array(robots, dtype=np.int64), ranges.copy(), kind, owner)
+        return ranges, kind, owner

@@ -1,12 +1,13 @@
 """Named scenarios. Importing this package registers the built-in ones."""
 
-from uncertain_crowd.scenarios import circle, random_field  # noqa: F401  (registration)
 from uncertain_crowd.scenarios import (  # noqa: F401  (registration)
+    circle,
     corridor,
     crossing,
     encounter,
     multi_scenario,
     narrow_corridor,
+    random_field,
     random_obstacles,
     uncertain_corridor,
 )

@@ -11,6 +11,9 @@ env's generator. Adding a scenario is one decorated class::
         def build(self, rng, robot_radius):
             ...
             return Layout(starts=..., goals=..., bounds=...)
+
+``bounds`` must follow from the options (or the class overrides :meth:`Scenario.extent`): the
+env's observation space is built from them before any episode is drawn.
 """
 
 from __future__ import annotations
@@ -50,6 +53,18 @@ class Scenario:
     def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
         raise NotImplementedError
 
+    def extent(self, robot_radius: float) -> tuple[float, float, float, float]:
+        """The region ``(xmin, ymin, xmax, ymax)`` (m) that contains the ``bounds`` of every
+        layout this scenario builds, known before any episode is drawn.
+
+        The env bounds its observation's goal distance by the region's diagonal (a finite
+        space), and checks at every reset that the layout's bounds lie inside. This default
+        builds one layout with a fixed generator and takes its bounds: right for every scenario
+        whose bounds follow from its options alone; a scenario whose bounds depend on the draw,
+        or whose build can fail for some draws, overrides it.
+        """
+        return self.build(np.random.default_rng(0), robot_radius).bounds
+
     @classmethod
     def options(cls) -> dict[str, Any]:
         """Option names and defaults."""
@@ -84,7 +99,8 @@ def scenario_class(name: str) -> type[Scenario]:
 
 
 def make_scenario(name: str, n_robots: int | None = None, **options: Any) -> Scenario:
-    """Instantiate scenario ``name``; unknown option names are an error that lists the valid ones."""
+    """Instantiate scenario ``name``; an unknown option name is an error that lists the valid
+    ones."""
     cls = scenario_class(name)
     valid = cls.options()
     unknown = sorted(set(options) - set(valid))
@@ -111,8 +127,8 @@ def sample_points(
     """Draw ``n`` points uniformly in the box ``[low, high]``, pairwise ``>= min_separation`` apart.
 
     ``avoid`` lists (centres (K, 2), clearance) that every point must keep away from;
-    ``accept(i, p)`` may veto a candidate for point ``i``. Raises :class:`ScenarioError` when a point
-    cannot be placed after ``max_tries`` draws.
+    ``accept(i, p)`` may veto a candidate for point ``i``. Raises :class:`ScenarioError` when a
+    point cannot be placed after ``max_tries`` draws.
     """
     pts = np.empty((n, 2))
     for i in range(n):

@@ -29,11 +29,12 @@ class Corridor(Scenario):
     Group A (the first ``ceil(N / 2)`` robots) starts at the left (west) end and goes right; group B
     (the others) starts at the right end and goes left. Each group stands on a grid of ``spacing``
     m (default 0.8), as many abreast as fit with ``wall_clearance`` m (default 0.15) plus
-    ``position_jitter`` between robot and wall, filling columns from the end wall inwards; the goals are the starts moved to the far
-    end (the goal block of A is where B starts, and the reverse), so every robot of a group travels
-    the same distance. ``length`` 0 (default) sizes the corridor for N: both blocks plus
-    ``passing_length`` m (default 4.0) of free corridor between them; a given ``length`` too short
-    for the blocks plus one spacing between them is a ``ScenarioError``.
+    ``position_jitter`` between robot and wall, filling columns from the end wall inwards; the
+    goals are the starts moved to the far end (the goal block of A is where B starts, and the
+    reverse), so every robot of a group travels the same distance. ``length`` 0 (default) sizes
+    the corridor for N: both blocks plus ``passing_length`` m (default 4.0) of free corridor
+    between them; a given ``length`` too short for the blocks plus one spacing between them is a
+    ``ScenarioError``.
 
     ``position_jitter`` (default 0.05 m) moves every start and goal by a uniform offset in
     ``[-jitter, jitter]`` per axis from the env's generator. ``max_cycles`` 0 (default) gives the

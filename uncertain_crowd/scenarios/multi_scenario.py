@@ -91,6 +91,13 @@ class MultiScenario(Scenario):
                 raise ScenarioError(f"{self.name}: member {name!r}: {err}") from None
         self.last_member: str | None = None
 
+    def extent(self, robot_radius: float) -> tuple[float, float, float, float]:
+        """The smallest region that holds every member's extent."""
+        boxes = np.array([self.members[name].extent(robot_radius) for name in self.member_names
+                          if self.probabilities[self.member_names.index(name)] > 0])
+        return (float(boxes[:, 0].min()), float(boxes[:, 1].min()), float(boxes[:, 2].max()),
+                float(boxes[:, 3].max()))
+
     def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
         name = self.member_names[int(rng.choice(len(self.member_names), p=self.probabilities))]
         self.last_member = name

@@ -58,6 +58,10 @@ class RandomField(Scenario):
                 f"{self.world_size} m world"
             )
 
+    def extent(self, robot_radius: float) -> tuple[float, float, float, float]:
+        half = self.world_size / 2  # without a draw: placing robots may fail for some draws
+        return (-half, -half, half, half)
+
     def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
         half = self.world_size / 2
         margin = robot_radius + 0.1

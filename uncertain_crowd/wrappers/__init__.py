@@ -1,19 +1,23 @@
-"""Sensor wrappers: PettingZoo ``BaseParallelWrapper`` subclasses over the env's observations.
+"""Wrappers: PettingZoo ``BaseParallelWrapper`` subclasses over the env.
 
 - :class:`SensorMalfunction`: beams outside a centred effective field of view read 0.1 m
   (the paper's section V-D).
 - :class:`LidarNoise`: Gaussian range noise and beam dropout, from a seeded generator.
 - :class:`ScanHistory`: the last T scans and velocities (the uncertainty predictor's input).
+- :class:`BlackDeath`: ended robots keep a zero row until the episode ends, with their own
+  end flags and ``TimeLimit.truncated``: for SuperSuit's vector env and Stable-Baselines3 (in place
+  of SuperSuit's ``black_death_v3``); flat observations only.
 
-They work on flat and dict observations, keep the spaces fixed, compose with each other and with
-SuperSuit; the order that keeps each meaning is::
+The three sensor wrappers work on flat and dict observations, keep the spaces fixed, compose
+with each other and with SuperSuit; the order that keeps each meaning is::
 
     env = ScanHistory(SensorMalfunction(LidarNoise(env, std=0.02), 90.0), T=4)
-    env = supersuit.black_death_v3(supersuit.frame_stack_v1(env, 3))  # SuperSuit's come last
+    env = BlackDeath(supersuit.frame_stack_v1(env, 3))  # then SuperSuit's vector conversion
 """
 
+from uncertain_crowd.wrappers.black_death import BlackDeath
 from uncertain_crowd.wrappers.lidar_noise import LidarNoise
 from uncertain_crowd.wrappers.scan_history import ScanHistory
 from uncertain_crowd.wrappers.sensor_malfunction import SensorMalfunction
 
-__all__ = ["LidarNoise", "ScanHistory", "SensorMalfunction"]
+__all__ = ["BlackDeath", "LidarNoise", "ScanHistory", "SensorMalfunction"]

@@ -163,14 +163,17 @@ class ScanTransform(BaseParallelWrapper):
     """Base of the wrappers that change the scan of every observation (reset and step).
 
     Subclasses implement :meth:`transform_scans` on the stacked scans ``(n, B)`` of all robots
-    in one observation dict (in the dict's order), and may override :meth:`on_reset`. Spaces are
-    the wrapped env's (the same objects every call).
+    in one observation dict (in the dict's order), in metres, and may override
+    :meth:`on_reset`. Over an env with ``normalize_obs=True`` the scans are converted to metres
+    for the transform and back. Spaces are the wrapped env's (the same objects every call).
     """
 
     def __init__(self, env: ParallelEnv):
         super().__init__(env)
         self._format, self._layout = observation_format(env, type(self).__name__)
         self.max_range = float(env.unwrapped.lidar.max_range)
+        # metres per unit of the observed scan
+        self._scan_unit = self.max_range if getattr(env.unwrapped, "normalize_obs", False) else 1.0
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         obs, infos = self.env.reset(seed=seed, options=options)
@@ -195,7 +198,11 @@ class ScanTransform(BaseParallelWrapper):
             scans = np.stack([obs[a]["scan"] for a in names])
         else:
             scans = np.stack([obs[a][self._layout["scan"]] for a in names])
-        new = self.transform_scans(scans).astype(np.float32, copy=False)
+        if self._scan_unit == 1.0:
+            new = self.transform_scans(scans).astype(np.float32, copy=False)
+        else:
+            metres = self.transform_scans(scans.astype(np.float64) * self._scan_unit)
+            new = np.clip(metres / self._scan_unit, 0.0, 1.0).astype(np.float32)
         out = {}
         for k, a in enumerate(names):
             if self._format == "dict":

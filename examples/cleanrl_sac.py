@@ -1,0 +1,237 @@
+"""A CleanRL-style single-file SAC over the raw ``ParallelEnv``: one actor and one pair of critics
+shared by every robot, every live robot's transition into one replay buffer.
+
+Read it top to bottom. Differences from CleanRL's ``sac_continuous_action.py``: the env is
+PettingZoo's parallel API (a dict per robot, robots leave ``env.agents`` when they end), so the
+loop acts for the live robots at once and stores only their transitions (an ended robot stores
+nothing); ``terminated`` (arrival, collision) stops bootstrapping, the time limit (``truncated``)
+does not; observations are normalised by the env (``normalize_obs=True``) with one goal-distance
+scale for the training and the evaluation scenes.
+
+Success in ``sensor_malfunction`` (20 robots, full FOV) after the default budget: not yet
+measured (no learning run has been made with this script yet).
+
+    .venv/bin/python examples/cleanrl_sac.py                                   # train, evaluate
+    .venv/bin/python examples/cleanrl_sac.py --total-steps 60 --learning-starts 30 --eval-episodes 1
+"""
+
+from __future__ import annotations
+
+import random
+import time
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+import tyro
+
+import uncertain_crowd
+
+GOAL_SCALE_M = 17.0  # one goal-distance scale for every scene (sensor_malfunction: 16.97 m)
+
+
+@dataclass
+class Args:
+    seed: int = 0
+    scenario: str = "multi_scenario"
+    """training scenario"""
+    n_robots: int = 10
+    total_steps: int = 50_000
+    """env steps (each gives one transition per live robot)"""
+    buffer_size: int = 500_000
+    gamma: float = 0.99
+    tau: float = 0.005
+    batch_size: int = 256
+    learning_starts: int = 1_000
+    """env steps of uniform random actions before learning"""
+    policy_lr: float = 3e-4
+    q_lr: float = 1e-3
+    updates_per_step: int = 1
+    alpha: float = 0.2
+    autotune: bool = True
+    """automatic entropy tuning (target entropy -|A|)"""
+    hidden: int = 256
+    eval_episodes: int = 10
+    """seeded episodes of sensor_malfunction after training"""
+    torch_threads: int = 1
+
+
+def make_env(scenario: str, n_robots: int | None = None):
+    kwargs = {} if n_robots is None else {"n_robots": n_robots}
+    return uncertain_crowd.parallel_env(scenario=scenario, normalize_obs=True,
+                                        max_goal_distance=GOAL_SCALE_M, **kwargs)
+
+
+class QNetwork(nn.Module):
+    def __init__(self, obs_dim: int, act_dim: int, hidden: int):
+        super().__init__()
+        self.net = nn.Sequential(nn.Linear(obs_dim + act_dim, hidden), nn.ReLU(),
+                                 nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, 1))
+
+    def forward(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        return self.net(torch.cat([x, a], 1))
+
+
+class Actor(nn.Module):
+    LOG_STD_MIN, LOG_STD_MAX = -5, 2
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: int, low: np.ndarray,
+                 high: np.ndarray):
+        super().__init__()
+        self.trunk = nn.Sequential(nn.Linear(obs_dim, hidden), nn.ReLU(),
+                                   nn.Linear(hidden, hidden), nn.ReLU())
+        self.mean = nn.Linear(hidden, act_dim)
+        self.log_std = nn.Linear(hidden, act_dim)
+        self.register_buffer("scale", torch.tensor((high - low) / 2, dtype=torch.float32))
+        self.register_buffer("bias", torch.tensor((high + low) / 2, dtype=torch.float32))
+
+    def get_action(self, x: torch.Tensor):
+        h = self.trunk(x)
+        mean = self.mean(h)
+        log_std = torch.tanh(self.log_std(h))
+        log_std = self.LOG_STD_MIN + 0.5 * (self.LOG_STD_MAX - self.LOG_STD_MIN) * (log_std + 1)
+        normal = torch.distributions.Normal(mean, log_std.exp())
+        u = normal.rsample()
+        y = torch.tanh(u)
+        action = y * self.scale + self.bias
+        log_prob = normal.log_prob(u) - torch.log(self.scale * (1 - y.pow(2)) + 1e-6)
+        return action, log_prob.sum(1, keepdim=True), torch.tanh(mean) * self.scale + self.bias
+
+
+class ReplayBuffer:
+    def __init__(self, size: int, obs_dim: int, act_dim: int):
+        self.obs = np.zeros((size, obs_dim), np.float32)
+        self.next_obs = np.zeros((size, obs_dim), np.float32)
+        self.actions = np.zeros((size, act_dim), np.float32)
+        self.rewards = np.zeros(size, np.float32)
+        self.terminated = np.zeros(size, np.float32)
+        self.size, self.pos, self.full = size, 0, False
+
+    def add(self, obs, actions, rewards, next_obs, terminated) -> None:
+        """One row per robot."""
+        idx = (self.pos + np.arange(len(obs))) % self.size
+        self.obs[idx], self.actions[idx], self.next_obs[idx] = obs, actions, next_obs
+        self.rewards[idx], self.terminated[idx] = rewards, terminated
+        self.full = self.full or self.pos + len(obs) >= self.size
+        self.pos = int((idx[-1] + 1) % self.size)
+
+    def sample(self, n: int, rng: np.random.Generator):
+        idx = rng.integers(0, self.size if self.full else self.pos, n)
+        return [torch.from_numpy(a[idx]) for a in
+                (self.obs, self.actions, self.rewards, self.next_obs, self.terminated)]
+
+
+def evaluate(actor: Actor, episodes: int, seed: int) -> Counter:
+    """Outcomes of every robot-episode of ``sensor_malfunction``, deterministic (mean) actions."""
+    env = make_env("sensor_malfunction")
+    counts: Counter = Counter()
+    for k in range(episodes):
+        obs, _ = env.reset(seed=seed + k)
+        while env.agents:
+            names = list(obs)
+            with torch.no_grad():
+                _, _, mean = actor.get_action(torch.from_numpy(np.stack([obs[a] for a in names])))
+            obs, _, _, _, infos = env.step(dict(zip(names, mean.numpy())))
+            counts.update(uncertain_crowd.outcome_name(i["outcome_code"]) for i in infos.values()
+                          if i["outcome_code"])
+    return counts
+
+
+def main(args: Args) -> None:
+    random.seed(args.seed)
+    np.random.seed(args.seed)
+    torch.manual_seed(args.seed)
+    torch.set_num_threads(args.torch_threads)
+    rng = np.random.default_rng(args.seed)
+
+    env = make_env(args.scenario, args.n_robots)
+    space = env.action_space(env.possible_agents[0])
+    obs_dim = env.observation_space(env.possible_agents[0]).shape[0]
+    act_dim = space.shape[0]
+    actor = Actor(obs_dim, act_dim, args.hidden, space.low, space.high)
+    qf1, qf2 = (QNetwork(obs_dim, act_dim, args.hidden) for _ in range(2))
+    qf1_target, qf2_target = (QNetwork(obs_dim, act_dim, args.hidden) for _ in range(2))
+    qf1_target.load_state_dict(qf1.state_dict())
+    qf2_target.load_state_dict(qf2.state_dict())
+    q_optimizer = torch.optim.Adam(list(qf1.parameters()) + list(qf2.parameters()), lr=args.q_lr)
+    actor_optimizer = torch.optim.Adam(actor.parameters(), lr=args.policy_lr)
+    if args.autotune:
+        target_entropy = -float(act_dim)
+        log_alpha = torch.zeros(1, requires_grad=True)
+        alpha = log_alpha.exp().item()
+        a_optimizer = torch.optim.Adam([log_alpha], lr=args.q_lr)
+    else:
+        alpha = args.alpha
+    rb = ReplayBuffer(args.buffer_size, obs_dim, act_dim)
+
+    start = time.perf_counter()
+    obs, _ = env.reset(seed=args.seed)
+    episode, episode_outcomes = 0, Counter()
+    for step in range(args.total_steps):
+        names = list(env.agents)
+        x = np.stack([obs[a] for a in names])
+        if step < args.learning_starts:
+            actions = rng.uniform(space.low, space.high, (len(names), act_dim)).astype(np.float32)
+        else:
+            with torch.no_grad():
+                actions = actor.get_action(torch.from_numpy(x))[0].numpy()
+        next_obs, rewards, terms, truncs, infos = env.step(dict(zip(names, actions)))
+        # every robot that acted has a next observation, also in the step it ends
+        rb.add(x, actions, [rewards[a] for a in names], np.stack([next_obs[a] for a in names]),
+               [terms[a] for a in names])  # truncation is not terminal: bootstrap through it
+        episode_outcomes.update(uncertain_crowd.outcome_name(i["outcome_code"])
+                                for i in infos.values() if i["outcome_code"])
+        obs = next_obs
+        if not env.agents:
+            episode += 1
+            n = sum(episode_outcomes.values())
+            print(f"episode {episode} step {step + 1}: success {episode_outcomes['success']}/{n}, "
+                  f"SPS {int((step + 1) / (time.perf_counter() - start))}")
+            episode_outcomes.clear()
+            obs, _ = env.reset()
+
+        if step >= args.learning_starts:
+            for _ in range(args.updates_per_step):
+                b_obs, b_act, b_rew, b_next, b_term = rb.sample(args.batch_size, rng)
+                with torch.no_grad():
+                    next_a, next_logp, _ = actor.get_action(b_next)
+                    q_next = torch.min(qf1_target(b_next, next_a), qf2_target(b_next, next_a))
+                    q_next = q_next - alpha * next_logp
+                    target = b_rew + (1 - b_term) * args.gamma * q_next.view(-1)
+                q1, q2 = qf1(b_obs, b_act).view(-1), qf2(b_obs, b_act).view(-1)
+                qf_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
+                q_optimizer.zero_grad()
+                qf_loss.backward()
+                q_optimizer.step()
+
+                pi, log_pi, _ = actor.get_action(b_obs)
+                actor_loss = (alpha * log_pi - torch.min(qf1(b_obs, pi), qf2(b_obs, pi))).mean()
+                actor_optimizer.zero_grad()
+                actor_loss.backward()
+                actor_optimizer.step()
+                if args.autotune:
+                    with torch.no_grad():
+                        _, log_pi, _ = actor.get_action(b_obs)
+                    alpha_loss = (-log_alpha.exp() * (log_pi + target_entropy)).mean()
+                    a_optimizer.zero_grad()
+                    alpha_loss.backward()
+                    a_optimizer.step()
+                    alpha = log_alpha.exp().item()
+
+                for net, tgt in ((qf1, qf1_target), (qf2, qf2_target)):
+                    for p, tp in zip(net.parameters(), tgt.parameters()):
+                        tp.data.copy_(args.tau * p.data + (1 - args.tau) * tp.data)
+
+    minutes = (time.perf_counter() - start) / 60
+    counts = evaluate(actor, args.eval_episodes, seed=10_000 + args.seed)
+    n = max(sum(counts.values()), 1)
+    print(f"trained {args.total_steps} env steps in {minutes:.1f} min; sensor_malfunction over "
+          f"{n} robot-episodes: " + ", ".join(f"{k} {counts[k] / n:.1%}"
+                                              for k in ("success", "collision", "stuck")))
+
+
+if __name__ == "__main__":
+    main(tyro.cli(Args))

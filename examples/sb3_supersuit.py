@@ -1,0 +1,105 @@
+"""Stable-Baselines3 SAC on uncertain-crowd through SuperSuit, one policy for every robot.
+
+Every robot is one row of an SB3 vector env (SuperSuit's ``pettingzoo_env_to_vec_env_v1``), so
+SB3's single-agent SAC trains one shared policy on all robots' transitions. What the env needs
+for that, and why an earlier SB3 run here learned nothing (``results/sb3_sac/``, 0.8 % success):
+
+- ``normalize_obs=True``: scans in [0, 1] instead of metres up to 4, the goal distance in
+  [0, 1] instead of metres up to ~17; with one ``max_goal_distance`` (17 m) for the training and
+  the evaluation scenes, so the goal distance means the same in both;
+- :class:`uncertain_crowd.wrappers.BlackDeath` instead of SuperSuit's ``black_death_v3``: a
+  robot's row is done in the step the robot ends (``black_death_v3`` reports every robot as running
+  until all have ended, so an arrival was never a terminal transition), and a time-limit
+  truncation carries ``TimeLimit.truncated`` (SB3 bootstraps there instead of treating the time
+  limit as a terminal state).
+
+Success in ``sensor_malfunction`` (20 robots, full FOV) after the default budget: not yet
+measured (no learning run has been made with this script yet).
+
+    .venv/bin/python examples/sb3_supersuit.py                      # train, then evaluate
+    .venv/bin/python examples/sb3_supersuit.py --total-timesteps 300 --eval-episodes 1  # smoke
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+import supersuit as ss
+import torch
+import tyro
+from stable_baselines3 import SAC
+
+import uncertain_crowd
+from uncertain_crowd.wrappers import BlackDeath
+
+GOAL_SCALE_M = 17.0  # one goal-distance scale for every scene (sensor_malfunction: 16.97 m)
+
+
+@dataclass
+class Args:
+    scenario: str = "multi_scenario"
+    """training scenario (Long et al.'s mix by default)"""
+    n_robots: int = 10
+    """robots per training world: rows of the vector env per copy"""
+    total_timesteps: int = 300_000
+    """transitions, as SB3 counts them: one per row (robot) per vector-env step"""
+    num_vec_envs: int = 1
+    """copies of the env"""
+    num_cpus: int = 0
+    """processes for the copies (0: in this process)"""
+    seed: int = 0
+    eval_episodes: int = 10
+    """seeded episodes of sensor_malfunction after training"""
+    torch_threads: int = 1
+    save: str | None = None
+    """where to save the SB3 model (a .zip), if anywhere"""
+
+
+def make_vec_env(args: Args):
+    env = uncertain_crowd.parallel_env(scenario=args.scenario, n_robots=args.n_robots,
+                                       normalize_obs=True, max_goal_distance=GOAL_SCALE_M)
+    vec = ss.pettingzoo_env_to_vec_env_v1(BlackDeath(env))
+    return ss.concat_vec_envs_v1(vec, args.num_vec_envs, num_cpus=args.num_cpus,
+                                 base_class="stable_baselines3")
+
+
+def evaluate(model: SAC, episodes: int, seed: int) -> Counter:
+    """Outcomes of every robot-episode of ``sensor_malfunction``, deterministic actions."""
+    env = uncertain_crowd.parallel_env(scenario="sensor_malfunction", normalize_obs=True,
+                                       max_goal_distance=GOAL_SCALE_M)
+    counts: Counter = Counter()
+    for k in range(episodes):
+        obs, _ = env.reset(seed=seed + k)
+        while env.agents:
+            names = list(obs)
+            actions, _ = model.predict(np.stack([obs[a] for a in names]), deterministic=True)
+            obs, _, _, _, infos = env.step(dict(zip(names, actions)))
+            counts.update(uncertain_crowd.outcome_name(i["outcome_code"]) for i in infos.values()
+                          if i["outcome_code"])
+    return counts
+
+
+def main(args: Args) -> None:
+    torch.set_num_threads(args.torch_threads)
+    venv = make_vec_env(args)
+    venv.venv.reset(seed=args.seed)  # SB3's seed= does not reach SuperSuit's vector env
+    model = SAC("MlpPolicy", venv, learning_starts=min(1000, args.total_timesteps // 2),
+                device="cpu", verbose=0)
+    start = time.perf_counter()
+    model.learn(args.total_timesteps)
+    minutes = (time.perf_counter() - start) / 60
+    venv.close()
+    if args.save:
+        model.save(args.save)
+    counts = evaluate(model, args.eval_episodes, seed=10_000 + args.seed)
+    n = max(sum(counts.values()), 1)
+    print(f"trained {args.total_timesteps} steps in {minutes:.1f} min; sensor_malfunction over "
+          f"{n} robot-episodes: " + ", ".join(f"{k} {counts[k] / n:.1%}"
+                                              for k in ("success", "collision", "stuck")))
+
+
+if __name__ == "__main__":
+    main(tyro.cli(Args))

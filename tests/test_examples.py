@@ -1,0 +1,42 @@
+"""Every script in ``examples/`` runs, as a user runs it (a subprocess), on a tiny budget: it
+trains, evaluates in ``sensor_malfunction`` and prints the outcome rates."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+TINY = {
+    "sb3_supersuit.py": ["--total-timesteps", "300", "--eval-episodes", "1"],
+    "cleanrl_sac.py": ["--total-steps", "60", "--learning-starts", "30", "--batch-size", "32",
+                       "--hidden", "32", "--eval-episodes", "1"],
+    "torchrl_ippo.py": ["--frames-per-batch", "100", "--iterations", "2", "--minibatch-size",
+                        "128", "--hidden", "32", "--eval-episodes", "1"],
+    "rllib_shared.py": ["--iterations", "1", "--batch-size", "60", "--minibatch-size", "30",
+                        "--epochs", "1", "--hidden", "16", "--eval-episodes", "1",
+                        "--num-cpus", "1"],
+}
+RESULT = re.compile(r"sensor_malfunction over 20 robot-episodes: success \d+\.\d%, "
+                    r"collision \d+\.\d%, stuck \d+\.\d%")
+
+
+def test_every_example_has_a_smoke_test() -> None:
+    assert sorted(p.name for p in EXAMPLES.glob("*.py")) == sorted(TINY)
+
+
+@pytest.mark.parametrize("script", sorted(TINY))
+def test_example_runs_on_a_tiny_budget(script: str) -> None:
+    text = (EXAMPLES / script).read_text()
+    assert "not yet\nmeasured" in text or "not yet measured" in text  # no unmeasured claim
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
+    done = subprocess.run([sys.executable, str(EXAMPLES / script), *TINY[script]],
+                          capture_output=True, text=True, timeout=300, env=env,
+                          cwd=EXAMPLES.parent)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert RESULT.search(done.stdout), done.stdout[-2000:]

@@ -1,0 +1,591 @@
+"""Uncertainty sensitivity, measured: how the deterministic action of an uncertainty-aware policy
+responds when its uncertainty input is scaled (``uncertain-crowd probe``, issue 11).
+
+Protocol (:func:`probe`, options in :class:`ProbeArgs`):
+
+- **States.** Seeded held-out rollouts of the policy itself (scenario ``multi_scenario`` by
+  default; episode ``k`` uses seed ``seed + k``, default from 2,000,000, away from training's
+  evaluation seeds 1,000,000 + j and its hashed episode seeds), deterministic actions
+  (``squash(mean)``) in the balanced mode. For every live robot and step the actor's input
+  ``x = [scan | goal | velocity | predicted scan | sigma]`` is kept as the policy's
+  :class:`~policies.observers.PredictorObserver` built it (:mod:`policies.inputs`); at most
+  ``max_states`` of them are kept, drawn without replacement by a numpy generator seeded with
+  ``seed``.
+- **Scaling.** For each c in ``cs`` (default 0, 0.5, 1, 1.5, 2) the sigma part of ``x`` is
+  multiplied by c and the actor, in the balanced mode, gives ``squash(mean)``. This is what the
+  evaluation modes do (:class:`~policies.inputs.UncertaintyInput`): c = 0 is ``over_confident``
+  (sigma zero), c = 1 ``balanced``, c = 2 ``over_conservative`` (sigma doubled before the
+  calibration and clipping of eq. 6); ``tests/test_probe.py`` checks that the actions agree.
+- **Clearance along the commanded arc.** The robot's own frame (pose (0, 0), heading 0); the
+  command (v, w) is integrated for ``HORIZON_S`` = 1 s in steps of ``ARC_DT`` = 0.1 s as the env
+  moves a robot (each step along the heading at its start, then the heading turns by w dt,
+  :meth:`uncertain_crowd.core.world.World.step`). At each of the 10 poses reached, the distance
+  to the nearest return of the *current* scan (beam end points, beam i at
+  ``env.unwrapped.lidar.angles[i]``, beam 0 at -fov/2; a beam at ``max_range`` is no return),
+  minus the robot radius; the clearance is the minimum over the arc (negative: the arc runs into
+  a return; +inf: no return at all).
+- **Report.** Mean v, mean |w| and the median clearance over states, for all states and binned
+  by the nearest reading (min of the scan: [0, 0.5), [0.5, 1), [1, 2), [2, inf) m) and by the
+  predicted uncertainty of the nearest obstacle (sigma_bar_z of eq. 6, at c = 1, of the beam
+  with the nearest reading) in terciles over the states. At states with a reading under
+  ``NEAR_M`` = 1 m, the two numbers of the issue's targets: ``speed_change`` = (v(2) - v(0)) /
+  v(0) of the mean speed and ``clearance_change`` = (m(2) - m(0)) / |m(0)| of the median
+  clearance; the policy is ``cautious`` when speed_change <= -0.10 or clearance_change >= +0.10.
+
+Output folder: ``probe.json`` (every number, the config, the state counts), ``table.md`` (the
+table) and ``probe.png`` (mean v and median clearance against c, one line per nearest-reading
+bin).
+
+:func:`sensitivity` is the cheap version for training logs: the same measure on a fixed batch of
+states (e.g. from the replay buffer), a pure function over tensors.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+HORIZON_S = 1.0   # the commanded arc is followed this long
+ARC_DT = 0.1      # in steps of the env's control step
+NEAR_M = 1.0      # the summary numbers are taken at states with a reading under this
+CAUTION = 0.10    # a 10 % fall of speed or rise of clearance counts as cautious (issue 11)
+READING_BINS = (0.0, 0.5, 1.0, 2.0, math.inf)
+DEFAULT_CS = (0.0, 0.5, 1.0, 1.5, 2.0)
+SUMMARY_CS = (0.0, 2.0)  # over-confident and over-conservative: the summary compares them
+BATCH = 4096             # states per forward pass
+
+
+@dataclass
+class ProbeArgs:
+    """Measure the uncertainty sensitivity of an uncertainty-aware policy: at a fixed set of
+    states from seeded held-out rollouts, scale the uncertainty input by c (0 over-confident,
+    1 balanced, 2 over-conservative) and report the deterministic action's mean v, mean |w| and
+    the clearance along the next 1 s of its commanded arc, overall and binned by the nearest
+    reading and by the predicted uncertainty. Writes probe.json, table.md and probe.png to --out
+    (see `trainers.probe`)."""
+
+    policy: Path
+    """Policy file of an uncertainty-aware policy (policy.pt written by `uncertain-crowd train
+    --policy uncertainty`, or its run folder)."""
+    scenario: str = "multi_scenario"
+    """Scenario of the rollouts that give the states (see `uncertain_crowd.list_scenarios()`)."""
+    episodes: int = 5
+    """Rollout episodes; episode k uses seed `seed + k`."""
+    seed: int = 2_000_000
+    """Seed of the first episode and of the subsample of states (2000000: away from the seeds
+    of training's evaluation episodes, 1000000 + j)."""
+    max_states: int = 5000
+    """Keep at most this many states (a seeded sample without replacement)."""
+    cs: tuple[float, ...] = DEFAULT_CS
+    """Factors on the predicted uncertainty; must include 0 and 2, which the summary compares."""
+    n_robots: int | None = None
+    """Number of robots (default: the scenario's)."""
+    max_cycles: int | None = None
+    """Time limit in control steps (default: the scenario's)."""
+    env_options: dict[str, str] = field(default_factory=dict)
+    """Extra env/scenario options as KEY VALUE pairs (values parsed as JSON when possible)."""
+    out: Path | None = None
+    """Output folder (default: runs/probe/<run folder name>-<scenario>-seed<seed>-<time>)."""
+    torch_threads: int = 1
+    """torch CPU threads."""
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    """Where the actor and the predictor run (auto: CUDA when torch sees a GPU, else the CPU);
+    the env always runs on the CPU."""
+
+
+@dataclass
+class ProbeResult:
+    """What :func:`probe` measured: the table ``rows`` (one per group, bin and c), the
+    ``summary`` at states with a reading under 1 m, the number of states, and the files."""
+
+    rows: list[dict[str, Any]]
+    summary: dict[str, Any]
+    n_states: int
+    out: Path
+    json_path: Path
+    table_path: Path
+    figure_path: Path
+
+
+# ------------------------------------------------------------------------------ geometry
+def arc_positions(v: np.ndarray, w: np.ndarray, horizon_s: float = HORIZON_S,
+                  dt: float = ARC_DT) -> np.ndarray:
+    """Positions ``[S, T, 2]`` reached after each of the T = horizon_s / dt steps of the command
+    ``(v[s], w[s])`` from (0, 0) with heading 0, moved as the env moves a robot: each step goes
+    ``v dt`` along the heading at its start, then the heading turns by ``w dt``."""
+    n = int(round(horizon_s / dt))
+    if n < 1 or not math.isclose(n * dt, horizon_s, rel_tol=1e-9):
+        raise ValueError(f"horizon_s must be a positive multiple of dt, got horizon_s="
+                         f"{horizon_s!r}, dt={dt!r}")
+    v = np.asarray(v, np.float64)[:, None]
+    heading = np.asarray(w, np.float64)[:, None] * dt * np.arange(n)  # heading during step k
+    x = np.cumsum(v * dt * np.cos(heading), axis=1)
+    y = np.cumsum(v * dt * np.sin(heading), axis=1)
+    return np.stack([x, y], axis=-1)
+
+
+def arc_clearance(ranges: np.ndarray, v: np.ndarray, w: np.ndarray, angles: np.ndarray,
+                  max_range: float, robot_radius: float, horizon_s: float = HORIZON_S,
+                  dt: float = ARC_DT, chunk: int = 1024) -> np.ndarray:
+    """The clearance ``[S]`` (m) along the commanded arc of each state: the minimum over the
+    poses of :func:`arc_positions` of the distance to the nearest return of the current scan,
+    minus ``robot_radius``.
+
+    Args:
+        ranges: ``[S, B]`` the scans (m, from the robot centre); a beam at ``max_range`` (within
+            1e-6 of it) is no return and is ignored.
+        v, w: ``[S]`` the commands (m/s, rad/s).
+        angles: ``[B]`` beam angles (rad) relative to the heading (``env.unwrapped.lidar.angles``).
+        max_range: the LiDAR's range (m); robot_radius: the robot's (m).
+        horizon_s, dt: the arc's duration and step (s).
+        chunk: states per block (memory).
+
+    Returns:
+        the clearance per state; +inf for a scan without any return.
+    """
+    ranges = np.asarray(ranges, np.float64)
+    angles = np.asarray(angles, np.float64)
+    if ranges.ndim != 2 or ranges.shape[1] != len(angles):
+        raise ValueError(f"ranges must have shape [states, {len(angles)}] (one range per beam "
+                         f"angle), got {ranges.shape}")
+    v, w = np.asarray(v, np.float64), np.asarray(w, np.float64)
+    if v.shape != (len(ranges),) or w.shape != (len(ranges),):
+        raise ValueError(f"v and w must have shape ({len(ranges)},), got {v.shape}, {w.shape}")
+    out = np.empty(len(ranges))
+    cos, sin = np.cos(angles), np.sin(angles)
+    for s in range(0, len(ranges), chunk):
+        r = ranges[s:s + chunk]
+        # beam end points [S, B] (float32: a distance to within 1e-6 m, at twice the speed);
+        # a beam without a return is put at infinity
+        ex = np.where(r < max_range * (1 - 1e-6), r * cos, np.inf).astype(np.float32)
+        ey = (r * sin).astype(np.float32)
+        pos = arc_positions(v[s:s + chunk], w[s:s + chunk], horizon_s, dt).astype(np.float32)
+        dx = pos[:, :, None, 0] - ex[:, None, :]                                # [S, T, B]
+        dy = pos[:, :, None, 1] - ey[:, None, :]
+        d2 = dx * dx
+        d2 += dy * dy
+        out[s:s + chunk] = np.sqrt(d2.min(axis=(1, 2)).astype(np.float64)) - robot_radius
+    return out
+
+
+# ------------------------------------------------------------------------------ scaling
+def check_cs(cs: Sequence[float], required: Sequence[float] = SUMMARY_CS) -> tuple[float, ...]:
+    """``cs`` as a tuple of floats; a ValueError naming the value unless every c is finite and
+    >= 0 and ``required`` (0 and 2, the modes the summary compares) are among them."""
+    try:
+        values = tuple(float(c) for c in cs)
+    except (TypeError, ValueError):
+        raise ValueError(f"cs must be a sequence of numbers, got {cs!r}") from None
+    bad = [c for c in values if not (math.isfinite(c) and c >= 0.0)]
+    if bad or not values:
+        raise ValueError(f"every c must be a finite number >= 0 (0 over-confident, 1 balanced, "
+                         f"2 over-conservative), got cs={cs!r}")
+    missing = [c for c in required if c not in values]
+    if missing:
+        raise ValueError(f"cs must include {list(required)} (the over-confident and "
+                         f"over-conservative modes that the summary compares), got cs={cs!r}")
+    return values
+
+
+def check_uncertainty_actor(actor: Any, source: str = "the actor") -> None:
+    """A ValueError naming the kind unless ``actor`` is an uncertainty-aware actor."""
+    from policies.actors import UncertaintyAwareActor
+
+    if not isinstance(actor, UncertaintyAwareActor):
+        kind = getattr(actor, "kind", type(actor).__name__)
+        raise ValueError(f"the probe scales the uncertainty input of an uncertainty-aware policy "
+                         f"(kind 'uncertainty'); {source} is a {kind!r} policy, which has no "
+                         f"uncertainty input")
+
+
+def scale_uncertainty(x: Any, c: float, n_beams: int) -> Any:
+    """A copy of the actor inputs ``x [S, 3 n_beams + 4]`` (tensor) with the sigma part times c."""
+    from policies.inputs import uncertainty_layout
+
+    x = x.clone()
+    x[:, uncertainty_layout(n_beams)["uncertainty"]] *= c
+    return x
+
+
+@contextlib.contextmanager
+def _balanced(actor: Any) -> Iterator[None]:
+    """``actor`` in the balanced mode inside the block; its mode restored after."""
+    before = actor.mode
+    actor.mode = "balanced"
+    try:
+        yield
+    finally:
+        actor.mode = before
+
+
+def actions_at(actor: Any, x: Any, c: float) -> Any:
+    """The deterministic actions ``squash(mean) [S, 2]`` (on the CPU) of the uncertainty-aware
+    ``actor`` at inputs ``x`` (tensor) with the uncertainty scaled by ``c``."""
+    import torch
+
+    check_uncertainty_actor(actor)
+    device = next(actor.parameters()).device
+    n_beams = actor.inputs.n_beams
+    out = []
+    with _balanced(actor), torch.no_grad():
+        for s in range(0, len(x), BATCH):
+            xs = scale_uncertainty(x[s:s + BATCH].to(device, torch.float32), c, n_beams)
+            out.append(actor.act(xs, deterministic=True).cpu())
+    return torch.cat(out) if out else torch.zeros(0, 2)
+
+
+def relative_changes(v: dict[float, float], clearance: dict[float, float]) -> dict[str, float]:
+    """``speed_change`` = (v[2] - v[0]) / v[0], ``clearance_change`` = (m[2] - m[0]) / |m[0]|
+    (NaN where undefined) and ``cautious`` (either reaches 10 % the careful way)."""
+    def change(a: float, b: float) -> float:
+        if not (math.isfinite(a) and math.isfinite(b)) or a == 0:
+            return math.nan
+        return (b - a) / abs(a)
+
+    speed = change(v[0.0], v[2.0])
+    clear = change(clearance[0.0], clearance[2.0])
+    return {"speed_change": speed, "clearance_change": clear,
+            "cautious": bool(speed <= -CAUTION or clear >= CAUTION)}
+
+
+def sensitivity(actor: Any, states: Any, scan_angles: Any, robot_radius: float,
+                cs: Sequence[float] = SUMMARY_CS) -> dict[str, float]:
+    """The cheap in-training probe: the response of the deterministic action to scaling the
+    uncertainty input, on a fixed batch of actor inputs (e.g. from the replay buffer).
+
+    Args:
+        actor: an :class:`~policies.actors.UncertaintyAwareActor` (its mode is left as it is).
+        states: ``[S, 3 n_beams + 4]`` actor inputs (tensor or array, any device).
+        scan_angles: ``[n_beams]`` beam angles (rad), ``env.unwrapped.lidar.angles``.
+        robot_radius: m, ``env.unwrapped.robot_radius``.
+        cs: factors on the uncertainty; must include 0 and 2.
+
+    Returns:
+        ``speed_change`` and ``clearance_change`` (as in :func:`relative_changes`; NaN without
+        states under 1 m) at the states with a reading under 1 m, ``near_fraction`` (their
+        share), and ``mean_v_c<c>`` (mean v over all states) for each c.
+    """
+    import torch
+
+    check_uncertainty_actor(actor)
+    cs = check_cs(cs)
+    states = torch.as_tensor(states, dtype=torch.float32)
+    n_beams, max_range = actor.inputs.n_beams, actor.inputs.max_range
+    if len(scan_angles) != n_beams:
+        raise ValueError(f"scan_angles has {len(scan_angles)} angles; the actor reads "
+                         f"{n_beams} beams")
+    scan = states[:, :n_beams].cpu().numpy()
+    near = scan.min(axis=1) < NEAR_M
+    out: dict[str, float] = {"near_fraction": float(near.mean()) if len(near) else math.nan}
+    v_near, clear_near = {}, {}
+    for c in cs:
+        a = actions_at(actor, states, c).numpy().astype(np.float64)
+        out[f"mean_v_c{c:g}"] = float(a[:, 0].mean()) if len(a) else math.nan
+        if near.any():
+            clear = arc_clearance(scan[near], a[near, 0], a[near, 1], scan_angles, max_range,
+                                  robot_radius)
+            v_near[c], clear_near[c] = float(a[near, 0].mean()), float(np.median(clear))
+        else:
+            v_near[c] = clear_near[c] = math.nan
+    changes = relative_changes(v_near, clear_near)
+    out["speed_change"], out["clearance_change"] = (changes["speed_change"],
+                                                    changes["clearance_change"])
+    return out
+
+
+# ------------------------------------------------------------------------------ states
+def load_uncertainty_policy(name: str | Path, device: str = "cpu") -> tuple[Any, Any, Path]:
+    """(actor, predictor, file) of the uncertainty-aware policy file ``name`` (a policy.pt or
+    its run folder) on ``device``; a ValueError naming the file for a missing or baseline one."""
+    from policies.learned import load_policy
+    from trainers.evaluate import policy_file
+    from trainers.hardware import resolve_device
+
+    path = policy_file(str(name))
+    if path is None:
+        raise ValueError(f"no policy file at {name}: give a policy.pt written by `uncertain-crowd "
+                         f"train --policy uncertainty`, or its run folder")
+    actor, predictor = load_policy(path)
+    check_uncertainty_actor(actor, str(path))
+    where = resolve_device(device)
+    return actor.to(where), predictor.to(where), path
+
+
+def collect_states(env: Any, actor: Any, predictor: Any, seeds: Sequence[int]) -> np.ndarray:
+    """The actor inputs ``[N, 3 n_beams + 4]`` of every live robot at every step of one episode
+    per seed, acting with ``squash(mean)`` in the balanced mode (as
+    :class:`~policies.learned.LearnedPolicy` acts: one
+    :class:`~policies.observers.PredictorObserver` per episode, reset at the first step)."""
+    import torch
+
+    from policies.base import observation_fields
+    from policies.observers import PredictorObserver
+
+    base = env.unwrapped
+    index = {a: i for i, a in enumerate(base.possible_agents)}
+    device = next(actor.parameters()).device
+    chunks = []
+    with _balanced(actor):
+        for seed in seeds:
+            observations, _ = env.reset(seed=int(seed))
+            observer = PredictorObserver(predictor, len(index))
+            advance = observer.reset
+            while env.agents:
+                live = list(env.agents)
+                read = observation_fields(observations, live, env)
+                raw = np.concatenate([read["scan"], read["goal"], read["velocity"]], axis=1)
+                x = advance(np.array([index[a] for a in live]), raw)
+                advance = observer.step
+                chunks.append(x)
+                a = actor.act(torch.from_numpy(x).to(device)).cpu().numpy()
+                observations, *_ = env.step(dict(zip(live, a)))
+    return np.concatenate(chunks).astype(np.float32)
+
+
+def subsample(states: np.ndarray, max_states: int, seed: int) -> np.ndarray:
+    """At most ``max_states`` rows of ``states``, drawn without replacement (order kept) by a
+    numpy generator seeded with ``seed``."""
+    if len(states) <= max_states:
+        return states
+    rng = np.random.default_rng(seed)
+    return states[np.sort(rng.choice(len(states), max_states, replace=False))]
+
+
+# ------------------------------------------------------------------------------ measures
+def responses(actor: Any, states: np.ndarray, cs: Sequence[float], angles: np.ndarray,
+              robot_radius: float) -> dict[float, dict[str, np.ndarray]]:
+    """Per c: ``v``, ``w`` and ``clearance`` ``[S]`` of the deterministic actions at ``states``
+    with the uncertainty scaled by c."""
+    import torch
+
+    scan = states[:, :actor.inputs.n_beams]
+    x = torch.from_numpy(states)
+    out = {}
+    for c in cs:
+        a = actions_at(actor, x, c).numpy().astype(np.float64)
+        out[c] = {"v": a[:, 0], "w": a[:, 1],
+                  "clearance": arc_clearance(scan, a[:, 0], a[:, 1], angles,
+                                             actor.inputs.max_range, robot_radius)}
+    return out
+
+
+def nearest_uncertainty(actor: Any, states: np.ndarray) -> np.ndarray:
+    """sigma_bar_z (eq. 6, as predicted: c = 1) of the beam with the nearest reading, ``[S]``."""
+    import torch
+
+    from policies.inputs import uncertainty_layout
+    from policies.mapping import normalised_uncertainty
+
+    layout = uncertainty_layout(actor.inputs.n_beams)
+    nearest = states[:, layout["scan"]].argmin(axis=1)
+    sigma = states[np.arange(len(states)), layout["uncertainty"].start + nearest]
+    lo, hi = actor.inputs.sigma_lo.cpu(), actor.inputs.sigma_hi.cpu()
+    return normalised_uncertainty(torch.from_numpy(sigma), lo, hi).numpy()
+
+
+def bins(nearest_m: np.ndarray, uncertainty: np.ndarray) -> list[tuple[str, str, np.ndarray]]:
+    """(group, label, mask) of every bin: ``all``; ``nearest reading`` over
+    :data:`READING_BINS` (m, half-open); ``uncertainty at nearest`` in terciles of
+    ``uncertainty`` over the states ([q0, q1/3), [q1/3, q2/3), [q2/3, q1]; ties at an edge go to
+    the upper bin, so the bins need not hold a third each)."""
+    out = [("all", "all", np.ones(len(nearest_m), bool))]
+    for lo, hi in zip(READING_BINS[:-1], READING_BINS[1:]):
+        out.append(("nearest reading", f"[{lo:g}, {hi:g}) m",
+                    (nearest_m >= lo) & (nearest_m < hi)))
+    if len(uncertainty):
+        q = np.quantile(uncertainty, [0.0, 1 / 3, 2 / 3, 1.0])
+        which = np.searchsorted(q[1:3], uncertainty, side="right")
+        for k, name in enumerate(("low", "middle", "high")):
+            label = f"{name} [{q[k]:.3f}, {q[k + 1]:.3f}{']' if k == 2 else ')'}"
+            out.append(("uncertainty at nearest", label, which == k))
+    return out
+
+
+def _stats(r: dict[str, np.ndarray], mask: np.ndarray) -> dict[str, float | None]:
+    if not mask.any():
+        return {"mean_v": None, "mean_abs_w": None, "median_clearance_m": None}
+    return {"mean_v": float(r["v"][mask].mean()),
+            "mean_abs_w": float(np.abs(r["w"][mask]).mean()),
+            "median_clearance_m": float(np.median(r["clearance"][mask]))}
+
+
+def table_rows(resp: dict[float, dict[str, np.ndarray]],
+               bin_list: list[tuple[str, str, np.ndarray]]) -> list[dict[str, Any]]:
+    """One row per bin and c: group, bin, states, c, mean_v, mean_abs_w, median_clearance_m
+    (None for an empty bin)."""
+    return [{"group": group, "bin": label, "states": int(mask.sum()), "c": c,
+             **_stats(resp[c], mask)}
+            for group, label, mask in bin_list for c in resp]
+
+
+def near_summary(resp: dict[float, dict[str, np.ndarray]], near: np.ndarray) -> dict[str, Any]:
+    """The issue's two numbers at the states ``near`` (a reading under 1 m), with their inputs."""
+    v = {c: (float(r["v"][near].mean()) if near.any() else math.nan) for c, r in resp.items()}
+    m = {c: (float(np.median(r["clearance"][near])) if near.any() else math.nan)
+         for c, r in resp.items()}
+    return {"near_m": NEAR_M, "near_states": int(near.sum()),
+            **relative_changes(v, m),
+            "mean_v": {f"{c:g}": v[c] for c in resp},
+            "median_clearance_m": {f"{c:g}": m[c] for c in resp}}
+
+
+# ------------------------------------------------------------------------------ outputs
+def _finite(obj: Any) -> Any:
+    """``obj`` with every non-finite float as None (strict JSON)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def _fmt(value: float | None, spec: str) -> str:
+    return "-" if value is None or not math.isfinite(value) else format(value, spec)
+
+
+def write_table(path: Path, report: dict[str, Any]) -> Path:
+    """``table.md``: the summary at states under 1 m, then one row per bin and c."""
+    s = report["summary"]
+    lines = [f"# Uncertainty sensitivity of {report['policy_file']}", "",
+             f"{report['states']} states (of {report['states_collected']}) from "
+             f"{report['config']['episodes']} episodes of {report['config']['scenario']}, seeds "
+             f"{report['seeds'][0]}..{report['seeds'][-1]}; deterministic actions, uncertainty "
+             f"input times c (0 over-confident, 1 balanced, 2 over-conservative).", "",
+             f"At the {s['near_states']} states with a reading under {s['near_m']:g} m, "
+             f"c = 0 -> 2: speed {_fmt(s['speed_change'], '+.1%')}, clearance "
+             f"{_fmt(s['clearance_change'], '+.1%')}: "
+             f"{'cautious' if s['cautious'] else 'not cautious'} (a 10 % fall of speed or rise "
+             f"of clearance).", "",
+             "| group | bin | states | c | mean v (m/s) | mean abs w (rad/s) | "
+             "median clearance (m) |", "|---|---|---|---|---|---|---|"]
+    for r in report["rows"]:
+        lines.append(f"| {r['group']} | {r['bin']} | {r['states']} | {r['c']:g} | "
+                     f"{_fmt(r['mean_v'], '.3f')} | {_fmt(r['mean_abs_w'], '.3f')} | "
+                     f"{_fmt(r['median_clearance_m'], '.3f')} |")
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def plot_probe(rows: list[dict[str, Any]], path: Path, title: str = "") -> Path:
+    """``probe.png``: mean v and median clearance against c, one line per nearest-reading bin
+    (and all states, dashed)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(9, 3.4), layout="constrained")
+    axes = fig.subplots(1, 2)
+    groups = [("all", "all")] + sorted({(r["group"], r["bin"]) for r in rows
+                                        if r["group"] == "nearest reading"},
+                                       key=lambda gb: float(gb[1][1:].split(",")[0]))
+    for group, label in groups:
+        sel = [r for r in rows if (r["group"], r["bin"]) == (group, label)]
+        if not sel or sel[0]["states"] == 0:
+            continue
+        style = {"color": "black", "linestyle": "--"} if group == "all" else {"marker": "o"}
+        name = f"{label} ({sel[0]['states']})"
+        for ax, key in zip(axes, ("mean_v", "median_clearance_m")):
+            ax.plot([r["c"] for r in sel], [r[key] for r in sel], label=name, **style)
+    axes[0].set_ylabel("mean v (m/s)")
+    axes[1].set_ylabel("median clearance along 1 s arc (m)")
+    for ax in axes:
+        ax.set_xlabel("c (uncertainty input x c)")
+        ax.grid(alpha=0.3)
+    axes[1].legend(title="nearest reading (states)", fontsize=7, title_fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    fig.savefig(path, dpi=120)
+    return path
+
+
+# ------------------------------------------------------------------------------ probe
+def _check_args(args: ProbeArgs) -> tuple[float, ...]:
+    for name in ("episodes", "max_states", "torch_threads"):
+        value = getattr(args, name)
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    return check_cs(args.cs)
+
+
+def default_out(args: ProbeArgs, path: Path) -> Path:
+    """``runs/probe/<run folder name>-<scenario>-seed<seed>-<time>``."""
+    label = path.parent.name or path.stem
+    return Path("runs/probe") / (f"{label}-{args.scenario}-seed{args.seed}-"
+                                 f"{time.strftime('%Y%m%d-%H%M%S')}")
+
+
+def _make_env(args: ProbeArgs, actor: Any, predictor: Any, source: str) -> Any:
+    import uncertain_crowd
+    from policies.learned import LearnedPolicy
+    from trainers.evaluate import check_policy_fits, env_options
+
+    env = uncertain_crowd.parallel_env(scenario=args.scenario, n_robots=args.n_robots,
+                                       max_cycles=args.max_cycles, **env_options(args.env_options))
+    check_policy_fits(LearnedPolicy(actor, predictor), env, source)
+    return env
+
+
+def probe(args: ProbeArgs) -> ProbeResult:
+    """Measure the uncertainty sensitivity of ``args.policy`` (see the module docstring) and
+    write probe.json, table.md and probe.png to ``args.out`` (default: :func:`default_out`)."""
+    import torch
+
+    start = time.perf_counter()
+    cs = _check_args(args)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(args.torch_threads)
+    try:
+        actor, predictor, path = load_uncertainty_policy(args.policy, args.device)
+        env = _make_env(args, actor, predictor, str(path))
+        base = env.unwrapped
+        angles, radius = np.asarray(base.lidar.angles), float(base.robot_radius)
+        seeds = [args.seed + k for k in range(args.episodes)]
+        collected = collect_states(env, actor, predictor, seeds)
+        env.close()
+        states = subsample(collected, args.max_states, args.seed)
+        resp = responses(actor, states, cs, angles, radius)
+        nearest = states[:, :actor.inputs.n_beams].min(axis=1)
+        rows = table_rows(resp, bins(nearest, nearest_uncertainty(actor, states)))
+    finally:
+        torch.set_num_threads(threads)
+    report = {"policy_file": str(path), "actor": actor.config(), "seeds": seeds,
+              "states": len(states), "states_collected": len(collected), "cs": list(cs),
+              "summary": near_summary(resp, nearest < NEAR_M), "rows": rows,
+              "horizon_s": HORIZON_S, "arc_dt": ARC_DT, "robot_radius": radius,
+              "reading_bins_m": list(READING_BINS),
+              "config": {k: (str(v) if isinstance(v, Path) else v)
+                         for k, v in asdict(args).items()},
+              "wall_s": time.perf_counter() - start}
+    out = Path(args.out) if args.out is not None else default_out(args, path)
+    out.mkdir(parents=True, exist_ok=True)
+    json_path = out / "probe.json"
+    json_path.write_text(json.dumps(_finite(report), indent=2, allow_nan=False) + "\n")
+    table = write_table(out / "table.md", report)
+    title = f"{path} on {args.scenario}, {len(states)} states"
+    figure = plot_probe(rows, out / "probe.png", title)
+    return ProbeResult(rows, report["summary"], len(states), out, json_path, table, figure)
+
+
+def probe_cmd(args: ProbeArgs) -> ProbeResult:
+    """Run :func:`probe` and print the summary and the output folder."""
+    result = probe(args)
+    s = result.summary
+    print(f"{result.n_states} states; at the {s['near_states']} with a reading under "
+          f"{s['near_m']:g} m, c = 0 -> 2: speed {_fmt(s['speed_change'], '+.1%')}, clearance "
+          f"{_fmt(s['clearance_change'], '+.1%')} "
+          f"({'cautious' if s['cautious'] else 'not cautious'})")
+    print(f"Output folder: {result.out.resolve()}")
+    return result
+
+
+__all__ = ["ARC_DT", "DEFAULT_CS", "HORIZON_S", "NEAR_M", "READING_BINS", "ProbeArgs",
+           "ProbeResult", "actions_at", "arc_clearance", "arc_positions", "bins", "check_cs",
+           "collect_states", "probe", "probe_cmd", "relative_changes", "scale_uncertainty",
+           "sensitivity", "subsample"]

@@ -21,8 +21,8 @@ Presets:
   large.
 - ``study``: a policy for studies over training seeds, in at most 20 minutes of training on one
   core: the quick preset's half-width trunk, batch 128, UTD 0.25, on ``multi_scenario`` with its
-  own robot count and time limits, 70 episodes, constant learning
-  rate (the drop is at the last episode), alpha reaching alpha_l after 15,000 updates, and
+  own robot count and time limits, 70 episodes, the learning rate dropping to 1e-4 at episode
+  50, alpha reaching alpha_l after 15,000 updates, and
   in-training evaluations in ``sensor_malfunction`` (3 episodes every 10), the scene the
   targets are measured in. Measured results: ``results/study/``.
 
@@ -159,7 +159,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     },
     "study": {
         "episodes": 70, "buffer_size": 200_000, "batch_size": 128, "utd": 0.25,
-        "learning_starts": 2_000, "random_transitions": 2_000, "lr_drop_episode": 70,
+        "learning_starts": 2_000, "random_transitions": 2_000, "lr_drop_episode": 50,
         "v_decay": 0.11 / 15_000, "conv_channels": 16, "fc_sizes": (128, 64),
         "eval_every": 10, "eval_episodes": 3, "eval_scenario": "sensor_malfunction",
         "checkpoint_every": 10,

@@ -473,3 +473,29 @@ def test_uncertainty_runs_log_the_probe_and_keep_its_states_across_resume(
             "sensitivity/mean_v_c2"} <= tags
     v0 = [e.value for e in acc.Scalars("sensitivity/mean_v_c0")]
     assert len(v0) == 2 and all(0.0 <= v <= 1.0 for v in v0)   # at episodes 2 and 4 (eval_every)
+
+
+def test_best_policy_is_the_actor_of_the_best_evaluation_so_far(tmp_path, monkeypatch):
+    from policies.learned import load_policy
+    from trainers.train_sac import Trainer, read_checkpoint
+
+    rates = iter([0.5, 0.8, 0.3, 0.8])   # episodes 1..4 (eval_every 1): best at 2, tie at 4
+    seen = {}
+
+    def fake_evaluate(self):
+        seen[self.episode] = {k: v.clone() for k, v in self.sac.actor.state_dict().items()}
+        return {"robot_episodes": 3, "success_rate": next(rates), "collision_rate": 0.0,
+                "stuck_rate": 0.0, "reward": 0.0, "time_to_goal_s": 1.0}
+
+    monkeypatch.setattr(Trainer, "evaluate", fake_evaluate)
+    cfg = tiny_config("baseline", eval_every=1, learning_starts=10, random_transitions=10)
+    trainer = Trainer(cfg, tmp_path / "run")
+    trainer.run(progress=False)
+    trainer.close()
+    best = torch.load(tmp_path / "run" / "best_policy.pt", weights_only=False)
+    assert best["info"]["episode"] == 4 and best["info"]["last_eval"]["success_rate"] == 0.8
+    actor, _ = load_policy(tmp_path / "run" / "best_policy.pt")
+    for k, v in actor.state_dict().items():      # the weights evaluated at episode 4
+        assert torch.equal(v, seen[4][k])
+    assert not all(torch.equal(seen[2][k], seen[4][k]) for k in seen[4])   # it trained between
+    assert read_checkpoint(tmp_path / "run")["best_eval"]["episode"] == 4

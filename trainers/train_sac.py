@@ -28,8 +28,9 @@ stuck rates per robot-episode.
 A run folder holds ``config.json``, ``checkpoint.pt`` (actor, critics, targets, optimisers,
 temperature, schedule state, RNG states, config, versions), ``replay_buffer.npz``, ``policy.pt``
 (the actor, and the predictor for the uncertainty-aware policy: see
-:class:`policies.learned.LearnedPolicy`), ``metrics.csv`` (one row per episode), ``eval.csv`` and
-``tb/`` (TensorBoard).
+:class:`policies.learned.LearnedPolicy`), ``best_policy.pt`` (the same at the evaluation with the
+highest success rate so far), ``metrics.csv`` (one row per episode), ``eval.csv`` and ``tb/``
+(TensorBoard).
 
 Per episode (``metrics.csv``; TensorBoard ``charts/*`` and ``losses/*`` with the episode as step):
 the mean return per robot (``reward``), success / collision / stuck rates of its robots, alpha,
@@ -216,6 +217,7 @@ class Trainer:
         self.credit = 0.0
         self.elapsed_s = 0.0
         self.last_eval: dict[str, float] | None = None
+        self.best_eval: dict[str, float] | None = None
         self.eval_env = None
         self.low = self.sac.actor.action_low
         self.high = self.sac.actor.action_high
@@ -336,6 +338,7 @@ class Trainer:
                     "replay": self.replay_rng.bit_generator.state,
                     "env_seed_of_next_episode": episode_seed(self.cfg.seed, self.episode)},
             "buffer_saved": self.cfg.save_buffer, "last_eval": self.last_eval,
+            "best_eval": self.best_eval,
             "probe_states": self.probe_states,
             "probe_rng": self.probe_rng.bit_generator.state,
             "versions": versions(),
@@ -359,6 +362,22 @@ class Trainer:
                      "config": self.cfg.to_json(), "last_eval": self.last_eval})
         return d / "checkpoint.pt"
 
+    def _keep_best(self) -> None:
+        """``best_policy.pt``: the actor at the in-training evaluation with the highest success
+        rate so far (the latest of equals), a checkpoint to select on the evaluation seeds and
+        then test on others (training curves at these budgets go up and down)."""
+        from policies.learned import save_policy
+
+        e = self.last_eval
+        if self.best_eval is not None and e["success_rate"] < self.best_eval["success_rate"]:
+            return
+        self.best_eval = {**e, "episode": self.episode, "updates": self.sac.updates}
+        save_policy(self.run_dir / "best_policy.pt", self.sac.actor, self.predictor,
+                    {"episode": self.episode, "updates": self.sac.updates,
+                     "config": self.cfg.to_json(), "last_eval": e,
+                     "selected_by": "the highest success rate of the in-training evaluations "
+                                    "(eval_scenario, eval_episodes on seeds eval_seed + j)"})
+
     def _load_state(self, state: dict[str, Any]) -> None:
         self.sac.load_state_dict(state["learner"])
         self.act_gen.set_state(state["rng"]["act"])
@@ -368,6 +387,7 @@ class Trainer:
         self.credit = float(state["credit"])
         self.elapsed_s = float(state["elapsed_s"])
         self.last_eval = state.get("last_eval")
+        self.best_eval = state.get("best_eval")
         self.probe_states = state.get("probe_states")
         if "probe_rng" in state:
             self.probe_rng.bit_generator.state = state["probe_rng"]
@@ -405,6 +425,7 @@ class Trainer:
                     if cfg.eval_episodes:
                         self.last_eval = self.evaluate()
                         self._log_eval(ep)
+                        self._keep_best()
                     self._log_sensitivity(ep)
                 self.elapsed_s += time.perf_counter() - t
                 row["wall_s"] = self.elapsed_s

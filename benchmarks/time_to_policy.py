@@ -48,7 +48,11 @@ class Args:
     study: Path = Path("runs/study")
     """Folder of our run folders <policy>-seed<S> (`uncertain-crowd train --preset study`)."""
     sb3: Path | None = Path("runs/time_to_policy_sb3")
-    """Folder of SB3 run folders sb3-seed<S> (`benchmarks/sb3_sac.py`); None: no SB3 curves."""
+    """Folder of SB3 run folders sb3-seed<S> (`benchmarks/sb3_sac.py`, made by --run); None: no
+    SB3 curves."""
+    sb3_runs: list[Path] = field(default_factory=list)
+    """Further SB3 run folders of `benchmarks/sb3_sac.py` with evaluated snapshots (e.g.
+    results/sb3_sac), by the seed in their train.json."""
     out: Path = Path("results/time_to_policy")
     """Where time_to_policy.png, table.md and curves.json go."""
     seeds: tuple[int, ...] = (0, 1, 2)
@@ -70,6 +74,8 @@ class Args:
     sb3_repeats: int = 3
     """Evaluation repeats of each SB3 snapshot, on the seeds our runs evaluate on during training
     (the study preset's eval_seed 1000000 and eval_episodes 3)."""
+    max_minutes: float | None = 25.0
+    """Right end of the figure's time axis (None: the longest run); the table has every run."""
     train_options: list[str] = field(default_factory=list)
     """Extra options for `uncertain-crowd train` (with --run)."""
 
@@ -133,15 +139,12 @@ def first_crossing(curve: dict, target: float) -> float | None:
 
 
 def mean_curve(curves: list[dict], grid: np.ndarray) -> np.ndarray:
-    """The seeds' mean success on ``grid`` (each curve held at its last evaluation, a step
-    function; NaN past the shortest run)."""
+    """The seeds' mean success on ``grid``: each curve a step function held at its latest
+    evaluation, also after its run has ended (what that seed has at that time)."""
     values = []
     for c in curves:
         m, s = np.asarray(c["minutes"]), np.asarray(c["success"])
-        idx = np.searchsorted(m, grid, side="right") - 1
-        v = s[np.clip(idx, 0, None)]
-        v[grid > m[-1]] = np.nan
-        values.append(v)
+        values.append(s[np.clip(np.searchsorted(m, grid, side="right") - 1, 0, None)])
     return np.mean(values, axis=0)
 
 
@@ -153,10 +156,11 @@ def collect(args: Args) -> dict[str, dict[int, dict]]:
             run = Path(args.study) / f"{policy}-seed{seed}"
             if (run / "eval.csv").is_file():
                 curves.setdefault(policy, {})[seed] = ours_curve(run)
-    if args.sb3 is not None:
-        for seed in args.seeds:
-            run = Path(args.sb3) / f"sb3-seed{seed}"
-            if (run / "train.json").is_file():
+    sb3 = [Path(args.sb3) / f"sb3-seed{seed}" for seed in args.seeds] if args.sb3 else []
+    for run in sb3 + [Path(p) for p in args.sb3_runs]:
+        if (run / "train.json").is_file():
+            seed = int(json.loads((run / "train.json").read_text())["config"]["seed"])
+            if seed in args.seeds:
                 curves.setdefault("sb3", {})[seed] = sb3_curve(run)
     if not curves:
         raise ValueError(f"no run folder found: expected {args.study}/<policy>-seed<S>/eval.csv "
@@ -165,7 +169,8 @@ def collect(args: Args) -> dict[str, dict[int, dict]]:
 
 
 # ----------------------------------------------------------------------------- outputs
-def plot(curves: dict[str, dict[int, dict]], target: float, path: Path) -> None:
+def plot(curves: dict[str, dict[int, dict]], target: float, path: Path,
+         max_minutes: float | None = None) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -177,15 +182,21 @@ def plot(curves: dict[str, dict[int, dict]], target: float, path: Path) -> None:
         for _, c in sorted(runs.items()):
             ax.step(c["minutes"], 100 * np.asarray(c["success"]), where="post", color=color,
                     alpha=0.35, lw=1)
-        end = min(c["minutes"][-1] for c in runs.values())
+            if c["final"] is not None:  # the final evaluation, at the end of training
+                ax.plot(c["training_minutes"], 100 * c["final"]["success"], "D", color=color,
+                        ms=5, mec="k", mew=0.5)
+        end = max(c["minutes"][-1] for c in runs.values())
         grid = np.linspace(0.0, end, 400)
         ax.plot(grid, 100 * mean_curve(list(runs.values()), grid), color=color, lw=2.2,
                 label=f"{LABELS[method]} (mean of {len(runs)} seeds)")
     ax.axhline(100 * target, color="k", ls=":", lw=1)
+    if max_minutes is not None:
+        ax.set_xlim(0, max_minutes)
     ax.set_xlabel("training time (min, wall clock)")
     ax.set_ylabel("success in sensor_malfunction (%)")
     ax.set_ylim(-2, 102)
-    ax.set_title("Time to policy (thin: one training seed each)", fontsize=11)
+    ax.set_title("Time to policy (thin: in-training evaluations of one seed; diamond: its final "
+                 "evaluation)", fontsize=9)
     ax.legend(loc="lower right", fontsize=8)
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -251,7 +262,7 @@ def main(args: Args) -> None:
     curves = collect(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    plot(curves, args.target, out / "time_to_policy.png")
+    plot(curves, args.target, out / "time_to_policy.png", args.max_minutes)
     (out / "table.md").write_text(table(curves, args.target))
     (out / "curves.json").write_text(json.dumps(
         {m: {str(s): c for s, c in runs.items()} for m, runs in curves.items()}, indent=1) + "\n")

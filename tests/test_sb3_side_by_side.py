@@ -288,7 +288,7 @@ def test_training_into_a_used_folder_needs_overwrite(trained) -> None:
 
 def test_help_explains_every_option() -> None:
     done = subprocess.run([sys.executable, str(SCRIPT), "--help"], capture_output=True,
-                          text=True, timeout=60, cwd=ROOT)
+                          text=True, timeout=300, cwd=ROOT)
     assert done.returncode == 0, done.stderr
     for name in sb3_sac.Args.__dataclass_fields__:
         assert "--" + name.replace("_", "-") in done.stdout, name

@@ -111,7 +111,9 @@ class UncertaintyAwareActor(SquashedGaussianActor):
             paper's actor): the top linear speed of each robot becomes ``v_max / (1 + gain *
             sigma_bar_a)`` (:func:`policies.mapping.speed_cap`), sigma_bar_a the mapped
             uncertainty of eq. 6, so that more predicted uncertainty can only lower the speed
-            the squashed Gaussian can reach (its log-densities use the narrowed bounds).
+            the squashed Gaussian can reach (its log-densities use the narrowed bounds). The
+            mean, which reads the uncertainty channel too, can still move towards the bound:
+            the cap limits the speed, it does not by itself make the policy slow down.
         generator: for the initial weights.
     """
 

@@ -338,8 +338,9 @@ class TrainArgs:
     speed_cap_gain: float | None = None
     """Structural caution (uncertainty; not in the paper): cap each robot's top linear speed at
     v_max / (1 + gain * sigma_bar_a), sigma_bar_a the mapped uncertainty of eq. 6, so that more
-    predicted uncertainty can only lower the reachable speed (None: preset, 0 = no cap, the
-    paper's actor)."""
+    predicted uncertainty can only lower the reachable speed; the learned mean, which also
+    reads the uncertainty, can push towards the cap (None: preset, 0 = no cap, the paper's
+    actor)."""
     conv_channels: int | None = None
     """Filters per convolution of actor and critics (None: preset, quick 16, paper 32 as Long
     et al.)."""

@@ -18,7 +18,9 @@ Presets:
   quick_preset/``): the baseline trains in 341-353 s and reaches 87.5 %, 51.5 % and 99 %
   success in ``sensor_malfunction`` (20 robots, 10 repeats) for seeds 0, 1, 2 (batch 64, the
   earlier value: 236-256 s and 11 %, 35 %, 91.5 %); the run-to-run spread at this budget is
-  large.
+  large. One torch thread: at these sizes a second thread waiting passively between operations
+  (``OMP_WAIT_POLICY=PASSIVE``, which ``train`` sets) costs more than it gives
+  (``BENCHMARKS.md``).
 - ``study``: a policy for studies over training seeds, in at most 20 minutes of training on one
   core: the quick preset's half-width trunk, batch 128, UTD 0.25, on ``multi_scenario`` with its
   own robot count and time limits, 70 episodes, the learning rate dropping to 1e-4 at episode
@@ -156,6 +158,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "batch_size": 128, "utd": 0.25, "learning_starts": 1_000, "random_transitions": 1_000,
         "lr_drop_episode": 30, "v_decay": 0.11 / 8_000, "conv_channels": 16,
         "fc_sizes": (128, 64), "eval_every": 10, "eval_episodes": 2, "checkpoint_every": 10,
+        "torch_threads": 1,
     },
     "study": {
         "episodes": 70, "buffer_size": 200_000, "batch_size": 128, "utd": 0.25,

@@ -361,7 +361,7 @@ class TrainArgs:
     """Save the replay buffer with each checkpoint, needed for a bit-for-bit resume (None:
     preset, True)."""
     torch_threads: int | None = None
-    """torch CPU threads (None: preset, 2); the env is single-threaded."""
+    """torch CPU threads (None: preset, quick and study 1, paper 2); the env is single-threaded."""
     device: Literal["auto", "cpu", "cuda"] | None = None
     """Where networks, replay batches and the predictor run; the env stays on the CPU (None:
     preset, auto = CUDA when torch sees a GPU, else the CPU)."""

@@ -165,7 +165,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "learning_starts": 2_000, "random_transitions": 2_000, "lr_drop_episode": 50,
         "v_decay": 0.11 / 15_000, "conv_channels": 16, "fc_sizes": (128, 64),
         "eval_every": 10, "eval_episodes": 3, "eval_scenario": "sensor_malfunction",
-        "checkpoint_every": 10,
+        "checkpoint_every": 10, "torch_threads": 1,
     },
 }
 

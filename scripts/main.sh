@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The main job: set up, train a small uncertainty-unaware SAC policy with the quick preset
-# (40 episodes of multi_scenario, batch 128, about 7 minutes on 2 cores), evaluate it in the
+# (40 episodes of multi_scenario, batch 128, about 5-7 minutes on 2 cores), evaluate it in the
 # sensor-malfunction scene (20 robots, 10 seeded repeats, rates with 95% Wilson intervals and a
 # figure), and record an animation of it. Everything goes to runs/main-<date-time>/.
 # Extra arguments go to `uncertain-crowd train` (e.g. `--policy uncertainty --predictor

@@ -58,9 +58,10 @@ def save_policy(path: str | Path, actor: SquashedGaussianActor, predictor: Any =
     return path
 
 
-def load_policy(path: str | Path) -> tuple[SquashedGaussianActor, Any]:
-    """Read a policy file: (actor in eval mode, predictor or None). Raises ValueError with the
-    reason when the file is missing, corrupt or not a policy file."""
+def load_policy(path: str | Path, device: torch.device | str = "cpu"
+                ) -> tuple[SquashedGaussianActor, Any]:
+    """Read a policy file: (actor in eval mode, predictor or None), both on ``device``. Raises
+    ValueError with the reason when the file is missing, corrupt or not a policy file."""
     path = Path(path)
     ckpt = load_checked(path, "policy file", POLICY_FORMAT, "a SAC policy file")
     actor = make_actor(ckpt["kind"], **ckpt["config"])
@@ -70,7 +71,8 @@ def load_policy(path: str | Path) -> tuple[SquashedGaussianActor, Any]:
         from policies.predictor import UncertaintyPredictor
 
         predictor = UncertaintyPredictor.from_checkpoint(ckpt["predictor"], f"{path} (predictor)")
-    return actor.eval(), predictor
+        predictor = predictor.to(device)
+    return actor.to(device).eval(), predictor
 
 
 class LearnedPolicy(Policy):

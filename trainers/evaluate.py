@@ -197,10 +197,7 @@ def make_policy(name: str, mode: str | None = None, stochastic: bool = False,
     from policies.learned import LearnedPolicy, load_policy
     from trainers.hardware import resolve_device
 
-    where = resolve_device(device)
-    actor, predictor = load_policy(path)
-    actor = actor.to(where)
-    predictor = None if predictor is None else predictor.to(where)
+    actor, predictor = load_policy(path, resolve_device(device))
     if mode is not None and actor.kind != "uncertainty":
         raise ValueError(f"mode {mode!r} applies to an uncertainty-aware policy; {path} holds a "
                          f"{actor.kind!r} policy")

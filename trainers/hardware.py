@@ -47,15 +47,4 @@ def resolve_precision(name: str, device: torch.device) -> str:
     return name
 
 
-def describe(device: torch.device, precision: str) -> str:
-    """One line for logs: the device, the precision and why."""
-    if device.type == "cuda":
-        where = f"cuda ({torch.cuda.get_device_name(device)})"
-    else:
-        where = f"cpu ({torch.backends.cpu.get_cpu_capability()}, bf16 units: " \
-                f"{'yes' if cpu_has_bf16() else 'no'})"
-    return f"device {where}, precision {precision}"
-
-
-__all__ = ["DEVICES", "PRECISIONS", "cpu_has_bf16", "describe", "resolve_device",
-           "resolve_precision"]
+__all__ = ["DEVICES", "PRECISIONS", "cpu_has_bf16", "resolve_device", "resolve_precision"]

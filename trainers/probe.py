@@ -313,10 +313,9 @@ def load_uncertainty_policy(name: str | Path, device: str = "cpu") -> tuple[Any,
     if path is None:
         raise ValueError(f"no policy file at {name}: give a policy.pt written by `uncertain-crowd "
                          f"train --policy uncertainty`, or its run folder")
-    actor, predictor = load_policy(path)
+    actor, predictor = load_policy(path, resolve_device(device))
     check_uncertainty_actor(actor, str(path))
-    where = resolve_device(device)
-    return actor.to(where), predictor.to(where), path
+    return actor, predictor, path
 
 
 def collect_states(env: Any, actor: Any, predictor: Any, seeds: Sequence[int]) -> np.ndarray:

@@ -505,6 +505,13 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
                         CHECKPOINT_VERSION, "SAC checkpoint")
 
 
+def _run_to_end(trainer: Trainer, max_minutes: float | None, progress: bool) -> TrainResult:
+    try:
+        return trainer.run(max_minutes, progress)
+    finally:
+        trainer.close()
+
+
 def train(cfg: TrainConfig, run_dir: str | Path, max_minutes: float | None = None,
           progress: bool = True) -> TrainResult:
     """Start a new run in ``run_dir`` (which must not hold a checkpoint yet)."""
@@ -513,11 +520,7 @@ def train(cfg: TrainConfig, run_dir: str | Path, max_minutes: float | None = Non
         if (run_dir / "checkpoint.pt").exists():
             raise ValueError(f"{run_dir} already holds a run; continue it with --resume "
                              f"{run_dir} or choose another --run-name")
-        trainer = Trainer(cfg, run_dir)
-        try:
-            return trainer.run(max_minutes, progress)
-        finally:
-            trainer.close()
+        return _run_to_end(Trainer(cfg, run_dir), max_minutes, progress)
 
 
 def resume(path: str | Path, episodes: int | None = None, max_minutes: float | None = None,
@@ -536,11 +539,7 @@ def resume(path: str | Path, episodes: int | None = None, max_minutes: float | N
                 raise ValueError(f"--episodes {episodes} is below the {state['episode']} "
                                  f"episodes this run has done")
             cfg.episodes = int(episodes)
-        trainer = Trainer(cfg, run_dir, state)
-        try:
-            return trainer.run(max_minutes, progress)
-        finally:
-            trainer.close()
+        return _run_to_end(Trainer(cfg, run_dir, state), max_minutes, progress)
 
 
 __all__ = ["CHECKPOINT_FORMAT", "TrainResult", "Trainer", "build_learner", "episode_seed",

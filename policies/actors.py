@@ -114,6 +114,12 @@ class UncertaintyAwareActor(SquashedGaussianActor):
             the squashed Gaussian can reach (its log-densities use the narrowed bounds). The
             mean, which reads the uncertainty channel too, can still move towards the bound:
             the cap limits the speed, it does not by itself make the policy slow down.
+        mean_reads_uncertainty: whether the trunk that gives the mean reads the uncertainty
+            channel (True, the default, the paper's actor: channels [scan, predicted scan,
+            uncertainty]). False (not in the paper): the mean reads [scan, predicted scan] only,
+            so that the predicted uncertainty acts through eq. 6's std and the speed cap alone;
+            with ``speed_cap_gain > 0`` more uncertainty can then only lower the deterministic
+            speed (``v = cap * v_mean``, ``v_mean`` independent of the uncertainty).
         generator: for the initial weights.
     """
 
@@ -123,7 +129,8 @@ class UncertaintyAwareActor(SquashedGaussianActor):
                  sigma_hi: float = 1.0, log_std_min: float = -2.0, log_std_max: float = 2.0,
                  mode: str = "balanced", conv_channels: int = 32,
                  fc_sizes: tuple[int, int] = (256, 128), negative_alpha: str = "gaussian",
-                 speed_cap_gain: float = 0.0, generator: torch.Generator | None = None):
+                 speed_cap_gain: float = 0.0, mean_reads_uncertainty: bool = True,
+                 generator: torch.Generator | None = None):
         super().__init__()
         if negative_alpha not in NEGATIVE_ALPHA:
             raise ValueError(f"unknown negative_alpha {negative_alpha!r}; valid choices: "
@@ -133,10 +140,15 @@ class UncertaintyAwareActor(SquashedGaussianActor):
             raise ValueError(f"speed_cap_gain must be a finite number >= 0 (0: no cap, the "
                              f"paper's actor), got {speed_cap_gain!r}")
         self.speed_cap_gain = float(gain)
+        if not isinstance(mean_reads_uncertainty, bool):
+            raise ValueError(f"mean_reads_uncertainty must be True or False, got "
+                             f"{mean_reads_uncertainty!r}")
+        self.mean_reads_uncertainty = mean_reads_uncertainty
         self.negative_alpha = negative_alpha
         self.inputs = UncertaintyInput(n_beams, max_range, sigma_lo, sigma_hi, mode)
         self.log_std_min, self.log_std_max = float(log_std_min), float(log_std_max)
-        self.trunk = LongTrunk(3, n_beams, 4, 2, 1, conv_channels, fc_sizes, generator)
+        n_channels = 3 if mean_reads_uncertainty else 2
+        self.trunk = LongTrunk(n_channels, n_beams, 4, 2, 1, conv_channels, fc_sizes, generator)
 
     @classmethod
     def from_predictor(cls, predictor: nn.Module, **kwargs: Any) -> UncertaintyAwareActor:
@@ -154,7 +166,8 @@ class UncertaintyAwareActor(SquashedGaussianActor):
         self.inputs.mode = mode
 
     def distribution_from(self, inputs: NetworkInputs) -> tuple[Tensor, Tensor]:
-        mean = self.trunk(inputs.channels, inputs.extras)[0]
+        channels = inputs.channels if self.mean_reads_uncertainty else inputs.channels[:, :2]
+        mean = self.trunk(channels, inputs.extras)[0]
         log_std = uncertainty_mapping(inputs.scan_norm, inputs.sigma, self.inputs.sigma_lo,
                                       self.inputs.sigma_hi, self.log_std_min, self.log_std_max)
         return mean, log_std.unsqueeze(-1).expand_as(mean)
@@ -175,7 +188,8 @@ class UncertaintyAwareActor(SquashedGaussianActor):
                 "log_std_min": self.log_std_min, "log_std_max": self.log_std_max,
                 "mode": self.mode, "conv_channels": self.trunk.conv_channels,
                 "fc_sizes": list(self.trunk.fc_sizes), "negative_alpha": self.negative_alpha,
-                "speed_cap_gain": self.speed_cap_gain}
+                "speed_cap_gain": self.speed_cap_gain,
+                "mean_reads_uncertainty": self.mean_reads_uncertainty}
 
 
 class GaussianActor(SquashedGaussianActor):

@@ -158,3 +158,43 @@ def test_speed_cap_actor_bounds_v_by_the_mapped_uncertainty_and_keeps_log_probs_
     for bad in (-1.0, float("nan"), True, "2"):
         with pytest.raises(ValueError, match="speed_cap_gain must be a finite number >= 0"):
             UncertaintyAwareActor(speed_cap_gain=bad, **kw)
+
+
+def test_mean_without_uncertainty_makes_the_capped_speed_fall_with_the_uncertainty():
+    """--no-mean-reads-uncertainty: the mean reads [scan, predicted scan] only, so w does not
+    depend on the uncertainty at all and v = cap * v_mean falls as the uncertainty grows."""
+    from policies.actors import make_actor
+    from policies.mapping import mapped_uncertainty, speed_cap
+
+    n = 20
+    g = torch.Generator().manual_seed(5)
+    kw = dict(n_beams=n, max_range=4.0, sigma_lo=0.05, sigma_hi=0.25, conv_channels=4,
+              fc_sizes=(16, 8))
+    actor = UncertaintyAwareActor(speed_cap_gain=1.0, mean_reads_uncertainty=False,
+                                  generator=g, **kw)
+    assert actor.trunk.conv_channels == 4 and actor.config()["mean_reads_uncertainty"] is False
+    scan = 4.0 * torch.rand(8, n, generator=g)
+    sigma = 0.3 * torch.rand(8, n, generator=g)
+    speeds, turns = [], []
+    for c in (0.0, 0.5, 1.0, 1.5, 2.0):
+        a = actor.act(_uncertainty_obs(scan, c * sigma, n))
+        speeds.append(a[:, 0])
+        turns.append(a[:, 1])
+        cap = speed_cap(mapped_uncertainty(scan / 4.0, c * sigma, 0.05, 0.25), 1.0)
+        torch.testing.assert_close(a[:, 0], speeds[0] * cap, rtol=1e-6, atol=1e-7)
+    for v_lo, v_hi in zip(speeds[1:], speeds[:-1]):
+        assert (v_lo <= v_hi).all()
+    assert (speeds[-1] < speeds[0]).all()
+    for w in turns[1:]:
+        torch.testing.assert_close(w, turns[0])
+    # the paper's actor (the default) reads the uncertainty: w changes with it
+    paper = UncertaintyAwareActor(generator=torch.Generator().manual_seed(5), **kw)
+    assert not torch.allclose(paper.act(_uncertainty_obs(scan, 0 * sigma, n))[:, 1],
+                              paper.act(_uncertainty_obs(scan, 2 * sigma, n))[:, 1])
+    # the policy file keeps the option; configs without it load as the paper's actor
+    assert make_actor("uncertainty", **actor.config()).mean_reads_uncertainty is False
+    old = {k: v for k, v in paper.config().items() if k != "mean_reads_uncertainty"}
+    assert make_actor("uncertainty", **old).mean_reads_uncertainty is True
+    for bad in (0, 1, "no", None):
+        with pytest.raises(ValueError, match="mean_reads_uncertainty must be True or False"):
+            UncertaintyAwareActor(mean_reads_uncertainty=bad, **kw)

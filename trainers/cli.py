@@ -341,6 +341,11 @@ class TrainArgs:
     predicted uncertainty can only lower the reachable speed; the learned mean, which also
     reads the uncertainty, can push towards the cap (None: preset, 0 = no cap, the paper's
     actor)."""
+    mean_reads_uncertainty: bool | None = None
+    """Whether the mean of the uncertainty-aware actor reads the uncertainty channel (None:
+    preset, True = the paper's actor). With `--mean-reads-uncertainty False` (not in the paper) the
+    mean reads the scan and the predicted scan only, so that with --speed-cap-gain > 0 more
+    predicted uncertainty can only lower the deterministic speed."""
     conv_channels: int | None = None
     """Filters per convolution of actor and critics (None: preset, quick 16, paper 32 as Long
     et al.)."""

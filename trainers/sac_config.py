@@ -72,6 +72,7 @@ class TrainConfig:
     alpha_init: float = 0.1
     negative_alpha: str = "gaussian"
     speed_cap_gain: float = 0.0
+    mean_reads_uncertainty: bool = True
     conv_channels: int = 32
     fc_sizes: tuple[int, int] = (256, 128)
     eval_every: int = 25
@@ -128,6 +129,12 @@ class TrainConfig:
         if self.policy == "baseline" and self.speed_cap_gain:
             raise ValueError("--speed-cap-gain is for --policy uncertainty (it caps the speed by "
                              "the predicted uncertainty); the baseline has none")
+        if not isinstance(self.mean_reads_uncertainty, bool):
+            raise ValueError(f"mean_reads_uncertainty must be True or False, got "
+                             f"{self.mean_reads_uncertainty!r}")
+        if self.policy == "baseline" and not self.mean_reads_uncertainty:
+            raise ValueError("--mean-reads-uncertainty False is for --policy uncertainty (the "
+                             "baseline reads no uncertainty)")
         if self.policy == "baseline" and self.predictor:
             raise ValueError("--predictor is for --policy uncertainty; the baseline reads three "
                              "stacked scans and no predictor")

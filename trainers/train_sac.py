@@ -125,7 +125,7 @@ def build_learner(cfg: TrainConfig, n_beams: int, max_range: float, predictor: A
     if cfg.policy == "uncertainty":
         actor = UncertaintyAwareActor.from_predictor(
             predictor, negative_alpha=cfg.negative_alpha, speed_cap_gain=cfg.speed_cap_gain,
-            generator=generator, **widths)
+            mean_reads_uncertainty=cfg.mean_reads_uncertainty, generator=generator, **widths)
         temperature = TemperatureSchedule(cfg.alpha_h, cfg.alpha_l, cfg.v_decay)
     else:
         actor = GaussianActor(n_beams, max_range, generator=generator, **widths)

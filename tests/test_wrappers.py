@@ -108,6 +108,103 @@ def test_sensor_malfunction_blinds_exactly_the_beams_outside_the_centred_fov(
     assert n_checked >= 4 * 6
 
 
+def malfunction_lockstep(kind: str, seed: int = 5, n_steps: int = 12, fov: float = 90.0, **kw):
+    """(raw scans, wrapped scans, robot names) per step of a lockstep run, 10 robots."""
+    raw = make_env(n_robots=10, n_obstacles=4)
+    wrapped = SensorMalfunction(make_env(n_robots=10, n_obstacles=4), fov, kind=kind, **kw)
+    steps = []
+    for obs_r, obs_w in lockstep(raw, wrapped, seed, n_steps):
+        assert obs_r.keys() == obs_w.keys()
+        for a in obs_w:
+            assert wrapped.observation_space(a).contains(obs_w[a])
+        steps.append(({a: scan_of(obs_r[a], raw).astype(np.float64) for a in obs_r},
+                      {a: scan_of(obs_w[a], wrapped).astype(np.float64) for a in obs_w}))
+    return wrapped.inside, steps
+
+
+def test_sensor_malfunction_fill_values_of_the_protocol() -> None:
+    for fill in (0.1, 0.4, MAX_RANGE):
+        inside, steps = malfunction_lockstep("fill", fill_value=fill, n_steps=3)
+        for raw, seen in steps:
+            for a in raw:
+                np.testing.assert_array_equal(seen[a][inside], raw[a][inside])
+                assert np.all(seen[a][~inside] == np.float32(fill))
+
+
+def test_sensor_malfunction_noise_has_the_asked_std_on_the_blind_beams_only() -> None:
+    std = 0.2
+    inside, steps = malfunction_lockstep("noise", noise_std=std, n_steps=15)
+    err = []
+    for raw, seen in steps:
+        for a in raw:
+            np.testing.assert_array_equal(seen[a][inside], raw[a][inside])
+            r, s = raw[a][~inside], seen[a][~inside]
+            assert np.all((s >= 0) & (s <= MAX_RANGE))
+            mid = (r > 1.0) & (r < MAX_RANGE - 1.0)  # clipping 5 std away: negligible
+            err.extend(s[mid] - r[mid])
+    err = np.asarray(err)
+    n = err.size
+    assert n > 1000
+    assert abs(err.std() / std - 1) < 5 / np.sqrt(2 * n)
+    assert abs(err.mean()) < 5 * std / np.sqrt(n)
+
+
+def test_sensor_malfunction_dropout_loses_returns_at_the_asked_rate() -> None:
+    p = 0.3
+    inside, steps = malfunction_lockstep("dropout", dropout=p, n_steps=15)
+    lost = kept = 0
+    for raw, seen in steps:
+        for a in raw:
+            np.testing.assert_array_equal(seen[a][inside], raw[a][inside])
+            r, s = raw[a][~inside], seen[a][~inside]
+            # a blind beam reads its true range or max_range (a lost return), nothing else
+            assert np.all((s == r) | (s == MAX_RANGE))
+            has_return = r < MAX_RANGE
+            lost += int((s[has_return] == MAX_RANGE).sum())
+            kept += int((s[has_return] == r[has_return]).sum())
+    n = lost + kept
+    assert n > 1000
+    # binomial rate: within 5 standard errors of p
+    assert abs(lost / n - p) < 5 * np.sqrt(p * (1 - p) / n)
+
+
+def test_sensor_malfunction_stuck_beams_keep_their_reading_at_reset() -> None:
+    inside, steps = malfunction_lockstep("stuck", n_steps=20)
+    first_raw, first_seen = steps[0]
+    changed = 0
+    for raw, seen in steps:
+        for a in raw:
+            np.testing.assert_array_equal(seen[a][inside], raw[a][inside])
+            np.testing.assert_array_equal(seen[a][~inside], first_raw[a][~inside])
+            changed += int(np.any(raw[a][~inside] != first_raw[a][~inside]))
+    assert changed > 10  # the world did move: the frozen sector is the wrapper's doing
+
+
+@pytest.mark.parametrize("kind", ["noise", "dropout"])
+def test_sensor_malfunction_random_kinds_repeat_with_the_seed(kind: str) -> None:
+    a = malfunction_lockstep(kind, seed=9, n_steps=6)[1]
+    b = malfunction_lockstep(kind, seed=9, n_steps=6)[1]
+    c = malfunction_lockstep(kind, seed=10, n_steps=6)[1]
+    for (_, sa), (_, sb) in zip(a, b):
+        for name in sa:
+            np.testing.assert_array_equal(sa[name], sb[name])
+    assert any(not np.array_equal(sa[n], sc[n]) for (_, sa), (_, sc) in zip(a, c) for n in sa
+               if n in sc)
+
+
+@pytest.mark.parametrize("bad, match", [
+    (dict(kind="broken"), r"unknown malfunction kind 'broken'; valid kinds: \['fill'"),
+    (dict(kind=None), "unknown malfunction kind None"),
+    (dict(noise_std=0.0), "noise_std must be > 0 m, got 0.0"),
+    (dict(noise_std=float("nan")), "noise_std must be a finite real number"),
+    (dict(dropout=0.0), r"dropout must be a probability in \(0, 1\], got 0.0"),
+    (dict(dropout=True), "dropout must be a finite real number"),
+])
+def test_sensor_malfunction_bad_kind_arguments_name_the_value(bad: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        SensorMalfunction(make_env(), 90.0, **bad)
+
+
 # ------------------------------------------------------------------------------------ LidarNoise
 def collect_noise(std: float, dropout: float, dropout_value: float | None, seed: int = 0,
                   n_steps: int = 8) -> tuple[np.ndarray, np.ndarray]:

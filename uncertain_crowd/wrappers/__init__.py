@@ -1,7 +1,8 @@
 """Wrappers: PettingZoo ``BaseParallelWrapper`` subclasses over the env.
 
 - :class:`SensorMalfunction`: beams outside a centred effective field of view read 0.1 m
-  (the paper's section V-D).
+  (the paper's section V-D), another fill value, noise, lost returns, or stay stuck at their
+  reading at reset (:data:`MALFUNCTION_KINDS`).
 - :class:`LidarNoise`: Gaussian range noise and beam dropout, from a seeded generator.
 - :class:`ScanHistory`: the last T scans and velocities (the uncertainty predictor's input).
 - :class:`BlackDeath`: ended robots keep a zero row until the episode ends, with their own
@@ -18,6 +19,6 @@ with each other and with SuperSuit; the order that keeps each meaning is::
 from uncertain_crowd.wrappers.black_death import BlackDeath
 from uncertain_crowd.wrappers.lidar_noise import LidarNoise
 from uncertain_crowd.wrappers.scan_history import ScanHistory
-from uncertain_crowd.wrappers.sensor_malfunction import SensorMalfunction
+from uncertain_crowd.wrappers.sensor_malfunction import MALFUNCTION_KINDS, SensorMalfunction
 
-__all__ = ["BlackDeath", "LidarNoise", "ScanHistory", "SensorMalfunction"]
+__all__ = ["MALFUNCTION_KINDS", "BlackDeath", "LidarNoise", "ScanHistory", "SensorMalfunction"]

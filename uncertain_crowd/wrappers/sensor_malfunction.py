@@ -2,39 +2,77 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from pettingzoo import ParallelEnv
 
-from uncertain_crowd.wrappers._scan_wrapper import ScanTransform, check_real
+from uncertain_crowd.wrappers._scan_wrapper import ScanTransform, check_real, derived_rng
+
+#: What the beams outside the effective field of view read (see :class:`SensorMalfunction`).
+MALFUNCTION_KINDS = ("fill", "noise", "dropout", "stuck")
 
 
 class SensorMalfunction(ScanTransform):
-    """Beams outside the centred effective field of view read ``fill_value``.
+    """Beams outside the centred effective field of view malfunction; ``kind`` says how.
 
     The paper evaluates robots whose LiDAR loses the sides of its field of view: "the laser beams
     outside of the effective FOV are set to a small value (0.1 m)". The input size is unchanged
     (still ``n_beams`` ranges). A beam at relative angle ``a`` (``env.unwrapped.lidar.angles``,
     radians, 0 straight ahead) keeps its reading iff ``|a| <= effective_fov/2`` (+1e-9 rad);
     with the default 180 beams over 180 deg, an effective FOV of F deg keeps the F centre beams.
+    The other beams (the *blind* beams) read, by ``kind``:
 
-    Deterministic: no randomness. Compose in the order
-    ``ScanHistory(SensorMalfunction(LidarNoise(env, ...), F), T)``: noise first (a blind beam
-    reads exactly ``fill_value``), the history last (it records what the robot sees).
+    - ``"fill"`` (the paper's): ``fill_value`` m at every step (0.1 m as in the paper; the
+      paper's other reading, 0.1 of the normalised range, is 0.4 m of a 4 m LiDAR; ``max_range``
+      makes the blind sector look free).
+    - ``"noise"``: the true range plus Gaussian noise of ``noise_std`` m, drawn anew each step
+      for each blind beam (returns or not), clipped to ``[0, max_range]``.
+    - ``"dropout"``: each blind beam, each step, independently with probability ``dropout``
+      reads ``max_range`` (a lost return: the sector looks free where it is not); otherwise its
+      true range.
+    - ``"stuck"``: the reading each robot's blind beams had in the observation of ``reset``,
+      at every later step (beams stuck at an old reading).
+
+    ``noise`` and ``dropout`` change from step to step, so a predictor of the next scan can
+    notice them; ``fill`` and ``stuck`` are constant.
+
+    Seeding (``noise``, ``dropout``): the generator is derived from the seed of
+    ``reset(seed=...)``, independent of the env's own stream, as for
+    :class:`~uncertain_crowd.wrappers.LidarNoise`; draws are made over the scans of all robots
+    in each observation dict, in its order. ``fill`` and ``stuck`` draw nothing.
+
+    Compose in the order ``ScanHistory(SensorMalfunction(LidarNoise(env, ...), F), T)``: noise
+    first (a blind beam reads exactly what its kind says), the history last (it records what
+    the robot sees).
 
     Args:
         env: an :class:`~uncertain_crowd.env.UncertainCrowdEnv`, flat or dict observations,
             possibly inside other sensor wrappers.
         effective_fov_deg: effective field of view in degrees, in (0, 360]; a value at or above
             the sensor's own field of view changes nothing.
-        fill_value: what a blind beam reads (metres), in [0, max_range]; 0.1 m as in the paper.
+        fill_value: what a blind beam reads under ``kind="fill"`` (metres), in [0, max_range].
+        kind: one of :data:`MALFUNCTION_KINDS`.
+        noise_std: the range noise of ``kind="noise"`` (m), > 0.
+        dropout: the probability of a lost return under ``kind="dropout"``, in (0, 1].
     """
 
-    def __init__(self, env: ParallelEnv, effective_fov_deg: float, fill_value: float = 0.1):
+    def __init__(self, env: ParallelEnv, effective_fov_deg: float, fill_value: float = 0.1,
+                 kind: str = "fill", noise_std: float = 0.5, dropout: float = 0.5):
         fov = check_real("effective_fov_deg", effective_fov_deg, "(0, 360] degrees")
         if not 0.0 < fov <= 360.0:
             raise ValueError(
                 f"effective_fov_deg must be in (0, 360] degrees, got {effective_fov_deg!r}"
             )
+        if not isinstance(kind, str) or kind not in MALFUNCTION_KINDS:
+            raise ValueError(f"unknown malfunction kind {kind!r}; valid kinds: "
+                             f"{list(MALFUNCTION_KINDS)}")
+        std = check_real("noise_std", noise_std, "(0, inf) m")
+        if not std > 0.0:
+            raise ValueError(f"noise_std must be > 0 m, got {noise_std!r}")
+        p = check_real("dropout", dropout, "(0, 1]")
+        if not 0.0 < p <= 1.0:
+            raise ValueError(f"dropout must be a probability in (0, 1], got {dropout!r}")
         super().__init__(env)
         valid = f"[0, max_range] = [0, {self.max_range}] m"
         fill = check_real("fill_value", fill_value, valid)
@@ -42,11 +80,43 @@ class SensorMalfunction(ScanTransform):
             raise ValueError(f"fill_value must be in {valid}, got {fill_value!r}")
         self.effective_fov_deg = fov
         self.fill_value = fill
+        self.kind = kind
+        self.noise_std = std
+        self.dropout = p
         angles = np.asarray(env.unwrapped.lidar.angles)
         #: (B,) bool: the beams inside the effective field of view, which keep their readings.
         self.inside = np.abs(angles) <= np.deg2rad(fov) / 2 + 1e-9
+        self._rng: np.random.Generator | None = None
+        self._names: list[str] = []
+        self._stuck: dict[str, np.ndarray] = {}  # robot -> its blind beams' reading at reset
+
+    def on_reset(self, seed: int | None) -> None:
+        self._stuck = {}
+        if self.kind not in ("noise", "dropout"):
+            return
+        if seed is None and self._rng is None:  # the env drew its own seed: derive from that
+            seed = getattr(self.unwrapped, "np_random_seed", None)
+        if seed is not None:
+            self._rng = derived_rng(seed, "SensorMalfunction")
+
+    def _apply(self, obs: dict[str, Any]) -> dict[str, Any]:
+        self._names = list(obs)  # the robots of the scans that transform_scans gets, in order
+        return super()._apply(obs)
 
     def transform_scans(self, scans: np.ndarray) -> np.ndarray:
-        out = scans.copy()
-        out[:, ~self.inside] = self.fill_value
+        out = scans.astype(np.float64)
+        blind = ~self.inside
+        if self.kind == "fill":
+            out[:, blind] = self.fill_value
+        elif self.kind == "noise":
+            noise = self._rng.standard_normal((len(out), int(blind.sum()))) * self.noise_std
+            out[:, blind] = np.clip(out[:, blind] + noise, 0.0, self.max_range)
+        elif self.kind == "dropout":
+            lost = self._rng.random((len(out), int(blind.sum()))) < self.dropout
+            sector = out[:, blind]
+            sector[lost] = self.max_range
+            out[:, blind] = sector
+        else:  # stuck
+            for k, name in enumerate(self._names):
+                out[k, blind] = self._stuck.setdefault(name, out[k, blind].copy())
         return out

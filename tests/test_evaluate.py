@@ -280,6 +280,32 @@ def test_blind_beams_read_the_fill_value_asked_for(tmp_path):
     assert default.summary["malfunction_fill_m"] == 0.1
 
 
+@pytest.mark.parametrize("kind", ["noise", "dropout", "stuck"])
+def test_the_malfunction_kind_asked_for_reaches_the_wrapper_and_the_summary(kind, tmp_path):
+    env = make_eval_env(EvaluateArgs(scenario="circle", n_robots=2, effective_fov_deg=90.0,
+                                     malfunction=kind))
+    assert env.kind == kind
+    result = evaluate(EvaluateArgs(scenario="circle", n_robots=2, max_cycles=5, repeats=1,
+                                   effective_fov_deg=90.0, malfunction=kind,
+                                   out=tmp_path / "e", save_poses=False, progress=False))
+    assert result.summary["malfunction"] == kind
+    assert result.summary["malfunction_fill_m"] is None
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(malfunction="stuck"), "malfunction='stuck' only applies with effective_fov_deg"),
+    (dict(malfunction="broken", effective_fov_deg=90.0),
+     r"unknown malfunction 'broken'; valid kinds: \['fill', 'noise', 'dropout', 'stuck'\]"),
+    (dict(malfunction="noise", effective_fov_deg=90.0, malfunction_fill_m=0.4),
+     "malfunction_fill_m=0.4 is what blind beams read under malfunction 'fill', not 'noise'"),
+])
+def test_a_malfunction_kind_that_does_not_apply_is_a_clear_error(kwargs, match, tmp_path):
+    with pytest.raises(ValueError, match=match):
+        evaluate(EvaluateArgs(scenario="circle", n_robots=2, out=tmp_path, progress=False,
+                              **kwargs))
+    assert not any(tmp_path.iterdir())
+
+
 # ------------------------------------------------------------------------------ bad input
 @pytest.mark.parametrize("fill", [-0.5, 4.5, math.nan])
 def test_a_fill_value_outside_the_range_is_a_clear_error(fill, tmp_path):

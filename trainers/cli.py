@@ -458,6 +458,11 @@ class EvaluateArgs:
     malfunction_fill_m: float | None = None
     """What a beam outside the effective field of view reads, in metres, in [0, max_range]
     (None: 0.1 m, the paper's value); only with --effective-fov-deg."""
+    malfunction: Literal["fill", "noise", "dropout", "stuck"] = "fill"
+    """What the beams outside the effective field of view read (SensorMalfunction's kind; only
+    with --effective-fov-deg): `fill`, --malfunction-fill-m metres (the paper's); `noise`, the
+    true range plus Gaussian noise of 0.5 m; `dropout`, max_range (a lost return) with
+    probability 0.5 each step, else the true range; `stuck`, their reading at reset."""
     lidar_noise_std: float = 0.0
     """Gaussian range noise (m) on every beam with a return (LidarNoise, applied before
     SensorMalfunction); 0: none."""

@@ -12,9 +12,10 @@ Protocol (``uncertain-crowd evaluate``, see :class:`trainers.cli.EvaluateArgs`):
   ``over_conservative``; default: the file's, ``balanced``).
 - **Env.** ``uncertain_crowd.parallel_env(scenario, n_robots, max_cycles, **env_options)``,
   then ``LidarNoise(std, dropout)`` when either is non-zero, then
-  ``SensorMalfunction(effective_fov_deg)`` when given (beams outside the effective FOV read
-  0.1 m, paper section V-D, or ``malfunction_fill_m``): noise first, so a blind beam reads
-  exactly that value.
+  ``SensorMalfunction(effective_fov_deg, kind=malfunction)`` when given (beams outside the
+  effective FOV read 0.1 m, paper section V-D, or ``malfunction_fill_m``; or, by
+  ``malfunction``, noise, lost returns or their reading at reset): noise first, so a blind
+  beam reads exactly what its kind says.
 - **Repeats.** Repeat ``k`` resets the env and the policy with seed ``seed + k``; a repeat
   depends on its seed and the config only, so ``workers`` > 1 (a process pool over repeats, each
   worker with its own env and policy) gives the same numbers as one process.
@@ -119,6 +120,26 @@ def check_mode(mode: str | None) -> str | None:
     return mode
 
 
+def check_malfunction(args: EvaluateArgs) -> str | None:
+    """The malfunction kind of ``args`` (None without ``effective_fov_deg``); a ValueError for
+    an unknown kind, a kind other than ``fill`` without an effective field of view, or a fill
+    value with another kind."""
+    from uncertain_crowd.wrappers import MALFUNCTION_KINDS
+
+    kind = args.malfunction
+    if kind not in MALFUNCTION_KINDS:
+        raise ValueError(f"unknown malfunction {kind!r}; valid kinds: {list(MALFUNCTION_KINDS)}")
+    if args.effective_fov_deg is None:
+        if kind != "fill":
+            raise ValueError(f"malfunction={kind!r} only applies with effective_fov_deg (the "
+                             "blind beams of SensorMalfunction); give --effective-fov-deg too")
+        return None
+    if kind != "fill" and args.malfunction_fill_m is not None:
+        raise ValueError(f"malfunction_fill_m={args.malfunction_fill_m!r} is what blind beams "
+                         f"read under malfunction 'fill', not {kind!r}")
+    return kind
+
+
 def malfunction_fill(args: EvaluateArgs) -> float | None:
     """What a blind beam reads under ``args`` (None without ``effective_fov_deg``); a
     ValueError when ``malfunction_fill_m`` is given without an effective field of view (the
@@ -148,13 +169,14 @@ def make_eval_env(args: EvaluateArgs) -> Any:
 
     fov = check_effective_fov(args.effective_fov_deg)
     fill = malfunction_fill(args)
+    kind = check_malfunction(args)
     env = uncertain_crowd.parallel_env(scenario=args.scenario, n_robots=args.n_robots,
                                        max_cycles=args.max_cycles, **env_options(args.env_options))
     if args.lidar_noise_std != 0 or args.lidar_dropout != 0:
         env = LidarNoise(env, std=args.lidar_noise_std, dropout=args.lidar_dropout)
     if fov is not None:
         try:
-            env = SensorMalfunction(env, fov, fill_value=fill)
+            env = SensorMalfunction(env, fov, fill_value=fill, kind=kind)
         except ValueError as e:  # the FOV is checked above: this is the fill value
             raise ValueError(f"malfunction_fill_m: {e}") from e
     return env
@@ -338,6 +360,8 @@ def plot_outcome_rates(summary: dict[str, Any], path: str | Path | None = None) 
     fill = summary.get("malfunction_fill_m")
     if fov and fill is not None and fill != MALFUNCTION_FILL_M:
         title += f" (blind beams {fill:g} m)"
+    if fov and summary.get("malfunction") not in (None, "fill"):
+        title += f" (blind beams: {summary['malfunction']})"
     ax.set_title(f"{title}\n{summary['robot_episodes']} robot-episodes, 95 % Wilson intervals",
                  fontsize=9)
     if path is not None:
@@ -361,6 +385,8 @@ def default_out(args: EvaluateArgs, info: dict[str, Any]) -> Path:
     fov = f"-fov{args.effective_fov_deg:g}" if args.effective_fov_deg is not None else ""
     if args.malfunction_fill_m is not None:
         fov += f"-fill{args.malfunction_fill_m:g}"
+    if args.malfunction != "fill":
+        fov += f"-{args.malfunction}"
     return Path("runs/eval") / (f"{args.scenario}-{label}{fov}-seed{args.seed}-"
                                 f"{time.strftime('%Y%m%d-%H%M%S')}")
 
@@ -437,7 +463,8 @@ def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
         "privileged": bool(runner.policy.privileged),
         "scenario": args.scenario, "n_robots": len(base.possible_agents), "dt": base.dt,
         "effective_fov_deg": check_effective_fov(args.effective_fov_deg),
-        "malfunction_fill_m": malfunction_fill(args),
+        "malfunction": check_malfunction(args),
+        "malfunction_fill_m": malfunction_fill(args) if args.malfunction == "fill" else None,
         "lidar_noise_std": args.lidar_noise_std, "lidar_dropout": args.lidar_dropout,
         "repeats": args.repeats, "seeds": [args.seed, args.seed + args.repeats - 1],
         **summarise(rows),
@@ -450,6 +477,7 @@ def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
     return Evaluation(summary, rows, repeats, out)
 
 
-__all__ = ["OUTCOMES", "Evaluation", "RepeatResult", "check_effective_fov", "check_mode",
+__all__ = ["OUTCOMES", "Evaluation", "RepeatResult", "check_effective_fov", "check_malfunction",
+           "check_mode",
            "check_policy_fits", "evaluate", "make_eval_env", "malfunction_fill", "make_policy",
            "plot_outcome_rates", "summarise"]

@@ -17,6 +17,7 @@ from typing import Annotated, Literal
 import tyro
 
 from trainers.probe import ProbeArgs, probe_cmd
+from trainers.study import StudyArgs, study_cmd
 
 
 @dataclass
@@ -561,7 +562,8 @@ COMMANDS = {"rollout": (RolloutArgs, rollout),
             "eval-predictor": (EvalPredictorArgs, eval_predictor_cmd),
             "train": (TrainArgs, train_cmd),
             "evaluate": (EvaluateArgs, evaluate_cmd),
-            "reproduce": (ReproduceArgs, reproduce_cmd)}
+            "reproduce": (ReproduceArgs, reproduce_cmd),
+            "study": (StudyArgs, study_cmd)}
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -1,0 +1,120 @@
+"""``uncertain-crowd study``: a tiny study end to end, its resumption, its report's arithmetic.
+
+References: the report's numbers are recomputed from the cells' ``summary.json``; the t-table
+against a numerical integration of the Student-t density; a rerun keeps every file it finds and
+a removed cell comes back with the same numbers (the evaluation depends on its seeds only).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from policies.predictor import UncertaintyPredictor
+from trainers.study import StudyArgs, study
+from trainers.study_report import T975, over_seeds, t_interval
+
+TINY_TRAIN = {"max_cycles": "60", "learning_starts": "100", "random_transitions": "100"}
+
+
+def tiny_predictor(path):
+    p = UncertaintyPredictor(n_beams=180, hidden_size=8)
+    g = torch.Generator().manual_seed(0)
+    with torch.no_grad():
+        for param in p.parameters():
+            param.uniform_(-0.3, 0.3, generator=g)
+    p.set_calibration(0.02, 0.5)
+    return p.save(path)
+
+
+@pytest.fixture(scope="module")
+def tiny_study(tmp_path_factory):
+    root = tmp_path_factory.mktemp("study")
+    args = StudyArgs(out=root / "s", predictor=tiny_predictor(root / "predictor.pt"),
+                     seeds=(0, 1), variants=("baseline", "uncertainty"), preset="quick",
+                     episodes=1, malfunctions=("fill0.1", "stuck"), fovs_deg=(90.0,),
+                     repeats=1, sweep_repeats=1, n_robots=3, probe_episodes=1, workers=1,
+                     extra_train=TINY_TRAIN)
+    return args, study(args)
+
+
+def summary(args, run, cell):
+    return json.loads((args.out / "cells" / run / cell / "summary.json").read_text())
+
+
+def test_the_study_trains_probes_evaluates_and_reports_every_cell(tiny_study):
+    args, report = tiny_study
+    for run in ("baseline-seed0", "baseline-seed1", "uncertainty-seed0", "uncertainty-seed1"):
+        assert (args.out / run / "policy.pt").is_file()
+        assert json.loads((args.out / run / "config.json").read_text())["episodes"] == 1
+    assert (args.out / "uncertainty-seed0" / "probe" / "probe.json").is_file()
+    assert not (args.out / "baseline-seed0" / "probe").exists()
+    s = summary(args, "uncertainty-seed1", "stuck-fov90")
+    assert s["malfunction"] == "stuck" and s["effective_fov_deg"] == 90.0
+    assert s["robot_episodes"] == 3 and s["seeds"] == [0, 0]
+    assert summary(args, "baseline-seed0", "full")["effective_fov_deg"] is None
+    with open(args.out / "cells.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 * 2 * 3
+    text = report.read_text()
+    for section in ("## Training budgets", "## Full field of view", "## Uncertainty sensitivity",
+                    "### fill0.1: blind beams read 0.1 m", "### stuck: blind beams stuck"):
+        assert section in text
+    # the full-FOV row of the baseline is the mean over its two seeds' summaries
+    rates = [summary(args, f"baseline-seed{s}", "full")["rates"]["success"]["rate"]
+             for s in (0, 1)]
+    assert f"| baseline | {over_seeds(rates)} |" in text
+    assert "uncertainty vs baseline: **" in text
+    assert (args.out / "sweep.png").stat().st_size > 0
+
+
+def test_a_rerun_keeps_what_is_there_and_recomputes_a_removed_cell_identically(tiny_study):
+    args, _ = tiny_study
+    kept = {p: p.stat().st_mtime_ns for p in (args.out / "baseline-seed0" / "checkpoint.pt",
+                                              args.out / "cells" / "baseline-seed1" / "full" /
+                                              "summary.json")}
+    cell = args.out / "cells" / "uncertainty-seed0" / "fill0.1-fov90"
+    before = json.loads((cell / "summary.json").read_text())
+    for f in cell.iterdir():
+        f.unlink()
+    study(args)
+    assert {p: p.stat().st_mtime_ns for p in kept} == kept
+    after = json.loads((cell / "summary.json").read_text())
+    assert after["rates"] == before["rates"] and after["counts"] == before["counts"]
+
+
+def test_t_table_is_the_student_t_quantile():
+    # P(|T| <= t) for the Student-t density with df degrees of freedom, integrated numerically
+    for df, t in enumerate(T975, start=1):
+        x = np.linspace(0.0, t, 200_001)
+        c = math.gamma((df + 1) / 2) / (math.sqrt(df * math.pi) * math.gamma(df / 2))
+        pdf = c * (1 + x ** 2 / df) ** (-(df + 1) / 2)
+        assert 2 * np.trapezoid(pdf, x) == pytest.approx(0.95, abs=2e-4)
+
+
+def test_t_interval_worked_example():
+    # values 0.8, 0.9, 1.0: mean 0.9, sd 0.1, half-width 4.303 * 0.1 / sqrt(3) = 0.24844
+    mean, lo, hi = t_interval([0.8, 0.9, 1.0])
+    assert mean == pytest.approx(0.9)
+    assert hi - mean == pytest.approx(0.24844, abs=1e-5) and mean - lo == pytest.approx(hi - mean)
+    assert t_interval([0.7]) == (0.7, None, None)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(variants=("baseline", "nope")), r"variants: unknown or none \['nope'\]; valid: "),
+    (dict(malfunctions=("melted",)), r"malfunctions: unknown or none \['melted'\]"),
+    (dict(fovs_deg=(180.0,)), r"fovs_deg must lie in \(0, 180\) degrees .*got 180.0"),
+    (dict(repeats=0), "repeats must be an integer >= 1, got 0"),
+    (dict(workers=True), "workers must be an integer >= 1, got True"),
+    (dict(seeds=(1, 1)), r"seeds must be distinct training seeds, got \(1, 1\)"),
+    (dict(predictor="missing.pt"), "predictor 'missing.pt' is not a file"),
+])
+def test_bad_study_options_are_clear_errors(kwargs, match, tmp_path):
+    with pytest.raises(ValueError, match=match):
+        study(StudyArgs(out=tmp_path / "s", **kwargs))
+    assert not (tmp_path / "s").exists()

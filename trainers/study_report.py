@@ -1,0 +1,265 @@
+"""The study's report: tables over training seeds, verdicts, the sweep figure (``REPORT.md``,
+``sweep.png``, ``cells.csv`` in the study folder; see :mod:`trainers.study`).
+
+Over seeds: the mean, each seed's value, and a 95 % Student-t interval of the mean (``n - 1``
+degrees of freedom; none for one seed). Inside a seed: the robot-episode Wilson intervals of
+``trainers.evaluate`` (in ``cells.csv``). Comparisons between variants are paired by training
+seed: the interval is the t-interval of the per-seed differences.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import platform
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from trainers.study import StudyArgs
+
+#: t_{0.975, df} for df = 1 .. 30 (two-sided 95 %); beyond, the normal 1.96 is within 4 %
+T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
+        2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
+        2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
+CAUTION = 0.10  # issue 11: speed falls or clearance grows by at least 10 % from c = 0 to 2
+TARGET_SUCCESS = 0.95
+
+
+def t_interval(values: list[float]) -> tuple[float, float | None, float | None]:
+    """(mean, low, high): the 95 % Student-t interval of the mean (None, None for one value)."""
+    n = len(values)
+    mean = sum(values) / n
+    if n < 2:
+        return mean, None, None
+    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
+    half = (T975[n - 2] if n - 1 <= len(T975) else 1.96) * sd / math.sqrt(n)
+    return mean, mean - half, mean + half
+
+
+def pct(x: float | None, signed: bool = False) -> str:
+    return "-" if x is None else (f"{100 * x:+.1f} %" if signed else f"{100 * x:.1f} %")
+
+
+def over_seeds(values: list[float], signed: bool = False) -> str:
+    """``mean [low, high] (v0 / v1 / ...)`` in per cent."""
+    mean, lo, hi = t_interval(values)
+    ci = "" if lo is None else f" [{pct(lo, signed)}, {pct(hi, signed)}]"
+    return f"{pct(mean, signed)}{ci} ({' / '.join(pct(v, signed) for v in values)})"
+
+
+# ------------------------------------------------------------------------------ reading
+def run_budget(run_dir: Path) -> dict[str, Any] | None:
+    """Episodes, updates and training minutes of a run (None before its first episode)."""
+    path = run_dir / "metrics.csv"
+    if not path.is_file():
+        return None
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return None
+    last = rows[-1]
+    return {"episodes": int(last["episode"]) + 1, "updates": int(last["updates"]),
+            "minutes": float(last["wall_s"]) / 60.0}
+
+
+def read_json(path: Path) -> dict[str, Any] | None:
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def gather(args: StudyArgs) -> dict[str, Any]:
+    """Everything the folder holds for ``args``'s variants, seeds and cells."""
+    from trainers.study import VARIANTS, cell_name, run_name
+
+    cells = [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
+    data: dict[str, Any] = {"runs": {}, "probes": {}, "cells": {}}
+    for v in args.variants:
+        for s in args.seeds:
+            run_dir = args.out / run_name(v, s)
+            data["runs"][v, s] = run_budget(run_dir)
+            if VARIANTS[v]["policy"] == "uncertainty":
+                probe = read_json(run_dir / "probe" / "probe.json")
+                data["probes"][v, s] = probe["summary"] if probe else None
+            for m, f in cells:
+                name = cell_name(m, f)
+                data["cells"][v, s, name] = read_json(args.out / "cells" / run_name(v, s) / name /
+                                                      "summary.json")
+    return data
+
+
+def success(data: dict[str, Any], v: str, seeds: tuple[int, ...], cell: str) -> list[float] | None:
+    """Per-seed success rates of a cell, or None while any is missing."""
+    out = [data["cells"].get((v, s, cell)) for s in seeds]
+    return None if any(c is None for c in out) else [c["rates"]["success"]["rate"] for c in out]
+
+
+# ------------------------------------------------------------------------------ sections
+def training_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
+    lines = ["## Training budgets", "", "| variant | seed | episodes | updates | training (min) |",
+             "|---|---|---|---|---|"]
+    for v in args.variants:
+        for s in args.seeds:
+            b = data["runs"][v, s]
+            lines.append(f"| {v} | {s} | " + ("- | - | - |" if b is None else
+                         f"{b['episodes']} | {b['updates']:,} | {b['minutes']:.1f} |"))
+    return lines + [""]
+
+
+def full_fov_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
+    lines = [f"## Full field of view ({args.repeats} repeats x {args.n_robots} robots per seed)",
+             "", "Success: seed mean [95 % t-interval over seeds] (per seed).", "",
+             "| variant | success | collision | stuck | every seed >= 95 % |", "|---|---|---|---|---|"]
+    for v in args.variants:
+        cells = [data["cells"].get((v, s, "full")) for s in args.seeds]
+        if any(c is None for c in cells):
+            lines.append(f"| {v} | not evaluated yet | | | |")
+            continue
+        rate = {k: [c["rates"][k]["rate"] for c in cells] for k in ("success", "collision",
+                                                                      "stuck")}
+        ok = "yes" if min(rate["success"]) >= TARGET_SUCCESS else "no"
+        lines.append(f"| {v} | {over_seeds(rate['success'])} | {pct(t_interval(rate['collision'])[0])}"
+                     f" | {pct(t_interval(rate['stuck'])[0])} | {ok} |")
+    return lines + [""]
+
+
+def sensitivity_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
+    lines = ["## Uncertainty sensitivity (trainers.probe, states with a reading under 1 m)", "",
+             "Change from c = 0 to c = 2 of the mean commanded speed and of the median clearance "
+             "along the next 1 s of the commanded arc; cautious = speed falls by at least 10 % or "
+             "clearance grows by at least 10 %.", "",
+             "| variant | speed change | clearance change | cautious on every seed |",
+             "|---|---|---|---|"]
+    for v in [v for v in args.variants if (v, args.seeds[0]) in data["probes"]]:
+        probes = [data["probes"][v, s] for s in args.seeds]
+        if any(p is None for p in probes):
+            lines.append(f"| {v} | not probed yet | | |")
+            continue
+        cautious = all(p["speed_change"] <= -CAUTION or p["clearance_change"] >= CAUTION
+                       for p in probes)
+        lines.append(f"| {v} | {over_seeds([p['speed_change'] for p in probes], True)} | "
+                     f"{over_seeds([p['clearance_change'] for p in probes], True)} | "
+                     f"{'yes' if cautious else 'no'} |")
+    return lines + [""]
+
+
+def sweep_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
+    """Per malfunction: success by FOV and variant, and the central claim's verdict."""
+    from trainers.study import MALFUNCTIONS, VARIANTS, cell_name
+
+    aware = [v for v in args.variants if VARIANTS[v]["policy"] == "uncertainty"]
+    lines = [f"## Sensor malfunction sweep ({args.sweep_repeats} repeats x {args.n_robots} "
+             "robots per seed and cell)", "",
+             "Success: seed mean [95 % t-interval over seeds] (per seed). Claim (paper V-D): the "
+             "uncertainty-aware policy's seed-mean success is at least the baseline's at every "
+             "effective FOV.", ""]
+    for m in args.malfunctions:
+        kind, fill = MALFUNCTIONS[m]
+        lines += [f"### {m}: blind beams " + (f"read {fill:g} m" if kind == "fill" else kind), "",
+                  "| FOV (deg) | " + " | ".join(args.variants) + " |",
+                  "|---|" + "---|" * len(args.variants)]
+        for f in args.fovs_deg:
+            row = [success(data, v, args.seeds, cell_name(m, f)) for v in args.variants]
+            lines.append(f"| {f:g} | " + " | ".join("-" if r is None else over_seeds(r)
+                                                     for r in row) + " |")
+        lines += [""] + [claim_line(args, data, m, v) for v in aware
+                         if "baseline" in args.variants] + [""]
+    return lines
+
+
+def claim_line(args: StudyArgs, data: dict[str, Any], m: str, v: str) -> str:
+    from trainers.study import cell_name
+
+    worst = None
+    for f in args.fovs_deg:
+        a = success(data, v, args.seeds, cell_name(m, f))
+        b = success(data, "baseline", args.seeds, cell_name(m, f))
+        if a is None or b is None:
+            return f"- {v} vs baseline: not measured yet."
+        diff = [x - y for x, y in zip(a, b)]
+        if worst is None or t_interval(diff)[0] < t_interval(worst[1])[0]:
+            worst = (f, diff)
+    f, diff = worst
+    held = t_interval(diff)[0] >= 0
+    return (f"- {v} vs baseline: **{'holds' if held else 'does not hold'}** (smallest seed-mean "
+            f"difference at FOV {f:g} deg: {over_seeds(diff, True)}).")
+
+
+def write_cells_csv(args: StudyArgs, data: dict[str, Any]) -> None:
+    with open(args.out / "cells.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["variant", "seed", "cell", "robot_episodes", "success", "success_lo",
+                    "success_hi", "collision", "stuck"])
+        for (v, s, cell), c in sorted(data["cells"].items(), key=lambda kv: str(kv[0])):
+            if c is not None:
+                r = c["rates"]
+                w.writerow([v, s, cell, c["robot_episodes"], r["success"]["rate"],
+                            *r["success"]["ci95"], r["collision"]["rate"], r["stuck"]["rate"]])
+
+
+def plot_sweep(args: StudyArgs, data: dict[str, Any]) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from trainers.study import cell_name
+
+    n = len(args.malfunctions)
+    fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.2), sharey=True, squeeze=False)
+    fovs = [180.0, *args.fovs_deg]
+    for ax, m in zip(axes[0], args.malfunctions):
+        for v in args.variants:
+            per_fov = [success(data, v, args.seeds, "full" if f == 180 else cell_name(m, f))
+                       for f in fovs]
+            xs = [f for f, r in zip(fovs, per_fov) if r is not None]
+            rs = [r for r in per_fov if r is not None]
+            if not rs:
+                continue
+            line = ax.plot(xs, [sum(r) / len(r) for r in rs], marker="o", label=v)[0]
+            for x, r in zip(xs, rs):
+                ax.scatter([x] * len(r), r, s=8, color=line.get_color(), alpha=0.5)
+        ax.set_title(m, fontsize=9)
+        ax.set_xlabel("effective FOV (deg)")
+        ax.invert_xaxis()
+    axes[0][0].set_ylabel("success (seed mean; dots: seeds)")
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    path = args.out / "sweep.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def write_report(args: StudyArgs, wall_s: float) -> Path:
+    data = gather(args)
+    write_cells_csv(args, data)
+    plot_sweep(args, data)
+    header = [
+        "# Study over training seeds", "",
+        f"Written {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on {_cpu_model()} "
+        f"({platform.machine()}); this command's wall-clock time: {wall_s / 60:.1f} min (earlier "
+        "invocations' work that it kept is not counted).", "",
+        f"Variants {', '.join(args.variants)}; training seeds {', '.join(map(str, args.seeds))}; "
+        f"preset `{args.preset}`" + (f", {args.episodes} episodes" if args.episodes else "") +
+        "; evaluation `sensor_malfunction`, deterministic actions, final policies (policy.pt).",
+        "", "![sweep](sweep.png)", ""]
+    text = header + training_section(args, data) + full_fov_section(args, data) + \
+        sensitivity_section(args, data) + sweep_section(args, data)
+    path = args.out / "REPORT.md"
+    path.write_text("\n".join(text) + "\n")
+    return path
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return "CPU model unknown"
+
+
+__all__ = ["T975", "gather", "over_seeds", "t_interval", "write_report"]

@@ -88,6 +88,22 @@ def test_a_rerun_keeps_what_is_there_and_recomputes_a_removed_cell_identically(t
     assert after["rates"] == before["rates"] and after["counts"] == before["counts"]
 
 
+def test_two_workers_give_the_numbers_of_one(tiny_study, tmp_path):
+    args, _ = tiny_study
+    from dataclasses import replace
+
+    pooled = replace(args, out=tmp_path / "pooled", workers=2, variants=("uncertainty",),
+                     seeds=(1,), malfunctions=("stuck",))
+    study(pooled)
+    for cell in ("full", "stuck-fov90"):
+        a = summary(args, "uncertainty-seed1", cell)
+        b = summary(pooled, "uncertainty-seed1", cell)
+        assert a["rates"] == b["rates"] and a["counts"] == b["counts"]
+    probe = [json.loads((d / "uncertainty-seed1" / "probe" / "probe.json").read_text())["summary"]
+             for d in (args.out, pooled.out)]
+    assert probe[0] == probe[1]
+
+
 def test_t_table_is_the_student_t_quantile():
     # P(|T| <= t) for the Student-t density with df degrees of freedom, integrated numerically
     for df, t in enumerate(T975, start=1):

@@ -14,9 +14,9 @@ Layout of ``--out`` (every step skips what is already there, so a rerun resumes)
 Budgets: every variant gets the preset's episodes (``--episodes`` overrides them for all);
 the number of updates follows from the transitions collected and is reported per run.
 
-The tasks (trainings, then probes and evaluation cells) run on a pool of ``--workers``
-processes, one torch thread each; a task depends on its arguments only, so the pool's size and
-order change no number.
+The tasks run on a pool of ``--workers`` processes, one torch thread each: every training at
+once, and each run's probe and evaluation cells as soon as its training is done. A task depends
+on its arguments only, so the pool's size and the order change no number.
 """
 
 from __future__ import annotations
@@ -35,6 +35,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "uncertainty_cap1": {"policy": "uncertainty", "speed_cap_gain": 1.0},
     "uncertainty_mono1": {"policy": "uncertainty", "speed_cap_gain": 1.0,
                           "mean_reads_uncertainty": False},
+    "uncertainty_mono05": {"policy": "uncertainty", "speed_cap_gain": 0.5,
+                           "mean_reads_uncertainty": False},
 }
 #: malfunction -> (SensorMalfunction kind, fill value in metres or None)
 MALFUNCTIONS: dict[str, tuple[str, float | None]] = {
@@ -65,8 +67,9 @@ class StudyArgs:
     """Training seeds."""
     variants: tuple[str, ...] = ("baseline", "uncertainty", "uncertainty_mono1")
     """Variants to train and compare (see trainers.study.VARIANTS: baseline, uncertainty = the
-    paper's forms; uncertainty_cap1 = speed cap of gain 1; uncertainty_mono1 = speed cap of
-    gain 1 with a mean that does not read the uncertainty)."""
+    paper's forms; uncertainty_cap1 = speed cap of gain 1; uncertainty_mono1 and
+    uncertainty_mono05 = speed cap of gain 1 or 0.5 with a mean that does not read the
+    uncertainty)."""
     preset: Literal["study", "quick", "paper"] = "study"
     """Training preset of every run."""
     episodes: int | None = None
@@ -166,20 +169,48 @@ def _call(task: tuple[Callable[..., dict[str, Any]], tuple[Any, ...]]) -> dict[s
     return fn(*fn_args)
 
 
-def run_tasks(tasks: list[tuple[Callable[..., dict[str, Any]], tuple[Any, ...]]],
-              workers: int, desc: str) -> list[dict[str, Any]]:
-    """Run ``tasks`` (function, arguments) on ``workers`` spawned processes, or inline for one;
-    results in task order."""
+Task = tuple[Callable[..., dict[str, Any]], tuple[Any, ...]]
+
+
+def run_graph(roots: list[Task], followers: Callable[[Task], list[Task]], workers: int,
+              desc: str = "study") -> int:
+    """Run ``roots`` and, as each task finishes, the tasks ``followers(task)`` names, on
+    ``workers`` spawned processes (inline for one); returns the number of tasks run. A task's
+    error stops the study (the tasks already finished keep their files)."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+
     from tqdm import tqdm
 
-    if not tasks:
-        return []
+    bar = tqdm(desc=desc, unit="task", total=len(roots))
+    done = 0
     if workers == 1:
-        return [_call(t) for t in tqdm(tasks, desc=desc, unit="task")]
+        queue = list(roots)
+        while queue:
+            task = queue.pop(0)
+            _call(task)
+            done += 1
+            more = followers(task)
+            queue = more + queue  # depth first: a run's cells right after its training
+            bar.total += len(more)
+            bar.update(1)
+        bar.close()
+        return done
     import multiprocessing as mp
 
-    with ProcessPoolExecutor(min(workers, len(tasks)), mp.get_context("spawn")) as pool:
-        return list(tqdm(pool.map(_call, tasks), total=len(tasks), desc=desc, unit="task"))
+    with ProcessPoolExecutor(workers, mp.get_context("spawn")) as pool:
+        pending = {pool.submit(_call, t): t for t in roots}
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                task = pending.pop(future)
+                future.result()  # re-raises a task's error here
+                done += 1
+                for t in followers(task):
+                    pending[pool.submit(_call, t)] = t
+                    bar.total += 1
+                bar.update(1)
+    bar.close()
+    return done
 
 
 def check_args(args: StudyArgs) -> None:
@@ -213,14 +244,20 @@ def study(args: StudyArgs) -> Path:
     start = time.perf_counter()
     args.out.mkdir(parents=True, exist_ok=True)
     if not args.report_only:
-        runs = [(v, s) for s in args.seeds for v in args.variants]
-        run_tasks([(train_task, (args, v, s)) for v, s in runs], args.workers, "train")
-        cells = [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
-        tasks = [(probe_task, (args, v, s)) for v, s in runs
-                 if args.probe and VARIANTS[v]["policy"] == "uncertainty"]
-        tasks += [(eval_task, (args, v, s, m, f)) for v, s in runs for m, f in cells]
-        run_tasks(tasks, args.workers, "evaluate")
+        roots = [(train_task, (args, v, s)) for s in args.seeds for v in args.variants]
+        run_graph(roots, lambda task: after_training(args, task), args.workers)
     return write_report(args, time.perf_counter() - start)
+
+
+def after_training(args: StudyArgs, task: Task) -> list[Task]:
+    """What a finished training run unlocks: its probe and its evaluation cells."""
+    if task[0] is not train_task:
+        return []
+    _, v, s = task[1]
+    cells = [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
+    probe = [(probe_task, (args, v, s))] if args.probe and \
+        VARIANTS[v]["policy"] == "uncertainty" else []
+    return probe + [(eval_task, (args, v, s, m, f)) for m, f in cells]
 
 
 def study_cmd(args: StudyArgs) -> Path:
@@ -229,5 +266,5 @@ def study_cmd(args: StudyArgs) -> Path:
     return path
 
 
-__all__ = ["MALFUNCTIONS", "VARIANTS", "StudyArgs", "cell_name", "run_name", "run_tasks",
+__all__ = ["MALFUNCTIONS", "VARIANTS", "StudyArgs", "cell_name", "run_graph", "run_name",
            "study"]

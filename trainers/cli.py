@@ -18,6 +18,7 @@ import tyro
 
 from trainers.probe import ProbeArgs, probe_cmd
 from trainers.study import StudyArgs, study_cmd
+from trainers.task_graph import BackendArgs
 
 
 @dataclass
@@ -427,7 +428,7 @@ def train_cmd(args: TrainArgs):
 
 
 @dataclass
-class EvaluateArgs:
+class EvaluateArgs(BackendArgs):
     """Evaluate a policy: N seeded repeats of a scenario under sensor wrappers; outcome rates
     per robot-episode (success, collision, stuck) with 95 % Wilson intervals, mean time to goal
     of the successful ones, per-step poses. Writes summary.json, robot_episodes.csv,
@@ -477,10 +478,10 @@ class EvaluateArgs:
     save_poses: bool = True
     """Write the per-step poses of every repeat (poses/seed_<seed>.npz)."""
     workers: int = 1
-    """Processes running repeats at once, each with its own env and policy (the numbers do not
-    depend on it)."""
+    """Processes running repeats at once, each with its own env and policy; with --backend ray,
+    the Ray tasks the repeats are split into (the numbers depend on neither)."""
     torch_threads: int = 1
-    """torch CPU threads per process for a learned policy."""
+    """torch CPU threads per process (per Ray task: its CPUs) for a learned policy."""
     device: Literal["auto", "cpu", "cuda"] = "auto"
     """Where a learned policy's networks run (auto: CUDA when torch sees a GPU, else the CPU);
     the env always runs on the CPU."""

@@ -57,16 +57,13 @@ import numpy as np
 
 from policies.base import Policy
 from policies.factory import CLASSICAL_POLICIES, make_classical_policy
+from trainers.atomic_io import atomic_open, write_text_atomic
+from trainers.eval_summary import MALFUNCTION_FILL_M, OUTCOMES, plot_outcome_rates, summarise
 from trainers.rollout import RobotOutcome, run_episode
-from trainers.stats import wilson_interval
 
 if TYPE_CHECKING:
-    from matplotlib.figure import Figure
-
     from trainers.cli import EvaluateArgs
 
-OUTCOMES = ("success", "collision", "stuck")
-MALFUNCTION_FILL_M = 0.1  # paper V-D: "set to a small value (0.1 m)"; --malfunction-fill-m
 MAX_EFFECTIVE_FOV_DEG = 180.0
 ROW_FIELDS = ("repeat", "seed", "agent", "outcome", "steps", "time_s", "total_reward")
 
@@ -314,61 +311,6 @@ def _worker_run(k: int) -> RepeatResult:
 
 
 # ------------------------------------------------------------------------------ summary
-def summarise(rows: list[dict[str, Any]], z: float = 1.96) -> dict[str, Any]:
-    """Counts, rates with Wilson intervals (``ci95``: [low, high] at ``z``) and the time to goal
-    of the successful ones, over robot-episode ``rows`` (dicts with ``outcome`` and ``time_s``)."""
-    n = len(rows)
-    if n == 0:
-        raise ValueError("no robot-episodes to summarise")
-    unknown = {r["outcome"] for r in rows} - set(OUTCOMES)
-    if unknown:
-        raise ValueError(f"unknown outcomes {sorted(unknown)}; valid outcomes: {list(OUTCOMES)}")
-    counts = {o: sum(r["outcome"] == o for r in rows) for o in OUTCOMES}
-    rates = {o: {"count": c, "rate": c / n, "ci95": list(wilson_interval(c, n, z))}
-             for o, c in counts.items()}
-    times = np.array([r["time_s"] for r in rows if r["outcome"] == "success"], np.float64)
-    time_to_goal = {
-        "n": int(len(times)),
-        "mean_s": float(times.mean()) if len(times) else None,
-        "std_s": float(times.std(ddof=1)) if len(times) > 1 else None,
-        "median_s": float(np.median(times)) if len(times) else None,
-    }
-    return {"robot_episodes": n, "counts": counts, "rates": rates, "time_to_goal_s": time_to_goal}
-
-
-def plot_outcome_rates(summary: dict[str, Any], path: str | Path | None = None) -> Figure:
-    """Bar chart of the success, collision and stuck rates with their 95 % Wilson intervals;
-    saved to ``path`` when given."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(4.5, 3.2), layout="constrained")
-    ax = fig.add_subplot()
-    rates = summary["rates"]
-    values = np.array([rates[o]["rate"] for o in OUTCOMES])
-    ci = np.array([rates[o]["ci95"] for o in OUTCOMES])
-    err = np.stack([values - ci[:, 0], ci[:, 1] - values]).clip(min=0)
-    ax.bar(OUTCOMES, values, yerr=err, capsize=6, color=["tab:green", "tab:red", "tab:orange"])
-    for i, v in enumerate(values):
-        ax.text(i, ci[i, 1] + 0.02, f"{v:.0%}", ha="center", va="bottom", fontsize=8)
-    ax.set_ylim(0, 1.12)
-    ax.set_ylabel("rate per robot-episode")
-    label = summary.get("policy_kind") or summary.get("policy", "")
-    if summary.get("mode"):
-        label += f" ({summary['mode']})"
-    fov = summary.get("effective_fov_deg")
-    title = f"{label} on {summary.get('scenario', '')}" + (f", FOV {fov:g} deg" if fov else "")
-    fill = summary.get("malfunction_fill_m")
-    if fov and fill is not None and fill != MALFUNCTION_FILL_M:
-        title += f" (blind beams {fill:g} m)"
-    if fov and summary.get("malfunction") not in (None, "fill"):
-        title += f" (blind beams: {summary['malfunction']})"
-    ax.set_title(f"{title}\n{summary['robot_episodes']} robot-episodes, 95 % Wilson intervals",
-                 fontsize=9)
-    if path is not None:
-        fig.savefig(path, dpi=120)
-    return fig
-
-
 def _versions() -> dict[str, str]:
     import uncertain_crowd
 
@@ -393,47 +335,49 @@ def default_out(args: EvaluateArgs, info: dict[str, Any]) -> Path:
 
 def _write(out: Path, summary: dict[str, Any], rows: list[dict[str, Any]],
            repeats: list[RepeatResult], save_poses: bool) -> None:
+    """Every file atomically, ``summary.json`` last: a folder with a summary is complete (the
+    study skips such a cell), whoever was killed while writing it."""
     out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
-    with open(out / "robot_episodes.csv", "w", newline="") as f:
+    with atomic_open(out / "robot_episodes.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(ROW_FIELDS))
         writer.writeheader()
         writer.writerows(rows)
-    plot_outcome_rates(summary, out / "outcome_rates.png")
+    with atomic_open(out / "outcome_rates.png", "wb") as f:
+        plot_outcome_rates(summary, f)
     if save_poses:
         (out / "poses").mkdir(exist_ok=True)
         for r in repeats:
-            np.savez_compressed(out / "poses" / f"seed_{r.seed}.npz", poses=r.poses,
-                                active=r.active, dynamic_positions=r.dynamic_positions,
-                                goals=r.goals)
+            with atomic_open(out / "poses" / f"seed_{r.seed}.npz", "wb") as f:
+                np.savez_compressed(f, poses=r.poses, active=r.active,
+                                    dynamic_positions=r.dynamic_positions, goals=r.goals)
+    write_text_atomic(out / "summary.json", json.dumps(summary, indent=2, default=str) + "\n")
 
 
 # ------------------------------------------------------------------------------ evaluate
-def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
-    """Run ``args.repeats`` seeded repeats and summarise them (see the module docstring).
+def _run_chunk(args: EvaluateArgs, policy: Policy | None, ks: list[int]) -> list[RepeatResult]:
+    """Repeats ``ks`` (a task of the Ray backend)."""
+    _worker_init(args, policy)
+    return [_worker_run(k) for k in ks]
 
-    Args:
-        args: what to evaluate and how (:class:`trainers.cli.EvaluateArgs`).
-        policy: a :class:`~policies.base.Policy` to use instead of the one ``args.policy`` names
-            (which then only labels it); with ``workers`` > 1 each worker gets a copy.
 
-    Returns:
-        the :class:`Evaluation`; its files are written to ``args.out`` (default:
-        :func:`default_out`).
-    """
+def _run_repeats(args: EvaluateArgs, runner: _Runner, policy: Policy | None
+                 ) -> list[RepeatResult]:
+    """Every repeat, in order: inline, on a local process pool (``workers`` > 1), or as
+    ``workers`` Ray tasks of consecutive repeats (``backend`` ray)."""
     from tqdm import tqdm
 
-    for name in ("repeats", "workers", "torch_threads"):
-        value = getattr(args, name)
-        if isinstance(value, bool) or int(value) != value or value < 1:
-            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-    start = time.perf_counter()
-    runner = _Runner(args, policy)  # validates everything before any work starts
     learned = hasattr(runner.policy, "actor")
     n_workers = min(args.workers, args.repeats)
     label = runner.info["kind"] + (f" ({runner.info['mode']})" if runner.info["mode"] else "")
-    bar = tqdm(total=args.repeats, unit="repeat", desc=f"evaluate {label} on {args.scenario}",
-               disable=not args.progress)
+    desc = f"evaluate {label} on {args.scenario}"
+    if args.backend == "ray":
+        from trainers.ray_backend import map_tasks
+
+        chunks = [a.tolist() for a in np.array_split(np.arange(args.repeats), n_workers)]
+        done = map_tasks(_run_chunk, [(args, policy, ks) for ks in chunks], args.ray_address,
+                         args.device, n_workers, args.torch_threads, desc, args.progress)
+        return [r for chunk in done for r in chunk]
+    bar = tqdm(total=args.repeats, unit="repeat", desc=desc, disable=not args.progress)
     repeats: list[RepeatResult] = []
     if n_workers == 1:
         with _torch_threads(args.torch_threads if learned else None):
@@ -453,6 +397,31 @@ def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
                 bar.update(1)
         repeats.sort(key=lambda r: r.repeat)
     bar.close()
+    return repeats
+
+
+def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
+    """Run ``args.repeats`` seeded repeats and summarise them (see the module docstring).
+
+    Args:
+        args: what to evaluate and how (:class:`trainers.cli.EvaluateArgs`).
+        policy: a :class:`~policies.base.Policy` to use instead of the one ``args.policy`` names
+            (which then only labels it); with ``workers`` > 1 each worker gets a copy.
+
+    Returns:
+        the :class:`Evaluation`; its files are written to ``args.out`` (default:
+        :func:`default_out`).
+    """
+    from trainers.task_graph import check_backend
+
+    for name in ("repeats", "workers", "torch_threads"):
+        value = getattr(args, name)
+        if isinstance(value, bool) or int(value) != value or value < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    check_backend(args)
+    start = time.perf_counter()
+    runner = _Runner(args, policy)  # validates everything before any work starts
+    repeats = _run_repeats(args, runner, policy)
     runner.env.close()
 
     rows = [{"repeat": r.repeat, "seed": r.seed, **asdict(o)} for r in repeats for o in r.robots]

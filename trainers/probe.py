@@ -53,6 +53,8 @@ from typing import Any, Literal
 
 import numpy as np
 
+from trainers.atomic_io import write_text_atomic
+
 HORIZON_S = 1.0   # the commanded arc is followed this long
 ARC_DT = 0.1      # in steps of the env's control step
 NEAR_M = 1.0      # the summary numbers are taken at states with a reading under this
@@ -564,11 +566,12 @@ def probe(args: ProbeArgs) -> ProbeResult:
               "wall_s": time.perf_counter() - start}
     out = Path(args.out) if args.out is not None else default_out(args, path)
     out.mkdir(parents=True, exist_ok=True)
-    json_path = out / "probe.json"
-    json_path.write_text(json.dumps(_finite(report), indent=2, allow_nan=False) + "\n")
     table = write_table(out / "table.md", report)
     title = f"{path} on {args.scenario}, {len(states)} states"
     figure = plot_probe(rows, out / "probe.png", title)
+    # last and atomically: a probe.json means a finished probe (the study skips it then)
+    json_path = write_text_atomic(out / "probe.json",
+                                  json.dumps(_finite(report), indent=2, allow_nan=False) + "\n")
     return ProbeResult(rows, report["summary"], len(states), out, json_path, table, figure)
 
 

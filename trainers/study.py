@@ -16,17 +16,21 @@ the number of updates follows from the transitions collected and is reported per
 
 The tasks run on a pool of ``--workers`` processes, one torch thread each: every training at
 once, and each run's probe and evaluation cells as soon as its training is done. A task depends
-on its arguments only, so the pool's size and the order change no number.
+on its arguments only, so the pool's size and the order change no number. With ``--backend ray``
+the same tasks are Ray tasks (:mod:`trainers.ray_backend`): on a cluster (``--ray-address``,
+the study folder on a file system all nodes share) or a Ray started here; a task lost with its
+worker is retried, and it resumes (a training from its last checkpoint) or finds its files done.
 """
 
 from __future__ import annotations
 
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Callable, Literal
+from typing import Any, Literal
+
+from trainers.task_graph import BackendArgs, Task, check_backend, run_graph
 
 #: variant -> training options over the preset (``policy`` says which actor)
 VARIANTS: dict[str, dict[str, Any]] = {
@@ -52,7 +56,7 @@ EVAL_SEED = 0  # repeats 0 .. R-1 of sensor_malfunction, as results/study's eval
 
 
 @dataclass
-class StudyArgs:
+class StudyArgs(BackendArgs):
     """Train each variant on each training seed with equal budgets (the `study` preset by
     default), evaluate sensor_malfunction at the full field of view and under each malfunction
     at each effective FOV, probe the uncertainty sensitivity, and write REPORT.md with per-seed
@@ -89,9 +93,10 @@ class StudyArgs:
     probe_episodes: int = 5
     """Rollout episodes whose states the probe uses (see `uncertain-crowd probe --help`)."""
     workers: int = 2
-    """Processes running tasks at once (one torch thread each)."""
+    """Processes running tasks at once (one torch thread each); with --backend ray and no
+    --ray-address, the CPUs of the Ray started here (a cluster's own CPUs decide otherwise)."""
     device: Literal["auto", "cpu", "cuda"] = "cpu"
-    """Where each task's networks run."""
+    """Where each task's networks run (on Ray, `cuda` asks a GPU for each task)."""
     report_only: bool = False
     """Only write the report from what the folder holds."""
     extra_train: dict[str, str] = field(default_factory=dict)
@@ -160,61 +165,9 @@ def parsed(options: dict[str, str]) -> dict[str, Any]:
     return _parse_options(options) if options else {}
 
 
-# ------------------------------------------------------------------------------ the backend
-def _call(task: tuple[Callable[..., dict[str, Any]], tuple[Any, ...]]) -> dict[str, Any]:
-    fn, fn_args = task
-    import torch
-
-    torch.set_num_threads(1)
-    return fn(*fn_args)
-
-
-Task = tuple[Callable[..., dict[str, Any]], tuple[Any, ...]]
-
-
-def run_graph(roots: list[Task], followers: Callable[[Task], list[Task]], workers: int,
-              desc: str = "study") -> int:
-    """Run ``roots`` and, as each task finishes, the tasks ``followers(task)`` names, on
-    ``workers`` spawned processes (inline for one); returns the number of tasks run. A task's
-    error stops the study (the tasks already finished keep their files)."""
-    from concurrent.futures import FIRST_COMPLETED, wait
-
-    from tqdm import tqdm
-
-    bar = tqdm(desc=desc, unit="task", total=len(roots))
-    done = 0
-    if workers == 1:
-        queue = list(roots)
-        while queue:
-            task = queue.pop(0)
-            _call(task)
-            done += 1
-            more = followers(task)
-            queue = more + queue  # depth first: a run's cells right after its training
-            bar.total += len(more)
-            bar.update(1)
-        bar.close()
-        return done
-    import multiprocessing as mp
-
-    with ProcessPoolExecutor(workers, mp.get_context("spawn")) as pool:
-        pending = {pool.submit(_call, t): t for t in roots}
-        while pending:
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for future in finished:
-                task = pending.pop(future)
-                future.result()  # re-raises a task's error here
-                done += 1
-                for t in followers(task):
-                    pending[pool.submit(_call, t)] = t
-                    bar.total += 1
-                bar.update(1)
-    bar.close()
-    return done
-
-
 def check_args(args: StudyArgs) -> None:
     """Clear errors for bad study options, before any work starts."""
+    check_backend(args)
     for name, valid in (("variants", VARIANTS), ("malfunctions", MALFUNCTIONS)):
         unknown = [v for v in getattr(args, name) if v not in valid]
         if unknown or not getattr(args, name):
@@ -240,12 +193,24 @@ def study(args: StudyArgs) -> Path:
     from trainers.study_report import write_report
 
     check_args(args)
+    if args.backend == "ray" and not args.report_only:
+        from trainers.ray_backend import require_ray
+
+        require_ray()  # the error naming the extra, before any work
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # inherited by the spawned workers
     start = time.perf_counter()
+    # absolute paths: a task may run in another working directory (a Ray worker, another node)
+    args = replace(args, out=Path(args.out).resolve(), predictor=Path(args.predictor).resolve())
     args.out.mkdir(parents=True, exist_ok=True)
     if not args.report_only:
         roots = [(train_task, (args, v, s)) for s in args.seeds for v in args.variants]
-        run_graph(roots, lambda task: after_training(args, task), args.workers)
+        if args.backend == "ray":
+            from trainers.ray_backend import run_graph as run_on_ray
+
+            run_on_ray(roots, lambda task: after_training(args, task), args.ray_address,
+                       args.device, args.workers)
+        else:
+            run_graph(roots, lambda task: after_training(args, task), args.workers)
     return write_report(args, time.perf_counter() - start)
 
 

@@ -110,7 +110,8 @@ def training_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
 def full_fov_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
     lines = [f"## Full field of view ({args.repeats} repeats x {args.n_robots} robots per seed)",
              "", "Success: seed mean [95 % t-interval over seeds] (per seed).", "",
-             "| variant | success | collision | stuck | every seed >= 95 % |", "|---|---|---|---|---|"]
+             "| variant | success | collision | stuck | every seed >= 95 % |",
+             "|---|---|---|---|---|"]
     for v in args.variants:
         cells = [data["cells"].get((v, s, "full")) for s in args.seeds]
         if any(c is None for c in cells):
@@ -119,8 +120,9 @@ def full_fov_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
         rate = {k: [c["rates"][k]["rate"] for c in cells] for k in ("success", "collision",
                                                                       "stuck")}
         ok = "yes" if min(rate["success"]) >= TARGET_SUCCESS else "no"
-        lines.append(f"| {v} | {over_seeds(rate['success'])} | {pct(t_interval(rate['collision'])[0])}"
-                     f" | {pct(t_interval(rate['stuck'])[0])} | {ok} |")
+        lines.append(f"| {v} | {over_seeds(rate['success'])} | "
+                     f"{pct(t_interval(rate['collision'])[0])} | "
+                     f"{pct(t_interval(rate['stuck'])[0])} | {ok} |")
     return lines + [""]
 
 

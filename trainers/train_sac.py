@@ -57,6 +57,7 @@ import numpy as np
 import torch
 
 from policies.checkpoint_io import load_checked
+from trainers.atomic_io import atomic_open, write_text_atomic
 from trainers.hardware import resolve_device, resolve_precision
 from trainers.replay import ReplayBuffer
 from trainers.run_lock import RunLock
@@ -224,7 +225,8 @@ class Trainer:
         if state is not None:
             self._load_state(state)
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        (self.run_dir / "config.json").write_text(json.dumps(cfg.to_json(), indent=2) + "\n")
+        write_text_atomic(self.run_dir / "config.json",
+                          json.dumps(cfg.to_json(), indent=2) + "\n")
         keep = self.episode if state is not None else None
         self.metrics = _CsvLog(self.run_dir / "metrics.csv", METRIC_FIELDS, keep)
         self.evals = _CsvLog(self.run_dir / "eval.csv", EVAL_FIELDS, keep)
@@ -350,16 +352,16 @@ class Trainer:
 
         d = self.run_dir
         if self.cfg.save_buffer:
-            tmp = d / "replay_buffer.npz.tmp"
-            with open(tmp, "wb") as f:
+            with atomic_open(d / "replay_buffer.npz", "wb") as f:
                 self.buffer.save(f)
-            tmp.replace(d / "replay_buffer.npz")
-        tmp = d / "checkpoint.pt.tmp"
-        torch.save(self._state(), tmp)
-        tmp.replace(d / "checkpoint.pt")
+        # the policy before the checkpoint: a checkpoint that says "finished" (what the study
+        # takes as done) always has its final policy.pt beside it, even if the process dies
+        # between the two writes
         save_policy(d / "policy.pt", self.sac.actor, self.predictor,
                     {"episode": self.episode, "updates": self.sac.updates,
                      "config": self.cfg.to_json(), "last_eval": self.last_eval})
+        with atomic_open(d / "checkpoint.pt", "wb") as f:
+            torch.save(self._state(), f)
         return d / "checkpoint.pt"
 
     def _keep_best(self) -> None:

@@ -113,3 +113,64 @@ def test_evaluate_on_ray_gives_the_local_numbers(tmp_path):
     local = evaluate(base)
     on_ray = evaluate(replace(base, backend="ray", workers=2, out=tmp_path / "ray"))
     assert on_ray.rows == local.rows and on_ray.summary["rates"] == local.summary["rates"]
+
+
+FAULT_TRAIN = {**TINY_TRAIN, "checkpoint_every": "1"}
+
+
+def study_command(args: StudyArgs, address: str) -> list[str]:
+    """The `uncertain-crowd study` command line of ``args`` on the cluster at ``address``."""
+    extra = [x for kv in args.extra_train.items() for x in kv]
+    return [sys.executable, "-m", "trainers.cli", "study", "--out", str(args.out),
+            "--predictor", str(args.predictor), "--seeds", *map(str, args.seeds),
+            "--variants", *args.variants, "--preset", args.preset,
+            "--episodes", str(args.episodes), "--malfunctions", *args.malfunctions,
+            "--fovs-deg", *map(str, args.fovs_deg), "--repeats", "1", "--sweep-repeats", "1",
+            "--n-robots", str(args.n_robots), "--probe-episodes", "1", "--extra-train", *extra,
+            "--backend", "ray", "--ray-address", address]
+
+
+def kill_while_training(cluster, node, out: Path, deadline: float, killed: dict) -> None:
+    """Kill ``node`` as soon as one of its workers holds a run folder's lock (a training in
+    progress: the lock file names its holder's PID) and that run has written a checkpoint."""
+    while time.monotonic() < deadline and not killed:
+        pids = {p.pid for p in cluster.processes(node)}
+        for lock in out.glob("*-seed*/.lock"):
+            holder = lock.read_text().split()
+            if len(holder) > 1 and int(holder[1]) in pids and \
+                    (lock.parent / "checkpoint.pt").is_file():
+                killed.update(run=lock.parent.name, pid=int(holder[1]),
+                              processes=cluster.kill_node(node))
+                return
+        time.sleep(0.1)
+
+
+@needs_ray
+def test_the_study_survives_a_lost_worker_node_with_the_numbers_of_a_local_run(local_study):
+    from trainers.ray_cluster import LocalRayCluster
+
+    root = local_study.out.parent
+    local = replace(local_study, out=root / "fault-local", seeds=(0, 1), episodes=3,
+                    extra_train=FAULT_TRAIN)
+    study(local)  # the uninterrupted reference
+    on_ray = replace(local, out=root / "fault-ray")
+    with LocalRayCluster(Path("/tmp") / f"uc-ray-{root.name}") as cluster:
+        doomed = cluster.add_node(num_cpus=1)
+        cluster.add_node(num_cpus=1)
+        killed: dict = {}
+        killer = threading.Thread(target=kill_while_training, daemon=True,
+                                  args=(cluster, doomed, on_ray.out,
+                                        time.monotonic() + STUDY_TIMEOUT_S, killed))
+        killer.start()
+        done = subprocess.run(study_command(on_ray, cluster.address), capture_output=True,
+                              text=True, timeout=STUDY_TIMEOUT_S)
+        killer.join(5)
+        assert done.returncode == 0, done.stderr[-3000:]
+        assert killed, "the doomed node never trained a run with a checkpoint"
+        assert not cluster.processes(doomed)  # the node is gone, workers and all
+    # Ray retried the lost task; the retry found the checkpoint the lost attempt had written,
+    # so it resumed from there (train_task resumes whenever checkpoint.pt exists)
+    assert "retries remaining, so the task will be retried" in done.stdout + done.stderr
+    assert_same_numbers(local, on_ray)
+    with open(on_ray.out / killed["run"] / "metrics.csv") as f:  # no episode written twice
+        assert [line.split(",")[0] for line in f][1:] == ["0", "1", "2"]

@@ -28,6 +28,7 @@ from policies import squashed_gaussian as sg
 from policies.inputs import MODES, NetworkInputs, ScanStackInput, UncertaintyInput
 from policies.mapping import mapped_uncertainty, speed_cap, uncertainty_mapping
 from policies.trunk import LongTrunk
+from uncertain_crowd.validation import check_real
 
 NEGATIVE_ALPHA = ("gaussian", "action")
 
@@ -128,11 +129,8 @@ class UncertaintyAwareActor(SquashedGaussianActor):
         if negative_alpha not in NEGATIVE_ALPHA:
             raise ValueError(f"unknown negative_alpha {negative_alpha!r}; valid choices: "
                              f"{list(NEGATIVE_ALPHA)}")
-        gain = speed_cap_gain
-        if isinstance(gain, bool) or not isinstance(gain, (int, float)) or not 0 <= gain < 1e6:
-            raise ValueError(f"speed_cap_gain must be a finite number >= 0 (0: no cap, the "
-                             f"paper's actor), got {speed_cap_gain!r}")
-        self.speed_cap_gain = float(gain)
+        self.speed_cap_gain = check_real("speed_cap_gain", speed_cap_gain, 0.0, 1e6,
+                                         high_open=True, hint=" (0: no cap, the paper's actor)")
         self.negative_alpha = negative_alpha
         self.inputs = UncertaintyInput(n_beams, max_range, sigma_lo, sigma_hi, mode)
         self.log_std_min, self.log_std_max = float(log_std_min), float(log_std_max)

@@ -1,7 +1,7 @@
 """The policy interface shared by every controller: all robots at once.
 
 A policy gets the observations of the live robots and the env (for its layout and its
-``unwrapped.world`` state, which only privileged baselines read) and returns one action per live
+``unwrapped.world_state()``, which only privileged baselines read) and returns one action per live
 robot. Trained networks and classical baselines sit behind the same two calls.
 """
 

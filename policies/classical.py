@@ -7,12 +7,12 @@ itself, and it needs only numpy and PyYAML. pyrvo is holonomic (it returns a pla
 a unicycle cannot follow) and comes with its own simulator, which we do not use.
 
 **Privileged information.** These controllers do not read the LiDAR. Every step they read, from
-``env.unwrapped.world``, each robot's exact position, heading and velocity, its goal, the exact
-positions and velocities of every robot and dynamic obstacle within ``sensing_radius``, and the
-static geometry (walls and polygon edges as line segments, circular obstacles as navground
-discs). The LiDAR policies get none of this: these baselines show what a non-learned controller
-with full knowledge of the state does, and sensor wrappers (``SensorMalfunction``, noise) do not
-affect them by construction.
+``env.unwrapped.world_state()`` (:class:`~uncertain_crowd.core.state.WorldState`), each robot's
+exact position, heading and velocity, its goal, the exact positions and velocities of every
+robot and dynamic obstacle within ``sensing_radius``, and the static geometry (walls and polygon
+edges as line segments, circular obstacles as navground discs). The LiDAR policies get none of
+this: these baselines show what a non-learned controller with full knowledge of the state does,
+and sensor wrappers (``SensorMalfunction``, noise) do not affect them by construction.
 
 One navground behaviour per robot, updated from the world before each command:
 
@@ -23,7 +23,7 @@ One navground behaviour per robot, updated from the world before each command:
 - radius: ``env.unwrapped.robot_radius + safety_margin``; others are given with their true radius.
 - target: the goal point with a tolerance of half the env's goal tolerance.
 - neighbours: the other robots that still have a body (with the velocity their last command
-  gives; parked ones stand still) and the dynamic obstacles (``world.dynamic_velocities``).
+  gives; parked ones stand still) and the dynamic obstacles (``dynamic_velocities``).
 
 Measured with the defaults (20 seeds each; success / collision / stuck per robot): ORCA on
 ``sensor_malfunction`` 1.00 / 0.00 / 0.00 (400 robots), on ``circle`` with 5 cm position jitter
@@ -45,15 +45,9 @@ import numpy as np
 from navground import core
 
 from policies.base import Policy
+from uncertain_crowd.validation import check_bool, check_choice, check_real
 
 BEHAVIORS = ("ORCA", "SocialForce")
-
-
-def _check_number(name: str, value: float, positive: bool) -> None:
-    ok = np.isfinite(value) and (value > 0 if positive else value >= 0)
-    if not ok:
-        raise ValueError(f"{name} must be a finite number {'> 0' if positive else '>= 0'}, "
-                         f"got {value!r}")
 
 
 class NavgroundPolicy(Policy):
@@ -105,60 +99,52 @@ class NavgroundPolicy(Policy):
         bias_radius: float = 1.5,
         options: dict[str, Any] | None = None,
     ):
-        if behavior not in BEHAVIORS:
-            raise ValueError(f"unknown behavior {behavior!r}; valid choices: {list(BEHAVIORS)}")
-        for name, value in (("safety_margin", safety_margin), ("bias_angle", bias_angle),
-                            ("bias_radius", bias_radius)):
-            _check_number(name, value, positive=False)
-        for name, value in (("sensing_radius", sensing_radius), ("horizon", horizon),
-                            ("time_horizon", time_horizon),
-                            ("static_time_horizon", static_time_horizon)):
-            _check_number(name, value, positive=True)
-        if wheel_axis is not None:
-            _check_number("wheel_axis", wheel_axis, positive=True)
-        if not 0.0 < optimal_speed <= 1.0:
-            raise ValueError(f"optimal_speed must be in (0, 1] m/s, got {optimal_speed!r}")
-        self.behavior = behavior
-        self.safety_margin = float(safety_margin)
-        self.sensing_radius = float(sensing_radius)
-        self.horizon = float(horizon)
-        self.time_horizon = float(time_horizon)
-        self.static_time_horizon = float(static_time_horizon)
-        self.effective_center = bool(effective_center)
-        self.optimal_speed = float(optimal_speed)
-        self.wheel_axis = None if wheel_axis is None else float(wheel_axis)
-        self.bias_angle = float(bias_angle)
-        self.bias_radius = float(bias_radius)
+        self.behavior = check_choice("behavior", behavior, BEHAVIORS)
+        self.safety_margin = check_real("safety_margin", safety_margin, 0.0)
+        self.sensing_radius = check_real("sensing_radius", sensing_radius, 0.0, low_open=True)
+        self.horizon = check_real("horizon", horizon, 0.0, low_open=True)
+        self.time_horizon = check_real("time_horizon", time_horizon, 0.0, low_open=True)
+        self.static_time_horizon = check_real("static_time_horizon", static_time_horizon, 0.0,
+                                              low_open=True)
+        self.effective_center = check_bool("effective_center", effective_center)
+        self.optimal_speed = check_real("optimal_speed", optimal_speed, 0.0, 1.0, low_open=True,
+                                        unit="m/s")
+        self.wheel_axis = None if wheel_axis is None else check_real(
+            "wheel_axis", wheel_axis, 0.0, low_open=True, hint=" or None")
+        self.bias_angle = check_real("bias_angle", bias_angle, 0.0)
+        self.bias_radius = check_real("bias_radius", bias_radius, 0.0)
         self.options = dict(options or {})
         self._make_behavior(core.kinematics.TwoWheelsDifferentialDriveKinematics(), 0.1)  # checks
         self._behaviors: list[core.Behavior] = []
-        self._world = None
+        self._episode: tuple[Any, int] | None = None  # (env, episode) of the last reset
         self._index: dict[str, int] = {}
 
     # ------------------------------------------------------------------------------ episodes
     def reset(self, env: Any, seed: int | None = None) -> None:
         """Build one behaviour per robot for the world of the episode that ``env`` just began."""
         base = env.unwrapped
-        world = base.world
-        if world is None:
-            raise RuntimeError("NavgroundPolicy.reset() needs a reset env: call env.reset() first")
+        try:
+            state = base.world_state()
+        except RuntimeError:
+            raise RuntimeError("NavgroundPolicy.reset() needs a reset env: call env.reset() "
+                               "first") from None
         high = base.action_space(base.possible_agents[0]).high
         v_max, w_max = float(high[0]), float(high[1])
         axis = 2.0 * v_max / w_max if self.wheel_axis is None else self.wheel_axis
-        lines = [core.LineSegment(s[:2], s[2:]) for s in world.static.segments]
-        discs = [core.Disc(c[:2], c[2]) for c in world.static.circles]
+        lines = [core.LineSegment(s[:2], s[2:]) for s in state.segments]
+        discs = [core.Disc(c[:2], c[2]) for c in state.circles]
         self._behaviors = []
-        for _ in range(world.n_robots):
+        for radius in state.radii:
             kin = core.kinematics.TwoWheelsDifferentialDriveKinematics(
                 max_speed=v_max, wheel_axis=axis, max_angular_speed=w_max)
             kin.max_backward_speed = 0.0
-            b = self._make_behavior(kin, base.robot_radius + self.safety_margin)
-            state = b.environment_state
-            state.line_obstacles = lines
-            state.static_obstacles = discs
+            b = self._make_behavior(kin, float(radius) + self.safety_margin)
+            env_state = b.environment_state
+            env_state.line_obstacles = lines
+            env_state.static_obstacles = discs
             self._behaviors.append(b)
-        self._world = world
-        self._index = {a: i for i, a in enumerate(base.possible_agents)}
+        self._episode = (base, state.episode)
+        self._index = {a: i for i, a in enumerate(state.agents)}
 
     def _make_behavior(self, kin: core.Kinematics, radius: float) -> core.Behavior:
         if self.behavior == "ORCA":
@@ -182,8 +168,9 @@ class NavgroundPolicy(Policy):
     # -------------------------------------------------------------------------------- acting
     def act(self, observations: dict[str, Any], env: Any) -> dict[str, np.ndarray]:
         base = env.unwrapped
-        world = base.world
-        if world is not self._world:
+        state = base.world_state()
+        if self._episode is None or self._episode[0] is not base \
+                or self._episode[1] != state.episode:
             raise RuntimeError(
                 "the env was reset since NavgroundPolicy.reset(): call policy.reset(env) after "
                 "every env.reset()"
@@ -191,44 +178,43 @@ class NavgroundPolicy(Policy):
         names = list(base.agents)
         if not names:
             return {}
-        heading = world.headings
-        velocity = world.commands[:, :1] * np.column_stack([np.cos(heading), np.sin(heading)])
+        heading, velocity = state.headings, state.velocities
         # what a robot must avoid besides static geometry: the other robots with a body (a
         # parked one stands still) and the dynamic obstacles, with their velocities
-        robots = np.flatnonzero(world.present)
-        pos = np.concatenate([world.positions[robots], world.dynamic_positions])
-        vel = np.concatenate([np.where(world.active[robots, None], velocity[robots], 0.0),
-                              world.dynamic_velocities])
-        rad = np.concatenate([np.full(len(robots), base.robot_radius), world.dynamic_radii])
+        robots = np.flatnonzero(state.present)
+        pos = np.concatenate([state.positions[robots], state.dynamic_positions])
+        vel = np.concatenate([np.where(state.active[robots, None], velocity[robots], 0.0),
+                              state.dynamic_velocities])
+        rad = np.concatenate([state.radii[robots], state.dynamic_radii])
         rad = rad.tolist()
-        ids = np.concatenate([robots, world.n_robots + np.arange(len(world.dynamic_radii))])
+        ids = np.concatenate([robots, len(state.agents) + np.arange(len(state.dynamic_radii))])
         id_list = ids.tolist()
         live = np.array([self._index[a] for a in names])
-        dist = np.hypot(*(pos[None, :, :] - world.positions[live, None, :]).transpose(2, 0, 1))
+        dist = np.hypot(*(pos[None, :, :] - state.positions[live, None, :]).transpose(2, 0, 1))
         near = (dist <= self.sensing_radius) & (ids[None, :] != live[:, None])
         # symmetry breaking: aim at the goal turned clockwise while a neighbour is close
-        delta = world.goals[live] - world.positions[live]
+        delta = state.goals[live] - state.positions[live]
         crowded = np.any(near & (dist < self.bias_radius), axis=1)
         turn = (self.bias_angle > 0) & crowded & (np.hypot(*delta.T) > 2 * base.goal_tolerance)
         c, s = np.cos(self.bias_angle), np.sin(self.bias_angle)
         turned = np.column_stack([c * delta[:, 0] + s * delta[:, 1],
                                   -s * delta[:, 0] + c * delta[:, 1]])
-        aim = world.positions[live] + np.where(turn[:, None], turned, delta)
+        aim = state.positions[live] + np.where(turn[:, None], turned, delta)
         tolerance = base.goal_tolerance / 2
         space = base.action_space(names[0])
         low, high = space.low.astype(np.float64), space.high.astype(np.float64)
         commands = np.zeros((len(names), 2))
         for k, i in enumerate(live):
             b = self._behaviors[i]
-            b.position = world.positions[i]
+            b.position = state.positions[i]
             b.orientation = float(heading[i])
             b.velocity = velocity[i]
-            b.angular_speed = float(world.commands[i, 1])
+            b.angular_speed = float(state.commands[i, 1])
             b.environment_state.neighbors = [
                 core.Neighbor(pos[j], rad[j], vel[j], id_list[j]) for j in np.flatnonzero(near[k])
             ]
             b.target = core.Target.Point(aim[k], tolerance)
-            cmd = b.compute_cmd(base.dt, core.Frame.relative)
+            cmd = b.compute_cmd(state.dt, core.Frame.relative)
             commands[k] = cmd.velocity[0], cmd.angular_speed
         commands[~np.isfinite(commands)] = 0.0
         commands = np.clip(commands, low, high).astype(np.float32)

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from policies.base import Policy, observation_fields
+from uncertain_crowd.validation import check_real
 
 
 class GoalSeeker(Policy):
@@ -16,14 +17,23 @@ class GoalSeeker(Policy):
     it is given (:func:`~policies.base.observation_fields`), so it runs under every wrapper of
     ``uncertain_crowd.wrappers``, ``ScanHistory`` included. It is a smoke-test controller, not a
     baseline: it has no notion of other robots' motion.
+
+    Args:
+        slow_distance: it slows down when the nearest beam ahead reads less (m), > 0.
+        stop_distance: it stops when the nearest beam ahead reads less (m), in
+            ``[0, slow_distance)``.
+        turn_gain: angular speed per radian of goal bearing, >= 0.
+        avoid_gain: the largest turn away from the nearest beam ahead (rad/s), >= 0.
     """
 
     def __init__(self, slow_distance: float = 1.0, stop_distance: float = 0.3,
                  turn_gain: float = 1.5, avoid_gain: float = 0.8):
-        self.slow_distance = slow_distance
-        self.stop_distance = stop_distance
-        self.turn_gain = turn_gain
-        self.avoid_gain = avoid_gain
+        self.slow_distance = check_real("slow_distance", slow_distance, 0.0, low_open=True,
+                                        unit="m")
+        self.stop_distance = check_real("stop_distance", stop_distance, 0.0, self.slow_distance,
+                                        high_open=True, unit="m", hint=" (below slow_distance)")
+        self.turn_gain = check_real("turn_gain", turn_gain, 0.0)
+        self.avoid_gain = check_real("avoid_gain", avoid_gain, 0.0)
 
     def act(self, observations: dict[str, Any], env: Any) -> dict[str, np.ndarray]:
         base = env.unwrapped

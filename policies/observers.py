@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from torch import nn
 
-from uncertain_crowd.wrappers._scan_wrapper import HistoryBuffer
+from uncertain_crowd.wrappers import HistoryBuffer
 
 
 def _split(obs: np.ndarray, n_beams: int) -> tuple[np.ndarray, np.ndarray]:

@@ -41,7 +41,8 @@ import torch
 from torch import Tensor, nn
 
 from policies.checkpoint_io import check_format, load_checked
-from uncertain_crowd.wrappers._scan_wrapper import HistoryBuffer
+from uncertain_crowd.validation import check_bool, check_int, check_interval, check_real
+from uncertain_crowd.wrappers import HistoryBuffer
 
 CHECKPOINT_FORMAT = "uncertain-crowd/predictor"
 CHECKPOINT_VERSION = 1
@@ -85,23 +86,14 @@ class UncertaintyPredictor(nn.Module):
                  max_range: float = 4.0, log_var_bounds: tuple[float, float] = (-12.0, 2.0),
                  window_length: int = 10, residual: bool = True):
         super().__init__()
-        for name, value in (("n_beams", n_beams), ("hidden_size", hidden_size),
-                            ("num_layers", num_layers), ("window_length", window_length)):
-            if isinstance(value, bool) or int(value) != value or value < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        if not math.isfinite(max_range) or max_range <= 0:
-            raise ValueError(f"max_range must be a positive finite number (m), got {max_range!r}")
-        lo, hi = (float(v) for v in log_var_bounds)
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-            raise ValueError(f"log_var_bounds must be finite (lo, hi) with lo < hi, got "
-                             f"{log_var_bounds!r}")
-        self.n_beams = int(n_beams)
-        self.hidden_size = int(hidden_size)
-        self.num_layers = int(num_layers)
-        self.max_range = float(max_range)
+        self.n_beams, self.hidden_size, self.num_layers, self.window_length = (
+            check_int(name, value, 1) for name, value in (
+                ("n_beams", n_beams), ("hidden_size", hidden_size), ("num_layers", num_layers),
+                ("window_length", window_length)))
+        self.max_range = check_real("max_range", max_range, 0.0, low_open=True, unit="m")
+        lo, hi = check_interval("log_var_bounds", log_var_bounds, strict=True)
         self.log_var_bounds = (lo, hi)
-        self.window_length = int(window_length)
-        self.residual = bool(residual)
+        self.residual = check_bool("residual", residual)
         self.gru = nn.GRU(self.n_beams + 2, self.hidden_size, self.num_layers, batch_first=True)
         self.mean_head = nn.Linear(self.hidden_size, self.n_beams)
         self.log_var_head = nn.Linear(self.hidden_size, self.n_beams)
@@ -164,11 +156,10 @@ class UncertaintyPredictor(nn.Module):
     # ------------------------------------------------------------------------------ calibration
     def set_calibration(self, sigma_lo: float, sigma_hi: float) -> None:
         """Set the calibration constants of paper eq. 6 (normalised sigma units)."""
-        if not (math.isfinite(sigma_lo) and math.isfinite(sigma_hi) and 0 <= sigma_lo < sigma_hi):
-            raise ValueError(
-                f"calibration needs 0 <= sigma_lo < sigma_hi, got {sigma_lo!r}, {sigma_hi!r}")
-        self.sigma_lo.fill_(float(sigma_lo))
-        self.sigma_hi.fill_(float(sigma_hi))
+        lo, hi = check_interval("the calibration (sigma_lo, sigma_hi)", (sigma_lo, sigma_hi),
+                                0.0, strict=True)
+        self.sigma_lo.fill_(lo)
+        self.sigma_hi.fill_(hi)
         self.calibrated = True
 
     # ------------------------------------------------------------------------------- checkpoints

@@ -33,7 +33,7 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
 from policies.predictor import PredictorRunner, UncertaintyPredictor
-from uncertain_crowd.wrappers._scan_wrapper import stack_scans_and_velocities
+from uncertain_crowd.wrappers import stack_scans_and_velocities
 
 
 class UncertaintyObservation(BaseParallelWrapper):

@@ -147,8 +147,11 @@ def test_bad_arguments_and_misuse_are_clear_errors() -> None:
         ORCA(safety_margin=-0.1)
     with pytest.raises(ValueError, match=r"time_horizon must be a finite number > 0, got 0"):
         ORCA(time_horizon=0)
-    with pytest.raises(ValueError, match=r"optimal_speed must be in \(0, 1\] m/s, got 2"):
+    with pytest.raises(ValueError, match=r"optimal_speed must be a finite number in \(0, 1\] m/s, "
+                                         r"got 2"):
         SocialForce(optimal_speed=2)
+    with pytest.raises(ValueError, match=r"horizon must be a finite number > 0, got True"):
+        ORCA(horizon=True)  # a bool is not a number
     env = uncertain_crowd.parallel_env(scenario="random", n_robots=2)
     with pytest.raises(RuntimeError, match=r"call env.reset\(\) first"):
         ORCA().reset(env)

@@ -37,7 +37,8 @@ def test_unknown_scenario_lists_the_registered_ones() -> None:
 
 @pytest.mark.parametrize("n_robots", [0, -3])
 def test_n_robots_below_one(n_robots: int) -> None:
-    with pytest.raises(ValueError, match=rf"n_robots must be an integer >= 1.*got {n_robots}"):
+    with pytest.raises(ValueError,
+                       match=rf"n_robots must be an integer in \[1, 1000\].*got {n_robots}"):
         uncertain_crowd.parallel_env(scenario="random", n_robots=n_robots)
 
 
@@ -75,7 +76,7 @@ def test_unknown_scenario_option_lists_the_valid_ones() -> None:
 
 def test_bad_scenario_option_value() -> None:
     with pytest.raises(ScenarioError, match=r"unknown obstacle shape\(s\) \['star'\]; valid "
-                                            r"shapes: \['box', 'circle', 'polygon'\]"):
+                                            r"obstacle shapes: \['box', 'circle', 'polygon'\]"):
         uncertain_crowd.parallel_env(scenario="random", obstacle_shapes=("box", "star"))
 
 
@@ -97,8 +98,8 @@ def test_normalize_obs_must_be_a_bool() -> None:
 
 @pytest.mark.parametrize("bad", [0.0, -3.0, float("inf"), float("nan"), "far", True])
 def test_max_goal_distance_must_be_positive_and_finite(bad) -> None:
-    with pytest.raises(ValueError, match=r"max_goal_distance must be a positive finite number of "
-                                         r"metres or None .*, got " + re.escape(repr(bad))):
+    with pytest.raises(ValueError, match=r"max_goal_distance must be a finite number in \(0, "
+                                         r"30000\] m or None .*, got " + re.escape(repr(bad))):
         uncertain_crowd.parallel_env(scenario="circle", n_robots=3, max_goal_distance=bad)
 
 

@@ -156,5 +156,5 @@ def test_speed_cap_actor_bounds_v_by_the_mapped_uncertainty_and_keeps_log_probs_
     assert make_actor("uncertainty", **{k: v for k, v in plain.config().items()
                                         if k != "speed_cap_gain"}).speed_cap_gain == 0.0
     for bad in (-1.0, float("nan"), True, "2"):
-        with pytest.raises(ValueError, match="speed_cap_gain must be a finite number >= 0"):
+        with pytest.raises(ValueError, match=r"speed_cap_gain must be a finite number in \[0, "):
             UncertaintyAwareActor(speed_cap_gain=bad, **kw)

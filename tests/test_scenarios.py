@@ -206,7 +206,8 @@ def test_bad_options_are_clear_errors() -> None:
         make_scenario("uncertain_corridor", noisy_side="up")
     with pytest.raises(ScenarioError, match=r"0.2 m wide cannot pass a robot of radius 0.12"):
         build("narrow_corridor", 0, width=0.2)
-    with pytest.raises(ScenarioError, match="obstacle_speed must be >= 0, got -1"):
+    with pytest.raises(ScenarioError,
+                       match=r"obstacle_speed must be a finite number in \[0, 10\] m/s, got -1"):
         make_scenario("encounter", obstacle_speed=-1)
 
 
@@ -478,14 +479,15 @@ def test_uncertain_corridor_random_side_draws_both() -> None:
 
 
 def test_uncertain_corridor_bad_options_are_clear_errors() -> None:
-    with pytest.raises(ScenarioError, match=r"n_pillars must be >= 2.*got 1"):
-        make_scenario("uncertain_corridor", n_pillars=1)
-    with pytest.raises(ScenarioError, match=r"n_pillars must be an integer >= 0, got 2.5"):
-        make_scenario("uncertain_corridor", n_pillars=2.5)
+    for bad in (1, 2.5):
+        with pytest.raises(ScenarioError,
+                           match=rf"n_pillars must be an integer in \[2, 10000\], got {bad}"):
+            make_scenario("uncertain_corridor", n_pillars=bad)
     with pytest.raises(ScenarioError, match=r"8 pillars of 0.8 m .* corridor_length must be > "
                                             r"n_pillars \* pillar_size = 6.4 m"):
         make_scenario("uncertain_corridor", n_pillars=8, pillar_size=0.8)
-    with pytest.raises(ScenarioError, match=r"side_clearance must be > 0, got 0"):
+    with pytest.raises(ScenarioError,
+                       match=r"side_clearance must be a finite number in \(0, 1000\] m, got 0"):
         make_scenario("uncertain_corridor", side_clearance=0)
     with pytest.raises(ScenarioError, match=r"0.4 m wide has lanes of 0.2 m .* radius 0.12 m; "
                                             r"corridor_width must be > 0.48 m"):

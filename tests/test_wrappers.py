@@ -382,21 +382,25 @@ def test_sensor_malfunction_rejects_bad_fov(fov) -> None:
 def test_bad_arguments_name_the_value_and_the_valid_range() -> None:
     env = make_env()
     SensorMalfunction(env, 360.0)  # the upper end is valid
-    with pytest.raises(ValueError, match=r"effective_fov_deg must be in \(0, 360\] degrees, got 0"):
+    with pytest.raises(ValueError, match=r"effective_fov_deg must be a finite number in \(0, 360\] "
+                                         r"degrees, got 0"):
         SensorMalfunction(env, 0)
-    with pytest.raises(ValueError, match=r"fill_value must be in \[0, max_range\] = \[0, 4.0\]"):
+    with pytest.raises(ValueError, match=r"fill_value must be a finite number in \[0, 4\] m "
+                                         r"\(max_range\), got 5.0"):
         SensorMalfunction(env, 90.0, fill_value=5.0)
-    with pytest.raises(ValueError, match=r"std must be >= 0 m, got -0.1"):
+    with pytest.raises(ValueError, match=r"std must be a finite number in \[0, 1000\] m, got -0.1"):
         LidarNoise(env, -0.1)
-    with pytest.raises(ValueError, match=r"std must be a finite real number in \[0, inf\) m, "
-                                         r"got nan"):
+    with pytest.raises(ValueError, match=r"std must be a finite number in \[0, 1000\] m, got nan"):
         LidarNoise(env, float("nan"))
-    with pytest.raises(ValueError, match=r"dropout must be a probability in \[0, 1\], got 1.5"):
+    with pytest.raises(ValueError, match=r"dropout must be a finite number in \[0, 1\] \(a "
+                                         r"probability\), got 1.5"):
         LidarNoise(env, 0.1, dropout=1.5)
-    with pytest.raises(ValueError, match=r"dropout_value must be in \[0, max_range\]"):
+    with pytest.raises(ValueError, match=r"dropout_value must be a finite number in \[0, 4\] m "
+                                         r"\(max_range\) or None, got -1.0"):
         LidarNoise(env, 0.1, dropout=0.1, dropout_value=-1.0)
     for T in (0, -2, 2.5, True):
-        with pytest.raises(ValueError, match=r"T must be an integer >= 1"):
+        with pytest.raises(ValueError, match=r"T must be an integer in \[1, 1000\] \(history "
+                                             r"length in steps\)"):
             ScanHistory(env, T)
 
 

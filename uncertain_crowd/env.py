@@ -74,11 +74,27 @@ import numpy as np
 from gymnasium.utils import EzPickle, seeding
 from pettingzoo import ParallelEnv
 
+from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.core.lidar import LidarConfig
+from uncertain_crowd.core.state import WorldState
 from uncertain_crowd.core.world import ENDED_ROBOTS, LIDAR_BACKENDS, World
-from uncertain_crowd.scenarios import make_scenario
+from uncertain_crowd.reward import GOAL_TOLERANCE_M, navigation_reward
+from uncertain_crowd.scenarios import ScenarioError, make_scenario
+from uncertain_crowd.validation import (
+    MAX_COORDINATE_M,
+    MAX_DT_S,
+    MAX_LENGTH_M,
+    MAX_ROBOTS,
+    MAX_STEPS,
+    check_bool,
+    check_choice,
+    check_int,
+    check_real,
+    shown,
+)
 
 OBS_FORMATS = ("flat", "dict")
+NUMERIC_KINDS = "iuf"  # numpy dtype kinds an action may have: integers and reals
 RENDER_MODES = ("human", "rgb_array")
 V_MAX, W_MAX = 1.0, 1.0
 OUTCOME_NAMES = ("running", "success", "collision", "stuck")  # index = infos[robot]["outcome_code"]
@@ -128,7 +144,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         n_beams: int = 180,
         fov_deg: float = 180.0,
         max_range: float = 4.0,
-        goal_tolerance: float = 0.1,
+        goal_tolerance: float = GOAL_TOLERANCE_M,
         rotation_penalty: bool = False,
         ended_robots: str = "remove",
         render_rays: bool = False,
@@ -147,62 +163,35 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             lidar_backend=lidar_backend, normalize_obs=normalize_obs,
             max_goal_distance=max_goal_distance, **scenario_options,
         )
-        if n_robots is not None and (
-            isinstance(n_robots, bool) or int(n_robots) != n_robots or n_robots < 1
-        ):
-            raise ValueError(f"n_robots must be an integer >= 1 or None, got {n_robots!r}")
-        if render_mode is not None and render_mode not in RENDER_MODES:
-            raise ValueError(
-                f"unknown render_mode {render_mode!r}; valid choices: {list(RENDER_MODES)} or None"
-            )
-        if obs_format not in OBS_FORMATS:
-            raise ValueError(
-                f"unknown obs_format {obs_format!r}; valid choices: {list(OBS_FORMATS)}"
-            )
-        if lidar_backend not in LIDAR_BACKENDS:
-            raise ValueError(
-                f"unknown lidar_backend {lidar_backend!r}; valid choices: {list(LIDAR_BACKENDS)}"
-            )
-        if ended_robots not in ENDED_ROBOTS:
-            raise ValueError(
-                f"unknown ended_robots {ended_robots!r}; valid choices: {list(ENDED_ROBOTS)}"
-            )
-        if max_cycles is not None and (int(max_cycles) != max_cycles or max_cycles < 1):
-            raise ValueError(f"max_cycles must be an integer >= 1 or None, got {max_cycles!r}")
-        for name, value in (("robot_radius", robot_radius), ("dt", dt),
-                            ("goal_tolerance", goal_tolerance)):
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        if n_robots is not None:
+            n_robots = check_int("n_robots", n_robots, 1, MAX_ROBOTS, hint=" or None")
+        self.render_mode = check_choice("render_mode", render_mode, RENDER_MODES,
+                                        allow_none=True)
+        self.obs_format = check_choice("obs_format", obs_format, OBS_FORMATS)
+        self.lidar_backend = check_choice("lidar_backend", lidar_backend, LIDAR_BACKENDS)
+        self.ended_robots = check_choice("ended_robots", ended_robots, ENDED_ROBOTS)
+        self.max_cycles = None if max_cycles is None else check_int(
+            "max_cycles", max_cycles, 1, MAX_STEPS, hint=" or None")
+        self.robot_radius = check_real("robot_radius", robot_radius, 0.0, MAX_LENGTH_M,
+                                       low_open=True, unit="m")
+        self.dt = check_real("dt", dt, 0.0, MAX_DT_S, low_open=True, unit="s")
+        self.goal_tolerance = check_real("goal_tolerance", goal_tolerance, 0.0, MAX_LENGTH_M,
+                                         low_open=True, unit="m")
+        self.rotation_penalty = check_bool("rotation_penalty", rotation_penalty)
+        self.render_rays = check_bool("render_rays", render_rays)
+        self.render_trails = check_bool("render_trails", render_trails)
+        self.normalize_obs = check_bool("normalize_obs", normalize_obs)
+        self.lidar = LidarConfig(n_beams=n_beams, fov_deg=fov_deg, max_range=max_range)
         self.scenario = make_scenario(scenario, n_robots, **scenario_options)
-        self.scenario_name = scenario
-        self.lidar = LidarConfig(n_beams=int(n_beams), fov_deg=float(fov_deg),
-                                 max_range=float(max_range))
-        self.max_cycles = max_cycles
-        self.render_mode = render_mode
-        self.obs_format = obs_format
-        self.robot_radius = float(robot_radius)
-        self.dt = float(dt)
-        self.goal_tolerance = float(goal_tolerance)
-        self.rotation_penalty = bool(rotation_penalty)
-        self.ended_robots = ended_robots
-        self.render_rays = bool(render_rays)
-        self.render_trails = bool(render_trails)
-        self.lidar_backend = lidar_backend
-        if not isinstance(normalize_obs, (bool, np.bool_)):
-            raise ValueError(f"normalize_obs must be True or False, got {normalize_obs!r}")
-        self.normalize_obs = bool(normalize_obs)
-        self.extent = tuple(float(x) for x in self.scenario.extent(self.robot_radius))
+        self.scenario_name: str = self.scenario.name
+        self.extent = self._checked_extent()
         xmin, ymin, xmax, ymax = self.extent
         if max_goal_distance is None:
             max_goal_distance = float(np.hypot(xmax - xmin, ymax - ymin))
-        elif (isinstance(max_goal_distance, bool) or not isinstance(max_goal_distance, (int, float))
-              or not np.isfinite(max_goal_distance) or max_goal_distance <= 0):
-            raise ValueError(
-                f"max_goal_distance must be a positive finite number of metres or None (the "
-                f"diagonal of the scenario's region), got {max_goal_distance!r}"
-            )
         #: The goal distance an observation reads at most (m).
-        self.max_goal_distance = float(max_goal_distance)
+        self.max_goal_distance = check_real(
+            "max_goal_distance", max_goal_distance, 0.0, 3 * MAX_COORDINATE_M, low_open=True,
+            unit="m", hint=" or None (the diagonal of the scenario's region)")
 
         n = self.scenario.n_robots
         self.possible_agents = [f"robot_{i}" for i in range(n)]
@@ -236,11 +225,20 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             dtype=np.float32)
         self.observation_spaces = dict.fromkeys(self.possible_agents, self._obs_space)
         self.action_spaces = dict.fromkeys(self.possible_agents, self._act_space)
+        #: The simulator core of the current episode (None before the first reset); read
+        #: :meth:`world_state` instead, which gives a documented, read-only snapshot.
         self.world: World | None = None
+        #: The current episode's :class:`~uncertain_crowd.core.layout.Layout` (walls, obstacles,
+        #: dynamic obstacles' scripts, starts, goals); None before the first reset.
+        self.layout: Layout | None = None
+        #: The current episode's time limit in control steps (``max_cycles`` or the layout's).
+        self.time_limit: int | None = None
         self.np_random: np.random.Generator | None = None
         self.np_random_seed: int | None = None
         self.num_cycles = 0
-        self._renderer = None
+        self.episode = 0  # resets so far
+        self._distance = np.zeros(n)
+        self._renderer: Any = None
 
     # ---------------------------------------------------------------------------------- spaces
     def observation_space(self, agent: str) -> gymnasium.Space:
@@ -269,6 +267,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
                            self.np_random, self.lidar_backend)
         self.time_limit = self.max_cycles if self.max_cycles is not None else layout.max_cycles
         self.num_cycles = 0
+        self.episode += 1
         self.agents = list(self.possible_agents)
         idx = np.arange(len(self.agents))
         self._distance = self._goal_distance(idx)
@@ -297,16 +296,10 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         collided = world.collisions()[alive]
         d = self._goal_distance(alive)
         arrived = (d < self.goal_tolerance) & ~collided
-        progress = 2.5 * (self._distance[alive] - d)  # paper eq. (3)
+        parts = navigation_reward(self._distance[alive], d, arrived, collided,
+                                  commands[alive, 1], self.rotation_penalty)  # paper eq. (3)
         self._distance[alive] = d
-        r_arrival = np.where(arrived, 20.0, 0.0)
-        r_collision = np.where(collided, -20.0, 0.0)
-        r_progress = np.where(arrived | collided, 0.0, progress)
-        r_rotation = np.zeros(len(alive))
-        if self.rotation_penalty:
-            w = np.abs(commands[alive, 1])
-            r_rotation = np.where(w > 0.7, -0.1 * w, 0.0)
-        reward = r_arrival + r_collision + r_progress + r_rotation
+        reward = parts.total
         terminated = arrived | collided
         truncated = ~terminated & (self.num_cycles >= self.time_limit)
 
@@ -319,10 +312,10 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             terms[a] = bool(terminated[k])
             truncs[a] = bool(truncated[k])
             info = {
-                "reward_arrival": float(r_arrival[k]),
-                "reward_collision": float(r_collision[k]),
-                "reward_progress": float(r_progress[k]),
-                "reward_rotation": float(r_rotation[k]),
+                "reward_arrival": float(parts.arrival[k]),
+                "reward_collision": float(parts.collision[k]),
+                "reward_progress": float(parts.progress[k]),
+                "reward_rotation": float(parts.rotation[k]),
                 "distance_to_goal": float(d[k]),
                 "outcome_code": 0,
             }
@@ -354,10 +347,11 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             raise KeyError(f"no action for live agent(s) {missing}; every live agent must act")
         live = self.agents
         try:
-            acts = np.asarray([actions[a] for a in live], dtype=np.float64)
+            acts = np.asarray([actions[a] for a in live])
         except (ValueError, TypeError):
             acts = None  # ragged or not numeric: find the culprit below
-        if acts is None or acts.shape != (len(live), 2) or not np.isfinite(acts).all():
+        if acts is None or acts.dtype.kind not in NUMERIC_KINDS or acts.shape != (len(live), 2) \
+                or not np.isfinite(acts).all():
             acts = np.stack([self._check_action(a, actions[a]) for a in live]) if live else acts
         commands = np.zeros((len(self.possible_agents), 2))
         if live:
@@ -369,11 +363,17 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
     @staticmethod
     def _check_action(agent: str, action: Any) -> np.ndarray:
         try:
-            act = np.asarray(action, dtype=np.float64)
+            act = np.asarray(action)
         except (ValueError, TypeError) as err:
+            act = np.asarray(None)  # ragged
+            cause: Exception | None = err
+        else:
+            cause = None
+        if act.dtype.kind not in NUMERIC_KINDS:  # strings, bools, objects, complex numbers
             raise ValueError(
-                f"action for {agent!r} is not a numeric (v, w) pair: {action!r}"
-            ) from err
+                f"action for {agent!r} is not a numeric (v, w) pair: {shown(action)}"
+            ) from cause
+        act = act.astype(np.float64)
         if act.size != 2:
             raise ValueError(
                 f"action for {agent!r} must have shape (2,) = (v, w), got shape {act.shape}"
@@ -382,6 +382,16 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         if not np.all(np.isfinite(act)):
             raise ValueError(f"action for {agent!r} is not finite: {act.tolist()}")
         return act
+
+    def _checked_extent(self) -> tuple[float, float, float, float]:
+        extent = tuple(float(x) for x in self.scenario.extent(self.robot_radius))
+        if not all(np.isfinite(x) and abs(x) <= MAX_COORDINATE_M for x in extent):
+            raise ScenarioError(
+                f"scenario {self.scenario_name!r} with these options spans the region {extent} "
+                f"(m), beyond +-{MAX_COORDINATE_M:g} m (Box2D's float32 positions lose "
+                f"precision there); use fewer robots or smaller distances"
+            )
+        return extent  # type: ignore[return-value]
 
     def _check_bounds(self, layout) -> None:
         xmin, ymin, xmax, ymax = self.extent
@@ -394,6 +404,42 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
                 f"scenario whose bounds depend on the draw must override Scenario.extent"
             )
 
+    # ------------------------------------------------------------------------- privileged state
+    def world_state(self, scan: bool = False) -> WorldState:
+        """A read-only snapshot of the world after the latest ``reset`` or ``step``: every
+        robot's pose, velocity, goal and radius, the static geometry, the dynamic obstacles, and
+        with ``scan=True`` the last observation's LiDAR reading with what each beam hit
+        (:class:`~uncertain_crowd.core.state.WorldState`).
+
+        This is privileged information: what classical baselines, data collection and
+        evaluation read; a LiDAR policy gets only its observation.
+        """
+        if self.world is None:
+            raise RuntimeError("world_state() called before reset(); call env.reset() first")
+        member = getattr(self.scenario, "last_member", None) or self.scenario_name
+        return WorldState.of(self.world, tuple(self.possible_agents), self.episode,
+                             self.num_cycles, member, scan)
+
+    # Before world_state(scan=True) the hits were read from these attributes; kept while
+    # trainers/collect.py reads them.
+    @property
+    def last_scan_robots(self) -> np.ndarray | None:
+        """Robot indices of the last scan's rows (use ``world_state(scan=True).scan.robots``)."""
+        scan = None if self.world is None else self.world.last_scan
+        return None if scan is None else scan.robots
+
+    @property
+    def last_hit_kind(self) -> np.ndarray | None:
+        """Hit kinds of the last scan (use ``world_state(scan=True).scan.kind``)."""
+        scan = None if self.world is None else self.world.last_scan
+        return None if scan is None else scan.kind
+
+    @property
+    def last_hit_owner(self) -> np.ndarray | None:
+        """Owners of the last scan's hits (use ``world_state(scan=True).scan.owner``)."""
+        scan = None if self.world is None else self.world.last_scan
+        return None if scan is None else scan.owner
+
     # ---------------------------------------------------------------------------- observations
     def _goal_distance(self, idx: np.ndarray) -> np.ndarray:
         w = self.world
@@ -402,8 +448,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
 
     def _observe(self, idx: np.ndarray) -> dict[str, Any]:
         w = self.world
-        scans, self.last_hit_kind, self.last_hit_owner = w.scan(idx)
-        self.last_scan_robots = idx
+        scans, _, _ = w.scan(idx)
         delta = w.goals[idx] - w.positions[idx]
         bearing = _wrap_angle(np.arctan2(delta[:, 1], delta[:, 0]) - w.headings[idx])
         distance = np.minimum(np.hypot(delta[:, 0], delta[:, 1]), self.max_goal_distance)

@@ -27,6 +27,8 @@ from enum import IntEnum
 import numba
 import numpy as np
 
+from uncertain_crowd.validation import MAX_BEAMS, MAX_LENGTH_M, check_int, check_real
+
 
 class HitKind(IntEnum):
     """What a beam hit."""
@@ -46,13 +48,12 @@ class LidarConfig:
     fov_deg: float = 180.0
     max_range: float = 4.0
 
-    def __post_init__(self) -> None:
-        if int(self.n_beams) != self.n_beams or self.n_beams < 1:
-            raise ValueError(f"n_beams must be a positive integer, got {self.n_beams!r}")
-        if not 0 < self.fov_deg <= 360:
-            raise ValueError(f"fov_deg must be in (0, 360], got {self.fov_deg!r}")
-        if not np.isfinite(self.max_range) or self.max_range <= 0:
-            raise ValueError(f"max_range must be a positive finite number, got {self.max_range!r}")
+    def __post_init__(self) -> None:  # canonical types (frozen: set through object)
+        object.__setattr__(self, "n_beams", check_int("n_beams", self.n_beams, 1, MAX_BEAMS))
+        object.__setattr__(self, "fov_deg", check_real("fov_deg", self.fov_deg, 0.0, 360.0,
+                                                       low_open=True, unit="degrees"))
+        object.__setattr__(self, "max_range", check_real(
+            "max_range", self.max_range, 0.0, MAX_LENGTH_M, low_open=True, unit="m"))
 
     @property
     def angles(self) -> np.ndarray:

@@ -119,6 +119,8 @@ class World:
         #: The renderer draws its rays from it, so drawing never scans again (a scan with noisy
         #: obstacles draws from the generator and would change the episode).
         self.last_scan: LidarReading | None = None
+        #: What :mod:`uncertain_crowd.core.state` builds once per episode (static geometry).
+        self.snapshot_cache: dict[str, dict[str, np.ndarray]] = {}
         self._rebuild_lookup()
 
     # ----------------------------------------------------------------------------- construction

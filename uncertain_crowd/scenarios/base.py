@@ -25,6 +25,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from uncertain_crowd.core.layout import Layout
+from uncertain_crowd.validation import MAX_ROBOTS, check_int, shown
 
 _REGISTRY: dict[str, type[Scenario]] = {}
 
@@ -41,14 +42,8 @@ class Scenario:
     n_robots: int = 1
 
     def __post_init__(self) -> None:
-        if isinstance(self.n_robots, bool) or int(self.n_robots) != self.n_robots:
-            raise ScenarioError(f"n_robots must be an integer >= 1, got {self.n_robots!r}")
-        if self.n_robots < 1:
-            raise ScenarioError(
-                f"n_robots must be an integer >= 1, got {self.n_robots!r} for scenario "
-                f"{self.name!r}"
-            )
-        self.n_robots = int(self.n_robots)
+        self.n_robots = check_int("n_robots", self.n_robots, 1, MAX_ROBOTS, error=ScenarioError,
+                                  context=self.name)
 
     def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
         raise NotImplementedError
@@ -93,8 +88,9 @@ def list_scenarios() -> list[str]:
 
 
 def scenario_class(name: str) -> type[Scenario]:
-    if name not in _REGISTRY:
-        raise ScenarioError(f"unknown scenario {name!r}; valid scenarios: {list_scenarios()}")
+    if not isinstance(name, str) or name not in _REGISTRY:
+        raise ScenarioError(f"unknown scenario {shown(name)}; valid scenarios: "
+                            f"{list_scenarios()}")
     return _REGISTRY[name]
 
 

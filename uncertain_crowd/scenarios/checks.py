@@ -1,4 +1,9 @@
-"""Option checks shared by the scenarios; a failure names the scenario, the option and its value."""
+"""Option checks shared by the scenarios, on top of :mod:`uncertain_crowd.validation`.
+
+Each check reads the named fields of a scenario, replaces them by their canonical value
+(``float`` metres, ``int`` counts, ``bool`` flags) and raises :class:`ScenarioError` naming the
+scenario, the option, its valid range and the value given.
+"""
 
 from __future__ import annotations
 
@@ -6,40 +11,72 @@ import math
 from typing import Any
 
 from uncertain_crowd.scenarios.base import ScenarioError
+from uncertain_crowd.validation import (
+    MAX_COUNT,
+    MAX_LENGTH_M,
+    MAX_SPEED_MPS,
+    MAX_STEPS,
+    MIN_SIZE_M,
+    check_bool,
+    check_int,
+    check_real,
+)
 
 
-def _number(scenario: str, name: str, value: Any) -> float:
-    if isinstance(value, bool):
-        raise ScenarioError(f"{scenario}: {name} must be a number, got {value!r}")
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ScenarioError(f"{scenario}: {name} must be a number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise ScenarioError(f"{scenario}: {name} must be finite, got {value!r}")
-    return x
+def lengths(scenario: Any, *names: str, positive: bool = False) -> None:
+    """Each option is a length in metres: finite, in ``[0, MAX_LENGTH_M]`` (``(0, ...]`` when
+    ``positive``)."""
+    for name in names:
+        setattr(scenario, name, check_real(
+            name, getattr(scenario, name), 0.0, MAX_LENGTH_M, low_open=positive, unit="m",
+            error=ScenarioError, context=scenario.name))
 
 
-def require_positive(scenario: str, **values: Any) -> None:
-    """Every ``name=value`` must be a finite number > 0."""
-    for name, value in values.items():
-        if _number(scenario, name, value) <= 0:
-            raise ScenarioError(f"{scenario}: {name} must be > 0, got {value!r}")
+def sizes(scenario: Any, *names: str) -> None:
+    """Each option is a polygon obstacle's size in ``[MIN_SIZE_M, MAX_LENGTH_M]`` metres."""
+    for name in names:
+        setattr(scenario, name, check_real(
+            name, getattr(scenario, name), MIN_SIZE_M, MAX_LENGTH_M, unit="m",
+            error=ScenarioError, context=scenario.name))
 
 
-def require_nonnegative(scenario: str, **values: Any) -> None:
-    """Every ``name=value`` must be a finite number >= 0."""
-    for name, value in values.items():
-        if _number(scenario, name, value) < 0:
-            raise ScenarioError(f"{scenario}: {name} must be >= 0, got {value!r}")
+def speeds(scenario: Any, *names: str) -> None:
+    """Each option is a speed in ``[0, MAX_SPEED_MPS]`` m/s."""
+    for name in names:
+        setattr(scenario, name, check_real(
+            name, getattr(scenario, name), 0.0, MAX_SPEED_MPS, unit="m/s", error=ScenarioError,
+            context=scenario.name))
 
 
-def require_count(scenario: str, **values: Any) -> None:
-    """Every ``name=value`` must be an integer >= 0."""
-    for name, value in values.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value \
-                or value < 0:
-            raise ScenarioError(f"{scenario}: {name} must be an integer >= 0, got {value!r}")
+def angles(scenario: Any, *names: str) -> None:
+    """Each option is an angle (a spread) in ``[0, pi]`` rad."""
+    for name in names:
+        setattr(scenario, name, check_real(
+            name, getattr(scenario, name), 0.0, math.pi, unit="rad", error=ScenarioError,
+            context=scenario.name))
+
+
+def counts(scenario: Any, *names: str, low: int = 0, high: int = MAX_COUNT) -> None:
+    """Each option is an integer in ``[low, high]``."""
+    for name in names:
+        setattr(scenario, name, check_int(name, getattr(scenario, name), low, high,
+                                          error=ScenarioError, context=scenario.name))
+
+
+def time_limit(scenario: Any, zero_means_default: bool) -> None:
+    """``max_cycles``: control steps in ``[1, MAX_STEPS]``, or 0 (the scenario's own limit)
+    when ``zero_means_default``."""
+    hint = " (0: sized for the scene)" if zero_means_default else ""
+    scenario.max_cycles = check_int("max_cycles", scenario.max_cycles,
+                                    0 if zero_means_default else 1, MAX_STEPS,
+                                    error=ScenarioError, context=scenario.name, hint=hint)
+
+
+def flags(scenario: Any, *names: str) -> None:
+    """Each option is True or False."""
+    for name in names:
+        setattr(scenario, name, check_bool(name, getattr(scenario, name), error=ScenarioError,
+                                           context=scenario.name))
 
 
 def require_room_for_robots(scenario: str, robot_radius: float, n_robots: int, spacing: float,

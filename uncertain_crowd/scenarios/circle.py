@@ -8,6 +8,7 @@ import numpy as np
 
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.scenarios.base import Scenario, ScenarioError, register_scenario
+from uncertain_crowd.scenarios.checks import angles, lengths, time_limit
 
 
 @register_scenario("circle")
@@ -29,8 +30,9 @@ class Circle(Scenario):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.radius < 0:
-            raise ScenarioError(f"radius must be >= 0, got {self.radius!r}")
+        lengths(self, "radius", "min_separation", "position_jitter")
+        angles(self, "angle_jitter")
+        time_limit(self, zero_means_default=True)
 
     def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
         n = self.n_robots

@@ -9,7 +9,7 @@ import numpy as np
 from uncertain_crowd.core.geometry import rectangle_walls
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.scenarios.base import Scenario, ScenarioError, register_scenario
-from uncertain_crowd.scenarios.checks import require_count, require_nonnegative, require_positive
+from uncertain_crowd.scenarios.checks import lengths, time_limit
 from uncertain_crowd.scenarios.formation import (
     check_jitter,
     default_time_limit,
@@ -52,11 +52,9 @@ class Corridor(Scenario):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        require_positive(self.name, width=self.width, spacing=self.spacing,
-                         passing_length=self.passing_length)
-        require_nonnegative(self.name, length=self.length, wall_clearance=self.wall_clearance,
-                            position_jitter=self.position_jitter)
-        require_count(self.name, max_cycles=self.max_cycles)
+        lengths(self, "width", "spacing", "passing_length", positive=True)
+        lengths(self, "length", "wall_clearance", "position_jitter")
+        time_limit(self, zero_means_default=True)
 
     def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
         check_jitter(self.name, self.spacing, self.position_jitter, robot_radius)

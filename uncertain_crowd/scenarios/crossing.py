@@ -9,7 +9,7 @@ import numpy as np
 from uncertain_crowd.core.geometry import rectangle_walls
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.scenarios.base import Scenario, ScenarioError, register_scenario
-from uncertain_crowd.scenarios.checks import require_count, require_nonnegative, require_positive
+from uncertain_crowd.scenarios.checks import flags, lengths, time_limit
 from uncertain_crowd.scenarios.formation import (
     check_jitter,
     default_time_limit,
@@ -52,10 +52,10 @@ class Crossing(Scenario):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        require_positive(self.name, lane_width=self.lane_width, spacing=self.spacing,
-                         approach=self.approach, wall_margin=self.wall_margin)
-        require_nonnegative(self.name, position_jitter=self.position_jitter)
-        require_count(self.name, max_cycles=self.max_cycles)
+        lengths(self, "lane_width", "spacing", "approach", "wall_margin", positive=True)
+        lengths(self, "position_jitter")
+        flags(self, "walls")
+        time_limit(self, zero_means_default=True)
         if self.approach < self.lane_width / 2 + self.spacing:
             raise ScenarioError(
                 f"{self.name}: approach {self.approach} m puts the two groups' blocks into each "

@@ -10,7 +10,7 @@ from uncertain_crowd.core.dynamic import DynamicObstacle
 from uncertain_crowd.core.geometry import rectangle_walls
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.scenarios.base import Scenario, ScenarioError, register_scenario
-from uncertain_crowd.scenarios.checks import require_count, require_nonnegative, require_positive
+from uncertain_crowd.scenarios.checks import flags, lengths, speeds, time_limit
 
 
 @register_scenario("encounter")
@@ -50,15 +50,12 @@ class Encounter(Scenario):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        require_positive(self.name, goal_distance=self.goal_distance,
-                         obstacle_start_distance=self.obstacle_start_distance,
-                         obstacle_radius=self.obstacle_radius, lane_spacing=self.lane_spacing,
-                         margin=self.margin)
-        require_nonnegative(self.name, obstacle_overshoot=self.obstacle_overshoot,
-                            obstacle_speed=self.obstacle_speed,
-                            lateral_jitter=self.lateral_jitter)
-        require_count(self.name, max_cycles=self.max_cycles)
-        require_positive(self.name, max_cycles=self.max_cycles)
+        lengths(self, "goal_distance", "obstacle_start_distance", "obstacle_radius",
+                "lane_spacing", "margin", positive=True)
+        lengths(self, "obstacle_overshoot", "lateral_jitter")
+        speeds(self, "obstacle_speed")
+        flags(self, "walls")
+        time_limit(self, zero_means_default=False)
 
     def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
         contact = robot_radius + self.obstacle_radius

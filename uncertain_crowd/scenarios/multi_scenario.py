@@ -16,6 +16,7 @@ from uncertain_crowd.scenarios.base import (
     make_scenario,
     register_scenario,
 )
+from uncertain_crowd.validation import check_real, shown
 
 TRAINING_SCENARIOS = ("random", "random_obstacles", "circle", "crossing", "corridor")
 
@@ -52,7 +53,7 @@ class MultiScenario(Scenario):
         except (TypeError, ValueError):
             raise ScenarioError(
                 f"{self.name}: weights must be a dict name -> weight or (name, weight) pairs, "
-                f"got {self.weights!r}"
+                f"got {shown(self.weights)}"
             ) from None
         names = [name for name, _ in pairs]
         unknown = sorted(set(names) - set(valid))
@@ -62,13 +63,18 @@ class MultiScenario(Scenario):
             )
         if len(set(names)) != len(names):
             raise ScenarioError(f"{self.name}: a member is named twice in weights: {names}")
-        try:
-            w = np.array([float(weight) for _, weight in pairs])
-        except (TypeError, ValueError):
-            raise ScenarioError(f"{self.name}: weights must be numbers, got {pairs}") from None
-        if not len(w) or not np.all(np.isfinite(w)) or np.any(w < 0) or w.sum() <= 0:
+        w = np.array([check_real(f"weights[{name!r}]", weight, 0.0, error=ScenarioError,
+                                 context=self.name) for name, weight in pairs])
+        if not len(w) or not 0 < w.sum() < np.inf:
             raise ScenarioError(
-                f"{self.name}: weights must be finite, >= 0 and not all 0, got {dict(pairs)}"
+                f"{self.name}: weights must be >= 0, not all 0, with a finite sum, got "
+                f"{shown(dict(pairs))}"
+            )
+        if not isinstance(self.member_options, Mapping) or not all(
+                isinstance(o, Mapping) for o in self.member_options.values()):
+            raise ScenarioError(
+                f"{self.name}: member_options must be a dict member name -> dict of options, "
+                f"got {shown(self.member_options)}"
             )
         stray = sorted(set(self.member_options) - set(names))
         if stray:

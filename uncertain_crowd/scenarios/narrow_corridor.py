@@ -9,11 +9,7 @@ import numpy as np
 from uncertain_crowd.core.geometry import Wall
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.scenarios.base import Scenario, ScenarioError, register_scenario
-from uncertain_crowd.scenarios.checks import (
-    require_count,
-    require_positive,
-    require_room_for_robots,
-)
+from uncertain_crowd.scenarios.checks import lengths, require_room_for_robots, time_limit
 
 
 @register_scenario("narrow_corridor")
@@ -48,11 +44,9 @@ class NarrowCorridor(Scenario):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        require_positive(self.name, width=self.width, length=self.length,
-                         room_width=self.room_width, start_distance=self.start_distance,
-                         goal_distance=self.goal_distance, spacing=self.spacing,
-                         room_margin=self.room_margin, max_cycles=self.max_cycles)
-        require_count(self.name, max_cycles=self.max_cycles)
+        lengths(self, "width", "length", "room_width", "start_distance", "goal_distance",
+                "spacing", "room_margin", positive=True)
+        time_limit(self, zero_means_default=False)
         if self.room_width <= self.width:
             raise ScenarioError(
                 f"{self.name}: room_width {self.room_width} m must exceed the corridor width "

@@ -14,8 +14,11 @@ from uncertain_crowd.core.geometry import (
 )
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.scenarios.base import Scenario, ScenarioError, register_scenario, sample_points
+from uncertain_crowd.scenarios.checks import counts, flags, lengths, time_limit
+from uncertain_crowd.validation import MAX_LENGTH_M, MIN_SIZE_M, check_choices, check_interval
 
 OBSTACLE_SHAPES = ("box", "circle", "polygon")
+OBSTACLE_MARGIN = 0.5  # m: obstacle centres keep this much more from the edge than robots
 
 
 @register_scenario("random")
@@ -43,15 +46,18 @@ class RandomField(Scenario):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        bad = sorted(set(self.obstacle_shapes) - set(OBSTACLE_SHAPES))
-        if bad:
-            raise ScenarioError(
-                f"unknown obstacle shape(s) {bad}; valid shapes: {list(OBSTACLE_SHAPES)}"
-            )
-        if not self.world_size > 0:
-            raise ScenarioError(f"world_size must be > 0, got {self.world_size!r}")
-        if int(self.n_obstacles) != self.n_obstacles or self.n_obstacles < 0:
-            raise ScenarioError(f"n_obstacles must be an integer >= 0, got {self.n_obstacles!r}")
+        self.obstacle_shapes = check_choices("obstacle_shapes", self.obstacle_shapes,
+                                             OBSTACLE_SHAPES, item="obstacle shape",
+                                             error=ScenarioError, context=self.name)
+        self.obstacle_size = check_interval("obstacle_size", self.obstacle_size, MIN_SIZE_M,
+                                            MAX_LENGTH_M, unit="m (half-extents)",
+                                            error=ScenarioError, context=self.name)
+        lengths(self, "world_size", positive=True)
+        lengths(self, "min_separation", "min_start_goal_distance", "obstacle_clearance",
+                "obstacle_noise_std")
+        counts(self, "n_obstacles")
+        flags(self, "walls")
+        time_limit(self, zero_means_default=False)
         if self.min_start_goal_distance > self.world_size * np.sqrt(2):
             raise ScenarioError(
                 f"min_start_goal_distance {self.min_start_goal_distance} cannot fit in a "
@@ -66,10 +72,18 @@ class RandomField(Scenario):
         half = self.world_size / 2
         margin = robot_radius + 0.1
         low, high = np.array([-half + margin] * 2), np.array([half - margin] * 2)
+        inset = OBSTACLE_MARGIN if self.n_obstacles else 0.0  # obstacle centres: farther in
+        if low[0] + inset > high[0] - inset:
+            raise ScenarioError(
+                f"{self.name}: a {self.world_size} m world leaves no room for robots of radius "
+                f"{robot_radius} m{' and obstacles' if self.n_obstacles else ''}; world_size "
+                f"must be >= {2 * (margin + inset)} m"
+            )
         obstacles, centres, reach = [], [], []
         if self.n_obstacles:
             oc = sample_points(
-                rng, self.n_obstacles, low + 0.5, high - 0.5, 2 * self.obstacle_size[1],
+                rng, self.n_obstacles, low + OBSTACLE_MARGIN, high - OBSTACLE_MARGIN,
+                2 * self.obstacle_size[1],
                 what="obstacles",
             )
             for c in oc:

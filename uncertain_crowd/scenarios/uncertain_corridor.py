@@ -11,11 +11,13 @@ from uncertain_crowd.core.geometry import box_obstacle, rectangle_walls
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.scenarios.base import Scenario, ScenarioError, register_scenario
 from uncertain_crowd.scenarios.checks import (
-    require_count,
-    require_nonnegative,
-    require_positive,
+    counts,
+    lengths,
     require_room_for_robots,
+    sizes,
+    time_limit,
 )
+from uncertain_crowd.validation import check_choice
 
 NOISY_SIDES = ("left", "right", "random")
 
@@ -72,24 +74,14 @@ class UncertainCorridor(Scenario):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.noisy_side not in NOISY_SIDES:
-            raise ScenarioError(
-                f"{self.name}: unknown noisy_side {self.noisy_side!r}; valid choices: "
-                f"{list(NOISY_SIDES)}"
-            )
-        require_positive(self.name, corridor_width=self.corridor_width,
-                         corridor_length=self.corridor_length, pillar_size=self.pillar_size,
-                         side_clearance=self.side_clearance, approach=self.approach,
-                         room_margin=self.room_margin, spacing=self.spacing,
-                         max_cycles=self.max_cycles)
-        require_nonnegative(self.name, noise_std=self.noise_std)
-        require_count(self.name, n_pillars=self.n_pillars, max_cycles=self.max_cycles)
-        if self.n_pillars < 2:
-            raise ScenarioError(
-                f"{self.name}: n_pillars must be >= 2 (a row from the corridor's start to its "
-                f"end), got {self.n_pillars!r}"
-            )
-        self.n_pillars = int(self.n_pillars)
+        self.noisy_side = check_choice("noisy_side", self.noisy_side, NOISY_SIDES,
+                                       error=ScenarioError, context=self.name)
+        lengths(self, "corridor_width", "corridor_length", "side_clearance", "approach",
+                "room_margin", "spacing", positive=True)
+        sizes(self, "pillar_size")
+        lengths(self, "noise_std")
+        counts(self, "n_pillars", low=2)  # a row from the corridor's start to its end
+        time_limit(self, zero_means_default=False)
         if self.n_pillars * self.pillar_size >= self.corridor_length:
             raise ScenarioError(
                 f"{self.name}: {self.n_pillars} pillars of {self.pillar_size} m leave no gaps in a "

@@ -8,6 +8,11 @@
   end flags and ``TimeLimit.truncated``: for SuperSuit's vector env and Stable-Baselines3 (in place
   of SuperSuit's ``black_death_v3``); flat observations only.
 
+Helpers for wrappers and policies that keep a history themselves (:mod:`.observation_history`):
+:class:`HistoryBuffer`, :class:`ObservationHistory`, :func:`observation_format`,
+:func:`stack_scans_and_velocities`; :class:`ScanTransform`, the base of the sensor wrappers
+(:mod:`.scan_transform`).
+
 The three sensor wrappers work on flat and dict observations, keep the spaces fixed, compose
 with each other and with SuperSuit; the order that keeps each meaning is::
 
@@ -17,7 +22,17 @@ with each other and with SuperSuit; the order that keeps each meaning is::
 
 from uncertain_crowd.wrappers.black_death import BlackDeath
 from uncertain_crowd.wrappers.lidar_noise import LidarNoise
+from uncertain_crowd.wrappers.observation_history import (
+    HistoryBuffer,
+    ObservationHistory,
+    StackedObservations,
+    observation_format,
+    stack_scans_and_velocities,
+)
 from uncertain_crowd.wrappers.scan_history import ScanHistory
+from uncertain_crowd.wrappers.scan_transform import ScanTransform, derived_rng
 from uncertain_crowd.wrappers.sensor_malfunction import SensorMalfunction
 
-__all__ = ["BlackDeath", "LidarNoise", "ScanHistory", "SensorMalfunction"]
+__all__ = ["BlackDeath", "HistoryBuffer", "LidarNoise", "ObservationHistory", "ScanHistory",
+           "ScanTransform", "SensorMalfunction", "StackedObservations", "derived_rng",
+           "observation_format", "stack_scans_and_velocities"]

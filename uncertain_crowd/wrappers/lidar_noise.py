@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 from pettingzoo import ParallelEnv
 
-from uncertain_crowd.wrappers._scan_wrapper import ScanTransform, check_real, derived_rng
+from uncertain_crowd.validation import MAX_LENGTH_M, check_real
+from uncertain_crowd.wrappers.scan_transform import ScanTransform, derived_rng
 
 
 class LidarNoise(ScanTransform):
@@ -28,25 +29,19 @@ class LidarNoise(ScanTransform):
         env: an :class:`~uncertain_crowd.env.UncertainCrowdEnv`, flat or dict observations,
             possibly inside other sensor wrappers (apply it before :class:`SensorMalfunction` and
             :class:`ScanHistory`).
-        std: range noise standard deviation (m), >= 0.
+        std: range noise standard deviation (m), in [0, 1000].
         dropout: probability that a beam is dropped, in [0, 1].
         dropout_value: what a dropped beam reads (m), in [0, max_range]; None: ``max_range``.
     """
 
     def __init__(self, env: ParallelEnv, std: float, dropout: float = 0.0,
                  dropout_value: float | None = None):
-        std_ = check_real("std", std, "[0, inf) m")
-        if std_ < 0:
-            raise ValueError(f"std must be >= 0 m, got {std!r}")
-        p = check_real("dropout", dropout, "[0, 1]")
-        if not 0.0 <= p <= 1.0:
-            raise ValueError(f"dropout must be a probability in [0, 1], got {dropout!r}")
+        std_ = check_real("std", std, 0.0, MAX_LENGTH_M, unit="m")
+        p = check_real("dropout", dropout, 0.0, 1.0, hint=" (a probability)")
         super().__init__(env)
-        valid = f"[0, max_range] = [0, {self.max_range}] m or None"
         value = self.max_range if dropout_value is None else check_real(
-            "dropout_value", dropout_value, valid)
-        if not 0.0 <= value <= self.max_range:
-            raise ValueError(f"dropout_value must be in {valid}, got {dropout_value!r}")
+            "dropout_value", dropout_value, 0.0, self.max_range, unit="m",
+            hint=" (max_range) or None")
         self.std = std_
         self.dropout = p
         self.dropout_value = value

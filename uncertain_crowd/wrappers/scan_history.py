@@ -9,7 +9,8 @@ import numpy as np
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
-from uncertain_crowd.wrappers._scan_wrapper import ObservationHistory, observation_format
+from uncertain_crowd.validation import MAX_HISTORY, check_int
+from uncertain_crowd.wrappers.observation_history import ObservationHistory, observation_format
 
 
 class ScanHistory(BaseParallelWrapper):
@@ -36,14 +37,13 @@ class ScanHistory(BaseParallelWrapper):
     Args:
         env: an :class:`~uncertain_crowd.env.UncertainCrowdEnv`, flat or dict observations,
             possibly inside :class:`SensorMalfunction` / :class:`LidarNoise`.
-        T: history length (steps), an integer >= 1.
+        T: history length (steps), an integer in [1, 1000].
     """
 
     def __init__(self, env: ParallelEnv, T: int):
-        if isinstance(T, bool) or not isinstance(T, (int, np.integer)) or T < 1:
-            raise ValueError(f"T must be an integer >= 1 (history length in steps), got {T!r}")
+        T = check_int("T", T, 1, MAX_HISTORY, hint=" (history length in steps)")
         super().__init__(env)
-        self.T = int(T)
+        self.T = T
         self._format, inner_layout = observation_format(env, "ScanHistory")
         inner = env.observation_space(env.possible_agents[0])
         if self._format == "dict":

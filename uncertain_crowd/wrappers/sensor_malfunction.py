@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 from pettingzoo import ParallelEnv
 
-from uncertain_crowd.wrappers._scan_wrapper import ScanTransform, check_real
+from uncertain_crowd.validation import check_real
+from uncertain_crowd.wrappers.scan_transform import ScanTransform
 
 
 class SensorMalfunction(ScanTransform):
@@ -30,16 +31,11 @@ class SensorMalfunction(ScanTransform):
     """
 
     def __init__(self, env: ParallelEnv, effective_fov_deg: float, fill_value: float = 0.1):
-        fov = check_real("effective_fov_deg", effective_fov_deg, "(0, 360] degrees")
-        if not 0.0 < fov <= 360.0:
-            raise ValueError(
-                f"effective_fov_deg must be in (0, 360] degrees, got {effective_fov_deg!r}"
-            )
+        fov = check_real("effective_fov_deg", effective_fov_deg, 0.0, 360.0, low_open=True,
+                         unit="degrees")
         super().__init__(env)
-        valid = f"[0, max_range] = [0, {self.max_range}] m"
-        fill = check_real("fill_value", fill_value, valid)
-        if not 0.0 <= fill <= self.max_range:
-            raise ValueError(f"fill_value must be in {valid}, got {fill_value!r}")
+        fill = check_real("fill_value", fill_value, 0.0, self.max_range, unit="m",
+                          hint=" (max_range)")
         self.effective_fov_deg = fov
         self.fill_value = fill
         angles = np.asarray(env.unwrapped.lidar.angles)

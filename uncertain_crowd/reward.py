@@ -1,0 +1,81 @@
+"""The navigation reward of the paper's eq. (3), as a pure function with named constants.
+
+Per robot and control step (Fan et al. 2020, eq. 3; Long et al. 2018)::
+
+    r = ARRIVAL_REWARD                          if the robot arrived (||p - g|| < goal tolerance)
+        COLLISION_REWARD                        if it collided (this takes precedence)
+        PROGRESS_GAIN * (d_prev - d)            otherwise
+      + ROTATION_GAIN * |w|  if rotation_penalty and |w| > ROTATION_THRESHOLD  (Long et al.)
+
+:func:`navigation_reward` returns the four parts (what the env puts into ``infos``) for many
+robots at once; :class:`~uncertain_crowd.env.UncertainCrowdEnv` calls it every step.
+
+>>> import numpy as np
+>>> r = navigation_reward(np.array([3.0, 0.15, 1.0]), np.array([2.5, 0.05, 0.9]),
+...                       arrived=np.array([False, True, False]),
+...                       collided=np.array([False, False, True]))
+>>> r.total.tolist()  # 2.5 * 0.5 m of progress; an arrival; a collision
+[1.25, 20.0, -20.0]
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+ARRIVAL_REWARD = 20.0  # eq. (3): r_arrival
+COLLISION_REWARD = -20.0  # eq. (3): r_collision
+PROGRESS_GAIN = 2.5  # eq. (3): omega_g, per metre of progress towards the goal
+GOAL_TOLERANCE_M = 0.1  # eq. (3): the robot has arrived within this distance of its goal
+ROTATION_THRESHOLD = 0.7  # rad/s: Long et al. 2018 penalise turning faster than this
+ROTATION_GAIN = -0.1  # per rad/s of |w| above the threshold (Long et al. 2018's omega_w)
+
+
+class RewardParts(NamedTuple):
+    """The reward of each robot, part by part, as arrays of one shape (floats)."""
+
+    arrival: np.ndarray
+    collision: np.ndarray
+    progress: np.ndarray
+    rotation: np.ndarray
+
+    @property
+    def total(self) -> np.ndarray:
+        """arrival + collision + progress + rotation."""
+        return self.arrival + self.collision + self.progress + self.rotation
+
+
+def navigation_reward(previous_distance: np.ndarray, distance: np.ndarray, arrived: np.ndarray,
+                      collided: np.ndarray, angular_speed: np.ndarray | None = None,
+                      rotation_penalty: bool = False) -> RewardParts:
+    """Paper eq. (3) for each robot.
+
+    Args:
+        previous_distance: distance to the goal before the step (m).
+        distance: distance to the goal after the step (m).
+        arrived: the robot reached its goal in this step (the env: ``distance`` below the goal
+            tolerance and no collision).
+        collided: the robot touched something in this step.
+        angular_speed: the command's w (rad/s); needed with ``rotation_penalty``.
+        rotation_penalty: add Long et al.'s penalty on fast turning (off in the paper).
+
+    Returns:
+        The parts; an arrival or a collision replaces the progress term.
+    """
+    arrived, collided = np.asarray(arrived, bool), np.asarray(collided, bool)
+    progress = PROGRESS_GAIN * (np.asarray(previous_distance) - np.asarray(distance))  # eq. (3)
+    r_arrival = np.where(arrived, ARRIVAL_REWARD, 0.0)
+    r_collision = np.where(collided, COLLISION_REWARD, 0.0)
+    r_progress = np.where(arrived | collided, 0.0, progress)
+    r_rotation = np.zeros(progress.shape)
+    if rotation_penalty:
+        if angular_speed is None:
+            raise ValueError("rotation_penalty=True needs angular_speed (w of each robot, rad/s)")
+        w = np.abs(np.asarray(angular_speed, dtype=np.float64))
+        r_rotation = np.where(w > ROTATION_THRESHOLD, ROTATION_GAIN * w, 0.0)
+    return RewardParts(r_arrival, r_collision, r_progress, r_rotation)
+
+
+__all__ = ["ARRIVAL_REWARD", "COLLISION_REWARD", "GOAL_TOLERANCE_M", "PROGRESS_GAIN",
+           "ROTATION_GAIN", "ROTATION_THRESHOLD", "RewardParts", "navigation_reward"]

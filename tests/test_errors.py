@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import uncertain_crowd
-from uncertain_crowd.scenarios import ScenarioError
+from uncertain_crowd.scenarios import ScenarioError, make_scenario
 
 
 def reset_env(**kwargs) -> uncertain_crowd.UncertainCrowdEnv:
@@ -66,6 +66,42 @@ def test_random_scenario_goal_distance_cannot_fit() -> None:
 def test_circle_scenario_without_room_for_its_robots() -> None:
     with pytest.raises(ScenarioError, match=r"cannot place 50 robots on a circle of radius 1"):
         uncertain_crowd.parallel_env(scenario="circle", n_robots=50, radius=1.0).reset(seed=0)
+
+
+@pytest.mark.parametrize(("scenario", "option", "value", "expected"), [
+    # the escapes a fuzzing review found: errors from inside numpy, or silent acceptance
+    ("circle", "radius", float("nan"), r"circle: radius must be a finite number in \[0, 1000\] m, "
+                                       r"got nan"),
+    ("random", "world_size", float("inf"),
+     r"random: world_size must be a finite number in \(0, 1000\] m, got inf"),
+    ("random", "obstacle_size", (0.6, 0.2),
+     r"random: obstacle_size must be a \(min, max\) pair .* with min <= max, got \(0.6, 0.2\)"),
+    ("random", "min_separation", float("nan"), r"random: min_separation must be .*got nan"),
+    ("random", "min_separation", -1, r"random: min_separation must be .*got -1"),
+    ("circle", "n_robots", True, r"n_robots must be an integer in \[1, 1000\].*got True"),
+    ("random", "walls", "no", r"random: walls must be True or False, got 'no'"),
+    ("random", "max_cycles", 0, r"random: max_cycles must be an integer in \[1, 1000000000\]"),
+])
+def test_bad_option_values_are_scenario_errors(scenario, option, value, expected) -> None:
+    with pytest.raises(ScenarioError, match=expected):
+        make_scenario(scenario, **{option: value})
+
+
+def test_a_world_too_small_for_its_robots() -> None:
+    env = uncertain_crowd.parallel_env(scenario="random", world_size=0.3, n_robots=1,
+                                       min_start_goal_distance=0.0)
+    with pytest.raises(ScenarioError, match=r"a 0.3 m world leaves no room for robots of radius "
+                                            r"0.12 m; world_size must be >= 0.44 m"):
+        env.reset(seed=0)
+
+
+def test_a_polygon_too_small_for_box2d_far_from_the_origin() -> None:
+    """Box2D checks a polygon's area in float32 from the world origin: 1 cm pillars 500 m out
+    fail there (an AssertionError inside Box2D before); the env says so."""
+    env = uncertain_crowd.parallel_env(scenario="uncertain_corridor", corridor_width=1000.0,
+                                       pillar_size=0.01, n_pillars=27)
+    with pytest.raises(ScenarioError, match=r"too small for Box2D so far from the origin"):
+        env.reset(seed=0)
 
 
 def test_unknown_scenario_option_lists_the_valid_ones() -> None:

@@ -74,6 +74,7 @@ import numpy as np
 from gymnasium.utils import EzPickle, seeding
 from pettingzoo import ParallelEnv
 
+from uncertain_crowd.core.geometry import GeometryError
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.core.lidar import LidarConfig
 from uncertain_crowd.core.state import WorldState
@@ -262,9 +263,12 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             self.np_random, self.np_random_seed = seeding.np_random(seed)
         layout = self.scenario.build(self.np_random, self.robot_radius)
         self._check_bounds(layout)
+        try:
+            self.world = World(layout, self.robot_radius, self.lidar, self.dt, self.ended_robots,
+                               self.np_random, self.lidar_backend)
+        except GeometryError as err:
+            raise ScenarioError(f"scenario {self.scenario_name!r}: {err}") from None
         self.layout = layout
-        self.world = World(layout, self.robot_radius, self.lidar, self.dt, self.ended_robots,
-                           self.np_random, self.lidar_backend)
         self.time_limit = self.max_cycles if self.max_cycles is not None else layout.max_cycles
         self.num_cycles = 0
         self.episode += 1
@@ -346,13 +350,17 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         if missing:
             raise KeyError(f"no action for live agent(s) {missing}; every live agent must act")
         live = self.agents
-        try:
-            acts = np.asarray([actions[a] for a in live])
-        except (ValueError, TypeError):
-            acts = None  # ragged or not numeric: find the culprit below
-        if acts is None or acts.dtype.kind not in NUMERIC_KINDS or acts.shape != (len(live), 2) \
-                or not np.isfinite(acts).all():
-            acts = np.stack([self._check_action(a, actions[a]) for a in live]) if live else acts
+        rows = [actions[a] for a in live]
+        acts = None
+        # fast path: numeric arrays that stack to (n, 2) finite values; else check one by one
+        if all(type(r) is np.ndarray and r.dtype.kind in NUMERIC_KINDS for r in rows):
+            try:
+                acts = np.asarray(rows)
+            except ValueError:  # ragged
+                acts = None
+        if acts is None or acts.shape != (len(live), 2) or not np.isfinite(acts).all():
+            acts = np.stack([self._check_action(a, r) for a, r in zip(live, rows)]) if live \
+                else acts
         commands = np.zeros((len(self.possible_agents), 2))
         if live:
             commands[[self._index[a] for a in live]] = acts

@@ -15,6 +15,10 @@ import numpy as np
 Point = tuple[float, float]
 
 
+class GeometryError(ValueError):
+    """A shape that Box2D cannot simulate (it checks polygons in float32)."""
+
+
 @dataclass(frozen=True)
 class Wall:
     """A wall as a line segment from ``start`` to ``end`` (metres)."""

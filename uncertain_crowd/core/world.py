@@ -16,7 +16,7 @@ import numpy as np
 from Box2D import b2_staticBody, b2World
 
 from uncertain_crowd.core.dynamic import DynamicScript
-from uncertain_crowd.core.geometry import CircleObstacle, static_primitives
+from uncertain_crowd.core.geometry import CircleObstacle, GeometryError, static_primitives
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.core.lidar import HitKind, LidarConfig, cast_rays, reference_scan
 
@@ -136,7 +136,15 @@ class World:
                 body.CreateCircleFixture(radius=obs.radius, friction=0.0)
             else:
                 body = self.b2.CreateStaticBody()
-                body.CreatePolygonFixture(vertices=list(obs.vertices), friction=0.0)
+                try:
+                    body.CreatePolygonFixture(vertices=list(obs.vertices), friction=0.0)
+                except AssertionError as err:  # Box2D's float32 checks (area, convex hull)
+                    raise GeometryError(
+                        f"obstacle {i}, a polygon of bounding radius {obs.bounding_radius():.3g} "
+                        f"m at {obs.center}, is too small for Box2D so far from the origin "
+                        f"(float32: {str(err).rsplit(': ', 1)[-1]}); use larger obstacles or "
+                        f"a smaller scene"
+                    ) from None
             body.userData = (HitKind.OBSTACLE, i)
         self.static = static_primitives(layout.walls, layout.obstacles)
         obstacle_noise = np.array([o.noise_std for o in layout.obstacles], dtype=np.float64)

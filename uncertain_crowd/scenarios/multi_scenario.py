@@ -59,7 +59,8 @@ class MultiScenario(Scenario):
         unknown = sorted(set(names) - set(valid))
         if unknown:
             raise ScenarioError(
-                f"{self.name}: unknown member scenario(s) {unknown}; valid members: {valid}"
+                f"{self.name}: unknown member scenario(s) {unknown} in weights; valid members: "
+                f"{valid}"
             )
         if len(set(names)) != len(names):
             raise ScenarioError(f"{self.name}: a member is named twice in weights: {names}")

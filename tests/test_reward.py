@@ -137,3 +137,55 @@ def test_parts_sum_to_reward_in_a_crowded_run():
                 if expected is not None:
                     assert rewards[agent] == pytest.approx(expected + info["reward_rotation"])
     assert {"success", "collision"} <= outcomes, outcomes
+
+
+# ------------------------------------------------------------------ the pure function (eq. 3)
+def test_navigation_reward_worked_example():
+    from uncertain_crowd.reward import (
+        ARRIVAL_REWARD,
+        COLLISION_REWARD,
+        PROGRESS_GAIN,
+        navigation_reward,
+    )
+
+    # robot 0: 3.0 -> 2.5 m, progress 2.5 * 0.5 = 1.25; robot 1 arrives; robot 2 collides; robot 3
+    # arrives and collides in one step: the collision counts, the arrival does not
+    parts = navigation_reward(np.array([3.0, 0.15, 1.0, 0.12]), np.array([2.5, 0.05, 0.9, 0.05]),
+                              arrived=np.array([False, True, False, False]),
+                              collided=np.array([False, False, True, True]))
+    assert (ARRIVAL_REWARD, COLLISION_REWARD, PROGRESS_GAIN) == (20.0, -20.0, 2.5)
+    assert parts.progress.tolist() == [1.25, 0.0, 0.0, 0.0]
+    assert parts.arrival.tolist() == [0.0, 20.0, 0.0, 0.0]
+    assert parts.collision.tolist() == [0.0, 0.0, -20.0, -20.0]
+    assert parts.rotation.tolist() == [0.0] * 4
+    assert parts.total.tolist() == [1.25, 20.0, -20.0, -20.0]
+    # Long et al.'s rotation penalty: -0.1 |w| above 0.7 rad/s, off by default
+    w = np.array([0.7, -0.8, 1.0, 0.0])
+    rotation = navigation_reward(np.ones(4), np.ones(4), np.zeros(4), np.zeros(4), w,
+                                 rotation_penalty=True).rotation
+    np.testing.assert_allclose(rotation, [0.0, -0.08, -0.1, 0.0], rtol=0, atol=1e-15)
+    with pytest.raises(ValueError, match="needs angular_speed"):
+        navigation_reward(np.ones(1), np.ones(1), np.zeros(1), np.zeros(1), rotation_penalty=True)
+
+
+def test_the_env_reward_is_the_pure_function():
+    """A crowded run: every step's infos are what navigation_reward gives for the distances."""
+    from uncertain_crowd.reward import navigation_reward
+
+    env = UncertainCrowdEnv(scenario="circle", n_robots=6, radius=1.0, min_separation=0.3,
+                            rotation_penalty=True)
+    _, infos = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    while env.agents:
+        live = list(env.agents)
+        before = np.array([infos[a]["distance_to_goal"] for a in live])
+        actions = {a: rng.uniform([0, -1], [1, 1]).astype(np.float32) for a in live}
+        _, rewards, _, _, infos = env.step(actions)
+        outcome = np.array([outcome_name(infos[a]["outcome_code"]) for a in live])
+        parts = navigation_reward(before, np.array([infos[a]["distance_to_goal"] for a in live]),
+                                  outcome == "success", outcome == "collision",
+                                  np.array([actions[a][1] for a in live]), rotation_penalty=True)
+        for k, a in enumerate(live):
+            assert rewards[a] == parts.total[k]
+            assert [infos[a][p] for p in PARTS] == [parts.arrival[k], parts.collision[k],
+                                                    parts.progress[k], parts.rotation[k]]

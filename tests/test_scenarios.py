@@ -506,11 +506,10 @@ def test_uncertain_corridor_noisy_beams_vary_plain_beams_do_not(side: str) -> No
     ref, _ = plain_env.reset(seed=3)
     scan = noisy_env.obs_layout["scan"]
     truth = ref["robot_0"][scan].astype(np.float64)
-    kind, owner = noisy_env.unwrapped.last_hit_kind[0], noisy_env.unwrapped.last_hit_owner[0]
-    layout = noisy_env.layout
+    state = noisy_env.world_state(scan=True)
+    kind, owner = state.scan.kind[0], state.scan.owner[0]
     hit_obstacle = kind == HitKind.OBSTACLE
-    beam_std = np.zeros(len(kind))
-    beam_std[hit_obstacle] = [layout.obstacles[o].noise_std for o in owner[hit_obstacle]]
+    beam_std = state.beam_noise_std()[0]
     noisy, plain = beam_std > 0, hit_obstacle & (beam_std == 0)
     # the start sees both rows alike (24 beams each on their first two pillars)
     assert noisy.sum() == plain.sum() >= 20
@@ -523,7 +522,7 @@ def test_uncertain_corridor_noisy_beams_vary_plain_beams_do_not(side: str) -> No
         still = {"robot_0": np.zeros(2, np.float32)}
         obs, *_ = noisy_env.step(still)
         ref, *_ = plain_env.step(still)
-        np.testing.assert_array_equal(noisy_env.unwrapped.last_hit_owner[0], owner)
+        np.testing.assert_array_equal(noisy_env.world_state(scan=True).scan.owner[0], owner)
         residual.append(obs["robot_0"][scan].astype(np.float64) - ref["robot_0"][scan])
     residual = np.asarray(residual)  # (steps, beams)
 

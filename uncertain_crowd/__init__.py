@@ -16,6 +16,7 @@ from typing import Any
 import pettingzoo
 from pettingzoo.utils.conversions import parallel_to_aec
 
+from uncertain_crowd.core.state import WorldState
 from uncertain_crowd.env import UncertainCrowdEnv, outcome_name
 from uncertain_crowd.scenarios import list_scenarios
 
@@ -39,5 +40,5 @@ if ENV_ID not in pettingzoo.parallel_registry:
     pettingzoo.register("parallel", ENV_ID, entry_point="uncertain_crowd:parallel_env")
     pettingzoo.register("aec", ENV_ID, entry_point="uncertain_crowd:env")
 
-__all__ = ["ENV_ID", "UncertainCrowdEnv", "env", "list_scenarios", "outcome_name", "parallel_env",
-           "raw_env"]
+__all__ = ["ENV_ID", "UncertainCrowdEnv", "WorldState", "env", "list_scenarios", "outcome_name",
+           "parallel_env", "raw_env"]

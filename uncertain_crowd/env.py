@@ -55,7 +55,16 @@ scenario's default), ``max_cycles`` (None: the scenario's time limit), ``render_
 kernel; ``"box2d"`` casts every beam with Box2D's ``RayCast``, the slow reference),
 ``normalize_obs`` (False), ``max_goal_distance`` (None: the diagonal of the scenario's region;
 metres, the cap of the observed goal distance), and any option of the scenario (a misspelt
-option is an error that lists the valid ones).
+option is an error that lists the valid ones). Every argument is checked by
+:mod:`uncertain_crowd.validation`: a bad value is a ``ValueError`` (a scenario's: a
+``ScenarioError``) naming it and its valid range, e.g. ``dt`` in (0, 1] s, ``n_robots`` in
+[1, 1000], ``robot_radius`` in (0, 1000] m; bools are not numbers.
+
+Privileged state: :meth:`UncertainCrowdEnv.world_state` returns a read-only
+:class:`~uncertain_crowd.core.state.WorldState` (every robot's pose, velocity, goal and radius,
+the static geometry, the dynamic obstacles; with ``scan=True`` what each beam of the last scan
+hit), which classical baselines, data collection and evaluation read. The reward is
+:func:`uncertain_crowd.reward.navigation_reward`.
 
 Pickling (``pickle``, ``cloudpickle``) rebuilds the env from its constructor arguments
 (``EzPickle``): the copy must be reset before use.

@@ -39,7 +39,7 @@ margin below 0.08 m to let the inflated disc through (0.05 m: success).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from navground import core
@@ -139,7 +139,7 @@ class NavgroundPolicy(Policy):
                 max_speed=v_max, wheel_axis=axis, max_angular_speed=w_max)
             kin.max_backward_speed = 0.0
             b = self._make_behavior(kin, float(radius) + self.safety_margin)
-            env_state = b.environment_state
+            env_state = cast(core.GeometricState, b.environment_state)  # what both behaviours use
             env_state.line_obstacles = lines
             env_state.static_obstacles = discs
             self._behaviors.append(b)
@@ -147,11 +147,13 @@ class NavgroundPolicy(Policy):
         self._index = {a: i for i, a in enumerate(state.agents)}
 
     def _make_behavior(self, kin: core.Kinematics, radius: float) -> core.Behavior:
+        b: core.Behavior
         if self.behavior == "ORCA":
-            b = core.behaviors.ORCABehavior(kin, radius)
-            b.time_horizon = self.time_horizon
-            b.static_time_horizon = self.static_time_horizon
-            b.is_using_effective_center = self.effective_center
+            orca = core.behaviors.ORCABehavior(kin, radius)
+            orca.time_horizon = self.time_horizon
+            orca.static_time_horizon = self.static_time_horizon
+            orca.is_using_effective_center = self.effective_center
+            b = orca
         else:
             b = core.behaviors.SocialForceBehavior(kin, radius)
         b.horizon = self.horizon

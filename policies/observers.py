@@ -18,10 +18,14 @@ control step.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from torch import nn
 
 from uncertain_crowd.wrappers import HistoryBuffer
+
+if TYPE_CHECKING:
+    from policies.predictor import UncertaintyPredictor
 
 
 def _split(obs: np.ndarray, n_beams: int) -> tuple[np.ndarray, np.ndarray]:
@@ -63,7 +67,7 @@ class PredictorObserver:
     same observations (``tests/test_sac.py`` checks it).
     """
 
-    def __init__(self, predictor: nn.Module, n_robots: int):
+    def __init__(self, predictor: UncertaintyPredictor, n_robots: int):
         from policies.predictor import PredictorRunner
 
         self.predictor = predictor.eval()

@@ -82,6 +82,9 @@ class UncertaintyPredictor(nn.Module):
             docstring); the mean head starts at zero, so an untrained model predicts no change.
     """
 
+    sigma_lo: Tensor  # buffers: the calibration of eq. 6 (normalised sigma units)
+    sigma_hi: Tensor
+
     def __init__(self, n_beams: int = 180, hidden_size: int = 256, num_layers: int = 2,
                  max_range: float = 4.0, log_var_bounds: tuple[float, float] = (-12.0, 2.0),
                  window_length: int = 10, residual: bool = True):

@@ -77,6 +77,7 @@ class UncertaintyObservation(BaseParallelWrapper):
         sigma_space = gymnasium.spaces.Box(self.sigma_bounds[0], self.sigma_bounds[1], (b,),
                                            np.float32)
         layout = getattr(env, "obs_layout", None)
+        self._space: gymnasium.Space
         if isinstance(inner, gymnasium.spaces.Dict):
             missing = {"scan", "velocity"} - set(inner.spaces)
             if missing:

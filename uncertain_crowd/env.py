@@ -76,7 +76,7 @@ bound, ``normalize_obs``.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import gymnasium
 import numpy as np
@@ -222,6 +222,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         vel_space = gymnasium.spaces.Box(
             np.array([0.0, -W_MAX], np.float32), np.array([V_MAX, W_MAX], np.float32),
             dtype=np.float32)
+        self._obs_space: gymnasium.Space
         if obs_format == "flat":
             self._obs_space = gymnasium.spaces.Box(
                 np.concatenate([scan_space.low, goal_space.low, vel_space.low]),
@@ -314,7 +315,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self._distance[alive] = d
         reward = parts.total
         terminated = arrived | collided
-        truncated = ~terminated & (self.num_cycles >= self.time_limit)
+        truncated = ~terminated & (self.num_cycles >= cast(int, self.time_limit))
 
         obs = self._observe(alive)
         rewards, terms, truncs, infos = {}, {}, {}, {}
@@ -459,12 +460,12 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
 
     # ---------------------------------------------------------------------------- observations
     def _goal_distance(self, idx: np.ndarray) -> np.ndarray:
-        w = self.world
+        w = cast(World, self.world)  # after reset
         delta = w.goals[idx] - w.positions[idx]
         return np.hypot(delta[:, 0], delta[:, 1])
 
     def _observe(self, idx: np.ndarray) -> dict[str, Any]:
-        w = self.world
+        w = cast(World, self.world)  # after reset
         scans, _, _ = w.scan(idx)
         delta = w.goals[idx] - w.positions[idx]
         bearing = _wrap_angle(np.arctan2(delta[:, 1], delta[:, 0]) - w.headings[idx])

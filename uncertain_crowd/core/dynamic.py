@@ -71,6 +71,7 @@ class DynamicScript:
         if spec.motion == "random_walk":
             self.heading += float(self.rng.normal(0.0, spec.jitter))
             v = spec.speed * np.array([np.cos(self.heading), np.sin(self.heading)])
+            assert spec.bounds is not None  # __post_init__: random_walk needs bounds
             xmin, ymin, xmax, ymax = spec.bounds
             nxt = position + v * dt
             if not xmin + spec.radius <= nxt[0] <= xmax - spec.radius:

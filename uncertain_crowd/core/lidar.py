@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import Any
 
 import numba
 import numpy as np
@@ -230,7 +231,7 @@ def cast_rays(
 def reference_scan(
     world, origins: np.ndarray, headings: np.ndarray, angles: np.ndarray, max_range: float,
     ignore=None,
-) -> tuple[np.ndarray, list[list[object]]]:
+) -> tuple[np.ndarray, list[list[Any]]]:
     """Cast the same beams with Box2D's ``b2World.RayCast`` (slow; for tests and benchmarks).
 
     ``ignore[n]`` is a Box2D body whose fixtures robot ``n``'s beams pass through (its own body).

@@ -13,6 +13,7 @@ from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from uncertain_crowd.core.lidar import HitKind
 
@@ -20,7 +21,7 @@ if TYPE_CHECKING:
     from uncertain_crowd.core.world import LidarReading, World
 
 
-def _frozen(a: np.ndarray, dtype: type | None = None) -> np.ndarray:
+def _frozen(a: ArrayLike, dtype: type | None = None) -> np.ndarray:
     out = np.array(a, dtype=dtype, copy=True)
     out.flags.writeable = False
     return out

@@ -190,9 +190,9 @@ class World:
             body.linearVelocity = script.velocity(self.dynamic_positions[j], self.dt)
         self.b2.Step(self.dt, VELOCITY_ITERATIONS, POSITION_ITERATIONS)
         self.b2.contactManager.Collide()  # touching flags for the new positions
-        poses = [(b.position.x, b.position.y, b.angle) for b in (bodies[i] for i in active)]
-        if poses:
-            poses = np.asarray(poses)
+        read = [(b.position.x, b.position.y, b.angle) for b in (bodies[i] for i in active)]
+        if read:
+            poses = np.asarray(read)
             self.positions[active] = poses[:, :2]
             self.headings[active] = poses[:, 2]
         for j, body in enumerate(self.dynamic_bodies):

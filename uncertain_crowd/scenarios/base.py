@@ -19,8 +19,9 @@ env's observation space is built from them before any episode is drawn.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 
@@ -63,10 +64,13 @@ class Scenario:
     @classmethod
     def options(cls) -> dict[str, Any]:
         """Option names and defaults."""
-        return {
-            f.name: (f.default if f.default is not dataclasses.MISSING else f.default_factory())
-            for f in dataclasses.fields(cls)
-        }
+        return {f.name: _default(f) for f in dataclasses.fields(cls)}
+
+
+def _default(f: dataclasses.Field) -> Any:
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    return cast(Callable[[], Any], f.default_factory)()
 
 
 def register_scenario(name: str):
@@ -115,7 +119,7 @@ def sample_points(
     low: np.ndarray,
     high: np.ndarray,
     min_separation: float,
-    avoid: list[tuple[np.ndarray, float]] = (),
+    avoid: Sequence[tuple[np.ndarray, float]] = (),
     accept=None,
     max_tries: int = 200,
     what: str = "robots",

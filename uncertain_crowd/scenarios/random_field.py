@@ -8,6 +8,7 @@ import numpy as np
 
 from uncertain_crowd.core.geometry import (
     CircleObstacle,
+    Obstacle,
     box_obstacle,
     rectangle_walls,
     regular_polygon,
@@ -79,7 +80,8 @@ class RandomField(Scenario):
                 f"{robot_radius} m{' and obstacles' if self.n_obstacles else ''}; world_size "
                 f"must be >= {2 * (margin + inset)} m"
             )
-        obstacles, centres, reach = [], [], []
+        obstacles: list[Obstacle] = []
+        centres, reach = [], []
         if self.n_obstacles:
             oc = sample_points(
                 rng, self.n_obstacles, low + OBSTACLE_MARGIN, high - OBSTACLE_MARGIN,
@@ -90,6 +92,7 @@ class RandomField(Scenario):
                 size = float(rng.uniform(*self.obstacle_size))
                 shape = self.obstacle_shapes[int(rng.integers(len(self.obstacle_shapes)))]
                 c = (float(c[0]), float(c[1]))
+                obs: Obstacle
                 if shape == "box":
                     hy = float(rng.uniform(self.obstacle_size[0], size))
                     obs = box_obstacle(c, (size, hy), float(rng.uniform(0, np.pi)),

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uncertain_crowd.core.geometry import box_obstacle, rectangle_walls
+from uncertain_crowd.core.geometry import Obstacle, box_obstacle, rectangle_walls
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.scenarios.base import Scenario, ScenarioError, register_scenario
 from uncertain_crowd.scenarios.checks import (
@@ -105,7 +105,7 @@ class UncertainCorridor(Scenario):
         noise = {"left": (self.noise_std, 0.0), "right": (0.0, self.noise_std)}[side]
         hw, hl, hp = self.corridor_width / 2, self.corridor_length / 2, self.pillar_size / 2
         ys = np.linspace(-hl + hp, hl - hp, self.n_pillars)  # pillar centres, south to north
-        obstacles = [
+        obstacles: list[Obstacle] = [
             box_obstacle((sign * (hw + hp), float(y)), (hp, hp), noise_std=std)
             for sign, std in ((-1.0, noise[0]), (1.0, noise[1]))
             for y in ys

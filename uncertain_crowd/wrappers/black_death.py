@@ -61,7 +61,7 @@ class BlackDeath(BaseParallelWrapper):
         live = set(self.env.agents)
         obs, rewards, terms, truncs, infos = self.env.step(
             {a: act for a, act in actions.items() if a in live})
-        out = ({}, {}, {}, {}, {})
+        out: tuple[dict[str, Any], ...] = ({}, {}, {}, {}, {})
         for a in self.agents:
             if a in obs:
                 info = dict(infos[a])

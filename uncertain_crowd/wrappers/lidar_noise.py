@@ -54,11 +54,14 @@ class LidarNoise(ScanTransform):
             self._rng = derived_rng(seed, "LidarNoise")
 
     def transform_scans(self, scans: np.ndarray) -> np.ndarray:
+        rng = self._rng
+        if rng is None:
+            raise RuntimeError("LidarNoise: call reset() before step()")
         out = scans.astype(np.float64)
         if self.std > 0:
-            noisy = out + self._rng.standard_normal(out.shape) * self.std
+            noisy = out + rng.standard_normal(out.shape) * self.std
             np.clip(noisy, 0.0, self.max_range, out=noisy)
             out = np.where(scans < self.max_range, noisy, out)
         if self.dropout > 0:
-            out[self._rng.random(out.shape) < self.dropout] = self.dropout_value
+            out[rng.random(out.shape) < self.dropout] = self.dropout_value
         return out

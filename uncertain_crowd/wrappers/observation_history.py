@@ -44,7 +44,7 @@ def observation_format(env: ParallelEnv, wrapper: str) -> tuple[str, dict[str, s
             raise ValueError(
                 f"{wrapper} needs observations with a 'scan' key, got keys {list(space.spaces)}"
             )
-        return "dict", layout
+        return "dict", layout if layout is not None else {}
     if isinstance(space, gymnasium.spaces.Box) and layout is not None:
         size = max(s.stop for s in layout.values())
         if space.shape == (size,):
@@ -78,6 +78,8 @@ def stack_scans_and_velocities(obs: dict[str, Any], names: list[str], fmt: str,
         scans = np.stack([obs[a]["scan"] for a in names])
         velocities = np.stack([obs[a]["velocity"] for a in names])
         return StackedObservations(scans, velocities, None)
+    if layout is None:
+        raise ValueError("flat observations need the env's obs_layout")
     flat = np.stack([obs[a] for a in names]).astype(np.float32, copy=False)
     return StackedObservations(flat[:, layout["scan"]], flat[:, layout["velocity"]], flat)
 

@@ -67,6 +67,7 @@ class ScanHistory(BaseParallelWrapper):
             "velocity_history": slice(t * b, head),
             **{k: slice(s.start + head, s.stop + head) for k, s in inner_layout.items()},
         }
+        space: gymnasium.Space
         if self._format == "dict":
             space = gymnasium.spaces.Dict(
                 {**inner.spaces, "scan_history": scan_h, "velocity_history": vel_h})

@@ -76,7 +76,7 @@ class ScanTransform(BaseParallelWrapper):
         else:
             metres = self.transform_scans(scans.astype(np.float64) * self._scan_unit)
             new = np.clip(metres / self._scan_unit, 0.0, 1.0).astype(np.float32)
-        out = {}
+        out: dict[str, Any] = {}
         for k, a in enumerate(names):
             if self._format == "dict":
                 out[a] = {**obs[a], "scan": new[k]}

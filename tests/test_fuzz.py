@@ -303,8 +303,11 @@ def test_every_bad_action_is_a_value_error_naming_the_robot(env, action, who: in
        dtype=st.sampled_from([np.float32, np.float64, list]))
 def test_every_finite_action_is_clipped_to_the_bounds(env, v: float, w: float, dtype) -> None:
     env.reset(seed=0)
-    act = [v, w] if dtype is list else np.array([v, w], dtype)
-    if not np.isfinite(np.asarray(act, np.float64)).all():  # float32 overflow: a bad action
+    with np.errstate(over="ignore"):
+        act = [v, w] if dtype is list else np.array([v, w], dtype)
+    if not np.isfinite(np.asarray(act, np.float64)).all():  # float32 overflowed: inf, refused
+        with pytest.raises(ValueError, match="is not finite"):
+            env.step({a: act for a in env.agents})
         return
     env.step({a: act for a in env.agents})
     commands = env.unwrapped.world_state().commands

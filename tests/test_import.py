@@ -17,31 +17,37 @@ def run_python(code: str) -> subprocess.CompletedProcess:
                           timeout=120, cwd=REPO)
 
 
+# the check both tests below run, and the one that shows it can fail: heavy modules loaded?
+NO_HEAVY_MODULES = (
+    "heavy = ('torch', 'stable_baselines3')\n"
+    "bad = sorted(m for m in sys.modules if m.split('.')[0] in heavy)\n"
+    "assert not bad, bad\n"
+)
+USE_THE_ENV = (
+    "import sys, numpy as np, pettingzoo, uncertain_crowd\n"
+    "env = pettingzoo.make('parallel', uncertain_crowd.ENV_ID, scenario='random',"
+    " n_robots=2, render_mode='rgb_array')\n"
+    "env.reset(seed=0)\n"
+    "env.step({a: np.array([0.5, 0.1], np.float32) for a in env.agents})\n"
+    "assert env.render().ndim == 3\n"
+)
+
+
 def test_import_loads_no_torch() -> None:
-    result = run_python("import sys, uncertain_crowd; assert 'torch' not in sys.modules")
+    result = run_python("import sys, uncertain_crowd\n" + NO_HEAVY_MODULES)
     assert result.returncode == 0, result.stderr
 
 
 def test_using_the_env_loads_no_torch() -> None:
     """Making, resetting, stepping and rendering an env, and the registry, load no torch."""
-    code = (
-        "import sys, numpy as np, pettingzoo, uncertain_crowd\n"
-        "env = pettingzoo.make('parallel', uncertain_crowd.ENV_ID, scenario='random',"
-        " n_robots=2, render_mode='rgb_array')\n"
-        "env.reset(seed=0)\n"
-        "env.step({a: np.array([0.5, 0.1], np.float32) for a in env.agents})\n"
-        "assert env.render().ndim == 3\n"
-        "heavy = ('torch', 'stable_baselines3')\n"
-        "bad = sorted(m for m in sys.modules if m.split('.')[0] in heavy)\n"
-        "assert not bad, bad\n"
-    )
-    result = run_python(code)
+    result = run_python(USE_THE_ENV + NO_HEAVY_MODULES)
     assert result.returncode == 0, result.stderr
 
 
 def test_the_check_can_fail() -> None:
-    """The subprocess check fails when torch is in ``sys.modules`` (a stand-in, to stay fast)."""
-    result = run_python("import sys, types, uncertain_crowd; "
-                        "sys.modules['torch'] = types.ModuleType('torch'); "
-                        "assert 'torch' not in sys.modules")
-    assert result.returncode != 0 and "AssertionError" in result.stderr
+    """The same check fails, naming the module, when the env's use loaded a torch module (a
+    stand-in put into ``sys.modules``, to stay fast)."""
+    stand_in = "import types\nsys.modules['torch.nn'] = types.ModuleType('torch.nn')\n"
+    result = run_python(USE_THE_ENV + stand_in + NO_HEAVY_MODULES)
+    assert result.returncode != 0
+    assert "AssertionError: ['torch.nn']" in result.stderr, result.stderr

@@ -122,6 +122,7 @@ def one_torch_thread():
 
 @pytest.mark.parametrize("num_cpus", [0, 2])
 def test_sb3_ppo_learns(num_cpus: int, one_torch_thread) -> None:
+    import torch
     from stable_baselines3 import PPO
 
     venv = make_vec_env(num_vec_envs=2, num_cpus=num_cpus)
@@ -129,8 +130,12 @@ def test_sb3_ppo_learns(num_cpus: int, one_torch_thread) -> None:
         venv.venv.reset(seed=0)  # seed the env, not the model (see the module docstring)
         model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=2, device="cpu",
                     verbose=0)
+        before = [p.detach().clone() for p in model.policy.parameters()]
         model.learn(1000)
-        assert model.num_timesteps >= 1000
+        # PPO updated the policy from what the vector env returned (learn(1000) always ends
+        # with num_timesteps >= 1000: that proves nothing)
+        after = list(model.policy.parameters())
+        assert any(not torch.equal(b, a.detach()) for b, a in zip(before, after))
         obs = venv.reset()
         actions, _ = model.predict(obs, deterministic=True)
         assert actions.shape == (venv.num_envs, 2) and np.all(np.isfinite(actions))

@@ -141,6 +141,20 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         "render_fps": 10,
         "is_parallelizable": True,
     }
+    # The episode's state, None (0) until the first reset (immutable class defaults).
+    #: The simulator core of the current episode; read :meth:`world_state` instead, which gives
+    #: a documented, read-only snapshot.
+    world: World | None = None
+    #: The current episode's :class:`~uncertain_crowd.core.layout.Layout` (walls, obstacles,
+    #: dynamic obstacles' scripts, starts, goals).
+    layout: Layout | None = None
+    #: The current episode's time limit in control steps (``max_cycles`` or the layout's).
+    time_limit: int | None = None
+    np_random: np.random.Generator | None = None
+    np_random_seed: int | None = None
+    num_cycles: int = 0  # control steps since the reset
+    episode: int = 0  # resets so far
+    _renderer: Any = None
 
     def __init__(
         self,
@@ -192,21 +206,18 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self.render_trails = check_bool("render_trails", render_trails)
         self.normalize_obs = check_bool("normalize_obs", normalize_obs)
         self.lidar = LidarConfig(n_beams=n_beams, fov_deg=fov_deg, max_range=max_range)
-        self.scenario = make_scenario(scenario, n_robots, **scenario_options)
-        self.scenario_name: str = self.scenario.name
-        self.extent = self._checked_extent()
-        xmin, ymin, xmax, ymax = self.extent
-        if max_goal_distance is None:
-            max_goal_distance = float(np.hypot(xmax - xmin, ymax - ymin))
-        #: The goal distance an observation reads at most (m).
-        self.max_goal_distance = check_real(
-            "max_goal_distance", max_goal_distance, 0.0, 3 * MAX_COORDINATE_M, low_open=True,
-            unit="m", hint=" or None (the diagonal of the scenario's region)")
-
+        self._make_scenario(scenario, n_robots, max_goal_distance, scenario_options)
         n = self.scenario.n_robots
         self.possible_agents = [f"robot_{i}" for i in range(n)]
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self.agents: list[str] = []
+        self._build_spaces()
+        self.observation_spaces = dict.fromkeys(self.possible_agents, self._obs_space)
+        self.action_spaces = dict.fromkeys(self.possible_agents, self._act_space)
+        self._distance = np.zeros(n)
+
+    # ---------------------------------------------------------------------------------- spaces
+    def _build_spaces(self) -> None:
         b = self.lidar.n_beams
         self.obs_layout = {"scan": slice(0, b), "goal": slice(b, b + 2),
                            "velocity": slice(b + 2, b + 4)}
@@ -223,7 +234,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             np.array([0.0, -W_MAX], np.float32), np.array([V_MAX, W_MAX], np.float32),
             dtype=np.float32)
         self._obs_space: gymnasium.Space
-        if obs_format == "flat":
+        if self.obs_format == "flat":
             self._obs_space = gymnasium.spaces.Box(
                 np.concatenate([scan_space.low, goal_space.low, vel_space.low]),
                 np.concatenate([scan_space.high, goal_space.high, vel_space.high]),
@@ -234,24 +245,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self._act_space = gymnasium.spaces.Box(
             np.array([0.0, -W_MAX], np.float32), np.array([V_MAX, W_MAX], np.float32),
             dtype=np.float32)
-        self.observation_spaces = dict.fromkeys(self.possible_agents, self._obs_space)
-        self.action_spaces = dict.fromkeys(self.possible_agents, self._act_space)
-        #: The simulator core of the current episode (None before the first reset); read
-        #: :meth:`world_state` instead, which gives a documented, read-only snapshot.
-        self.world: World | None = None
-        #: The current episode's :class:`~uncertain_crowd.core.layout.Layout` (walls, obstacles,
-        #: dynamic obstacles' scripts, starts, goals); None before the first reset.
-        self.layout: Layout | None = None
-        #: The current episode's time limit in control steps (``max_cycles`` or the layout's).
-        self.time_limit: int | None = None
-        self.np_random: np.random.Generator | None = None
-        self.np_random_seed: int | None = None
-        self.num_cycles = 0
-        self.episode = 0  # resets so far
-        self._distance = np.zeros(n)
-        self._renderer: Any = None
 
-    # ---------------------------------------------------------------------------------- spaces
     def observation_space(self, agent: str) -> gymnasium.Space:
         self._check_agent_name(agent)
         return self._obs_space
@@ -401,7 +395,10 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             raise ValueError(f"action for {agent!r} is not finite: {act.tolist()}")
         return act
 
-    def _checked_extent(self) -> tuple[float, float, float, float]:
+    def _make_scenario(self, scenario: str, n_robots: int | None,
+                       max_goal_distance: float | None, options: dict[str, Any]) -> None:
+        self.scenario = make_scenario(scenario, n_robots, **options)
+        self.scenario_name: str = self.scenario.name
         extent = tuple(float(x) for x in self.scenario.extent(self.robot_radius))
         if not all(np.isfinite(x) and abs(x) <= MAX_COORDINATE_M for x in extent):
             raise ScenarioError(
@@ -409,7 +406,14 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
                 f"(m), beyond +-{MAX_COORDINATE_M:g} m (Box2D's float32 positions lose "
                 f"precision there); use fewer robots or smaller distances"
             )
-        return extent  # type: ignore[return-value]
+        self.extent = cast(tuple[float, float, float, float], extent)
+        xmin, ymin, xmax, ymax = self.extent
+        if max_goal_distance is None:
+            max_goal_distance = float(np.hypot(xmax - xmin, ymax - ymin))
+        #: The goal distance an observation reads at most (m).
+        self.max_goal_distance = check_real(
+            "max_goal_distance", max_goal_distance, 0.0, 3 * MAX_COORDINATE_M, low_open=True,
+            unit="m", hint=" or None (the diagonal of the scenario's region)")
 
     def _check_bounds(self, layout) -> None:
         xmin, ymin, xmax, ymax = self.extent
@@ -438,25 +442,15 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         return WorldState.of(self.world, tuple(self.possible_agents), self.episode,
                              self.num_cycles, member, scan)
 
-    # Before world_state(scan=True) the hits were read from these attributes; kept while
-    # trainers/collect.py reads them.
-    @property
-    def last_scan_robots(self) -> np.ndarray | None:
-        """Robot indices of the last scan's rows (use ``world_state(scan=True).scan.robots``)."""
-        scan = None if self.world is None else self.world.last_scan
-        return None if scan is None else scan.robots
+    # The last scan's rows, hit kinds and owners as trainers/collect.py reads them (kept until it
+    # reads world_state(scan=True).scan: robots, kind, owner).
+    last_scan_robots = property(lambda self: self._last_scan_part("robots"))
+    last_hit_kind = property(lambda self: self._last_scan_part("kind"))
+    last_hit_owner = property(lambda self: self._last_scan_part("owner"))
 
-    @property
-    def last_hit_kind(self) -> np.ndarray | None:
-        """Hit kinds of the last scan (use ``world_state(scan=True).scan.kind``)."""
+    def _last_scan_part(self, part: str) -> np.ndarray | None:
         scan = None if self.world is None else self.world.last_scan
-        return None if scan is None else scan.kind
-
-    @property
-    def last_hit_owner(self) -> np.ndarray | None:
-        """Owners of the last scan's hits (use ``world_state(scan=True).scan.owner``)."""
-        scan = None if self.world is None else self.world.last_scan
-        return None if scan is None else scan.owner
+        return None if scan is None else getattr(scan, part)
 
     # ---------------------------------------------------------------------------- observations
     def _goal_distance(self, idx: np.ndarray) -> np.ndarray:

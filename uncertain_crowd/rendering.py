@@ -98,17 +98,7 @@ class Renderer:
             if env.render_trails and len(self.trails[i]) > 1:
                 pg.draw.lines(surf, color, False, self.trails[i], 1)
         if env.render_rays and len(env.agents) and w.last_scan is not None:
-            # the scan the robots observed: scanning again would draw perception noise from the
-            # env's generator and change the episode
-            idx, ranges = w.last_scan.robots, w.last_scan.ranges
-            angles = env.lidar.angles
-            for k, i in enumerate(idx):
-                if not w.active[i]:
-                    continue
-                a = w.headings[i] + angles
-                ends = w.positions[i] + ranges[k][:, None] * np.column_stack([np.cos(a), np.sin(a)])
-                for e in ends[::3]:
-                    pg.draw.line(surf, (255, 200, 200), self.px(w.positions[i]), self.px(e), 1)
+            self._draw_rays()
         for i in range(w.n_robots):
             if not w.present[i]:
                 continue
@@ -126,6 +116,20 @@ class Renderer:
             return None
         return np.ascontiguousarray(np.transpose(pg.surfarray.array3d(surf), (1, 0, 2)),
                                     dtype=np.uint8)
+
+    def _draw_rays(self) -> None:
+        # the scan the robots observed: scanning again would draw perception noise from the
+        # env's generator and change the episode
+        pg, env, surf, w = self.pg, self.env, self.surface, self.env.world
+        idx, ranges = w.last_scan.robots, w.last_scan.ranges
+        angles = env.lidar.angles
+        for k, i in enumerate(idx):
+            if not w.active[i]:
+                continue
+            a = w.headings[i] + angles
+            ends = w.positions[i] + ranges[k][:, None] * np.column_stack([np.cos(a), np.sin(a)])
+            for e in ends[::3]:
+                pg.draw.line(surf, (255, 200, 200), self.px(w.positions[i]), self.px(e), 1)
 
     def close(self) -> None:
         if self.mode == "human":

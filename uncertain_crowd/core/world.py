@@ -101,18 +101,7 @@ class World:
         self.positions = np.array([(b.position.x, b.position.y) for b in self.robot_bodies],
                                   dtype=np.float64).reshape(-1, 2)
         self.headings = np.array([b.angle for b in self.robot_bodies], dtype=np.float64)
-        self.dynamic_bodies, self.dynamic_scripts = [], []
-        for j, spec in enumerate(layout.dynamic_obstacles):
-            body = self.b2.CreateKinematicBody(position=spec.waypoints[0])
-            body.CreateCircleFixture(radius=spec.radius, density=1.0, friction=0.0)
-            body.userData = (HitKind.DYNAMIC, j)
-            self.dynamic_bodies.append(body)
-            self.dynamic_scripts.append(DynamicScript(spec, rng))
-        self.dynamic_positions = np.array(
-            [spec.waypoints[0] for spec in layout.dynamic_obstacles], dtype=np.float64
-        ).reshape(-1, 2)
-        self.dynamic_velocities = np.zeros_like(self.dynamic_positions)
-        self.dynamic_radii = np.array([s.radius for s in layout.dynamic_obstacles]).reshape(-1)
+        self._build_dynamic(rng)
         self._angles = lidar.angles
         self._da = float(self._angles[1] - self._angles[0]) if lidar.n_beams > 1 else 1.0
         #: The most recent :meth:`scan` (None before the first): what the robots last observed.
@@ -153,6 +142,20 @@ class World:
             [d.noise_std for d in layout.dynamic_obstacles], dtype=np.float64
         ).reshape(-1)
         self._any_noise = bool(np.any(obstacle_noise > 0) or np.any(self._dynamic_noise > 0))
+
+    def _build_dynamic(self, rng: np.random.Generator) -> None:
+        specs = self.layout.dynamic_obstacles
+        self.dynamic_bodies, self.dynamic_scripts = [], []
+        for j, spec in enumerate(specs):
+            body = self.b2.CreateKinematicBody(position=spec.waypoints[0])
+            body.CreateCircleFixture(radius=spec.radius, density=1.0, friction=0.0)
+            body.userData = (HitKind.DYNAMIC, j)
+            self.dynamic_bodies.append(body)
+            self.dynamic_scripts.append(DynamicScript(spec, rng))
+        self.dynamic_positions = np.array([spec.waypoints[0] for spec in specs],
+                                          dtype=np.float64).reshape(-1, 2)
+        self.dynamic_velocities = np.zeros_like(self.dynamic_positions)
+        self.dynamic_radii = np.array([s.radius for s in specs]).reshape(-1)
 
     def _rebuild_lookup(self) -> None:
         # primitive index -> (kind, owner); the last entry stands for "nothing hit"

@@ -142,7 +142,24 @@ def print_profile(update, batch, gen, rows: int = 15) -> None:
     print(prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=rows))
 
 
-def main() -> None:
+def print_ceilings(ceilings: list[tuple], threads: int) -> None:
+    """The fastest each batch's update could be here: every FLOP at the matrix-product rate,
+    and with the convolutions at their own best rate."""
+    rate = gemm_rate()
+    print(f"\nceiling: matrix products run at {rate:.1f} GFLOP/s here ({threads} threads, "
+          "2048 x 2048 fp32)")
+    for n, f, conv, ref in ceilings:
+        least = f / 1e9 / rate
+        c_rate = conv_rate(n)
+        tighter = (f - conv) / 1e9 / rate + conv / 1e9 / c_rate
+        print(f"- batch {n}: every FLOP of ours at that rate: {1e3 * least:.1f} ms per update, "
+              f"at most {ref / least:.2f}x the reference's {1e3 * ref:.1f} ms; with the "
+              f"convolutions ({100 * conv / f:.0f} % of the FLOPs) at their own best rate "
+              f"({c_rate:.1f} GFLOP/s, forward and backward) and nothing else costing time: "
+              f"{1e3 * tighter:.1f} ms, at most {ref / tighter:.2f}x")
+
+
+def parse_args() -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--batch", type=int, nargs="+", default=[256, 1024],
                         help="batch sizes (default: 256 1024)")
@@ -158,7 +175,11 @@ def main() -> None:
                         help="also time ours under CPU bf16 autocast")
     parser.add_argument("--profile", action="store_true",
                         help="also print ours' operators by self time (torch profiler)")
-    args = parser.parse_args()
+    return parser.parse_args()
+
+
+def main() -> None:
+    args = parse_args()
     torch.set_num_threads(args.threads)
     print(f"# SAC update, {args.policy} networks, {N_BEAMS} beams; "
           f"{time.strftime('%Y-%m-%d')}, {platform.processor() or platform.machine()}, "
@@ -193,18 +214,7 @@ def main() -> None:
         ceilings.append((n, *counted["ours"], ref))
         if args.profile:
             profiles.append((n, learners["ours"], batch, gens["ours"]))
-    rate = gemm_rate()
-    print(f"\nceiling: matrix products run at {rate:.1f} GFLOP/s here ({args.threads} threads, "
-          "2048 x 2048 fp32)")
-    for n, f, conv, ref in ceilings:
-        least = f / 1e9 / rate
-        c_rate = conv_rate(n)
-        tighter = (f - conv) / 1e9 / rate + conv / 1e9 / c_rate
-        print(f"- batch {n}: every FLOP of ours at that rate: {1e3 * least:.1f} ms per update, "
-              f"at most {ref / least:.2f}x the reference's {1e3 * ref:.1f} ms; with the "
-              f"convolutions ({100 * conv / f:.0f} % of the FLOPs) at their own best rate "
-              f"({c_rate:.1f} GFLOP/s, forward and backward) and nothing else costing time: "
-              f"{1e3 * tighter:.1f} ms, at most {ref / tighter:.2f}x")
+    print_ceilings(ceilings, args.threads)
     for n, update, batch, gen in profiles:
         print(f"\n# ours, batch {n}: operators by self time")
         print_profile(update, batch, gen)

@@ -79,11 +79,11 @@ import os
 # only effective before torch is first imported.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-import csv  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import platform  # noqa: E402
 import re  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
 from dataclasses import asdict, dataclass, field  # noqa: E402
@@ -93,9 +93,8 @@ from typing import Any, Literal  # noqa: E402
 import numpy as np  # noqa: E402
 import tyro  # noqa: E402
 
-from policies.base import Policy  # noqa: E402
-from uncertain_crowd.env import outcome_name  # noqa: E402
-from uncertain_crowd.wrappers._scan_wrapper import ObservationHistory, observation_format  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # its sibling modules, as a script
+from sb3_evaluation import SB3Policy, check_int, comparison_table  # noqa: E402
 
 MODES = ("train", "evaluate", "both", "compare")
 HUGE_TIMESTEPS = 10**12  # learn()'s step budget when only the wall clock stops it
@@ -186,12 +185,6 @@ def _check_positive_real(name: str, value: Any, allow_zero: bool = False) -> flo
     return float(value)
 
 
-def _check_int(name: str, value: Any, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
 def check_args(args: Args) -> None:
     """A ValueError naming the option, the bad value and the valid range, before any work."""
     if args.mode not in MODES:
@@ -199,14 +192,14 @@ def check_args(args: Args) -> None:
     _check_positive_real("--minutes", args.minutes)
     _check_positive_real("--snapshot-minutes", args.snapshot_minutes, allow_zero=True)
     if args.max_env_steps is not None:
-        _check_int("--max-env-steps", args.max_env_steps, 1)
-    _check_int("--torch-threads", args.torch_threads, 1)
-    _check_int("--history", args.history, 1)
-    _check_int("--buffer-size", args.buffer_size, 1)
+        check_int("--max-env-steps", args.max_env_steps, 1)
+    check_int("--torch-threads", args.torch_threads, 1)
+    check_int("--history", args.history, 1)
+    check_int("--buffer-size", args.buffer_size, 1)
     if args.learning_starts is not None:
-        _check_int("--learning-starts", args.learning_starts, 0)
-    _check_int("--repeats", args.repeats, 1)
-    _check_int("--workers", args.workers, 1)
+        check_int("--learning-starts", args.learning_starts, 0)
+    check_int("--repeats", args.repeats, 1)
+    check_int("--workers", args.workers, 1)
 
 
 # ------------------------------------------------------------------------------ training
@@ -218,7 +211,7 @@ def make_vec_env(scenario: str, n_robots: int | None, max_cycles: int | None,
     from stable_baselines3.common.vec_env import VecMonitor
 
     import uncertain_crowd
-    from trainers.evaluate import env_options as parse_env_options
+    from trainers.env_spec import parse_env_options
     from uncertain_crowd.wrappers import ScanHistory
 
     env = uncertain_crowd.parallel_env(scenario=scenario, n_robots=n_robots,
@@ -231,97 +224,10 @@ def make_vec_env(scenario: str, n_robots: int | None, max_cycles: int | None,
         return VecMonitor(vec), vec.venv
 
 
-def _snapshot_name(minutes: float) -> str:
-    return f"snapshot_{minutes:g}min.zip"
-
-
 def snapshot_minutes_of(path: Path) -> float | None:
     """The minutes in a ``snapshot_<M>min.zip`` name, or None for another name."""
     m = re.fullmatch(r"snapshot_([0-9.e+-]+)min\.zip", path.name)
     return float(m.group(1)) if m else None
-
-
-def _make_budget_callback(minutes: float, snapshot_minutes: float, max_env_steps: int | None,
-                          out: Path, progress: bool) -> Any:
-    from stable_baselines3.common.callbacks import BaseCallback
-    from tqdm import tqdm
-
-    class WallClockBudget(BaseCallback):
-        """Stops ``learn`` at the wall-clock (or env-step) budget, saves the snapshots, counts
-        episodes, training outcomes and black-death rows, and shows a wall-clock progress bar."""
-
-        def __init__(self) -> None:
-            super().__init__(verbose=0)
-            self.budget_s = minutes * 60.0
-            self.snapshot_s = snapshot_minutes * 60.0
-            self.next_snapshot = 1
-            self.snapshots: list[dict[str, Any]] = []
-            self.env_steps = 0
-            self.episodes = 0
-            self.live_rows = 0
-            self.outcomes = {"success": 0, "collision": 0, "stuck": 0}
-            self.stopped_by = "learn"
-            self.start = 0.0
-            self.elapsed = 0.0
-            self.bar: Any = None
-            self._last_bar = 0.0
-
-        def _on_training_start(self) -> None:
-            self.start = time.perf_counter()
-            self.bar = tqdm(total=round(self.budget_s), unit="s", desc="SB3 SAC training",
-                            disable=not progress,
-                            bar_format="{desc}: {percentage:3.0f}%|{bar}| {n}/{total} s "
-                                       "{postfix}")
-
-        def _on_step(self) -> bool:
-            self.env_steps += 1
-            dones, infos = self.locals["dones"], self.locals["infos"]
-            if np.all(dones):
-                self.episodes += 1  # the phantom step: nobody lives in it
-            else:
-                for info in infos:
-                    if "outcome_code" in info:  # black_death gives finished robots {} infos
-                        self.live_rows += 1
-                    if info.get("outcome_code", 0):  # 0: still running
-                        self.outcomes[outcome_name(info["outcome_code"])] += 1
-            self.elapsed = time.perf_counter() - self.start
-            while self.snapshot_s > 0 and self.elapsed >= self.next_snapshot * self.snapshot_s \
-                    and self.next_snapshot * self.snapshot_s < self.budget_s:
-                self._save_snapshot(self.next_snapshot * snapshot_minutes)
-                self.next_snapshot += 1
-            if self.elapsed - self._last_bar >= 1.0:
-                self._last_bar = self.elapsed
-                self._refresh_bar()
-            if self.elapsed >= self.budget_s:
-                self.stopped_by = "minutes"
-                return False
-            if max_env_steps is not None and self.env_steps >= max_env_steps:
-                self.stopped_by = "max_env_steps"
-                return False
-            return True
-
-        def _refresh_bar(self) -> None:
-            self.bar.n = min(round(self.elapsed), self.bar.total)
-            rate = self.env_steps / max(self.elapsed, 1e-9)
-            self.bar.set_postfix_str(f"env steps {self.env_steps} ({rate:.0f}/s), updates "
-                                     f"{self.model._n_updates}, episodes {self.episodes}")
-            if self.episodes:
-                self.logger.record("rollout/robot_success_rate",
-                                   self.outcomes["success"] / max(1, sum(self.outcomes.values())))
-            self.logger.record("time/env_steps_per_s", rate)
-
-        def _save_snapshot(self, at_minutes: float) -> None:
-            path = out / _snapshot_name(at_minutes)
-            self.model.save(path)
-            self.snapshots.append({"minutes": at_minutes, "file": path.name,
-                                   "wall_s": self.elapsed, "env_steps": self.env_steps,
-                                   "updates": int(self.model._n_updates)})
-
-        def _on_training_end(self) -> None:
-            self._refresh_bar()
-            self.bar.close()
-
-    return WallClockBudget()
 
 
 def _versions() -> dict[str, str]:
@@ -350,6 +256,40 @@ def _hyperparameters(model: Any) -> dict[str, Any]:
             "gradient_steps": model.gradient_steps, "ent_coef": str(model.ent_coef),
             "target_entropy": float(model.target_entropy),
             "optimize_memory_usage": model.optimize_memory_usage, "device": str(model.device)}
+
+
+def _train_record(args: Args, model: Any, callback: Any, n_robots: int, wall_s: float,
+                  setup_s: float) -> dict[str, Any]:
+    """What train.json holds: the config, SB3's hyperparameters, versions and the counts."""
+    import torch
+
+    transitions = int(model.num_timesteps)
+    robot_episodes = sum(callback.outcomes.values())
+    record = {
+        "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()},
+        "sb3": _hyperparameters(model),
+        "observation_dim": int(model.observation_space.shape[0]),
+        "n_robots": n_robots,
+        "versions": _versions(),
+        "torch_threads": torch.get_num_threads(),
+        "wall_s": wall_s,
+        "setup_s": setup_s,
+        "stopped_by": callback.stopped_by,
+        "env_steps": callback.env_steps,
+        "transitions": transitions,
+        "updates": int(model._n_updates),
+        "episodes": callback.episodes,
+        "robot_episodes": robot_episodes,
+        "training_outcomes": dict(callback.outcomes),
+        "training_success_rate": (callback.outcomes["success"] / robot_episodes
+                                  if robot_episodes else None),
+        "black_death_fraction": 1.0 - callback.live_rows / max(1, transitions),
+        "env_steps_per_s": callback.env_steps / max(wall_s, 1e-9),
+        "updates_per_s": int(model._n_updates) / max(wall_s, 1e-9),
+        "snapshots": callback.snapshots,
+        "model": "model.zip",
+    }
+    return record
 
 
 def train(args: Args) -> dict[str, Any]:
@@ -383,8 +323,10 @@ def train(args: Args) -> dict[str, Any]:
                     tensorboard_log=str(out / "tb"), **kwargs)
         model.action_space.seed(args.seed)
         inner.reset(seed=args.seed)  # learn()'s own reset() then continues the seeded stream
-        callback = _make_budget_callback(args.minutes, args.snapshot_minutes, args.max_env_steps,
-                                         out, args.progress)
+        from sb3_budget import WallClockBudget
+
+        callback = WallClockBudget(args.minutes, args.snapshot_minutes, args.max_env_steps, out,
+                                   args.progress)
         n_robots = venv.num_envs
         total = HUGE_TIMESTEPS if args.max_env_steps is None else args.max_env_steps * n_robots
         model.learn(total_timesteps=total, callback=callback, log_interval=4,
@@ -393,32 +335,8 @@ def train(args: Args) -> dict[str, Any]:
         model.save(out / "model.zip")
     finally:
         venv.close()
-    transitions = int(model.num_timesteps)
-    robot_episodes = sum(callback.outcomes.values())
-    record = {
-        "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()},
-        "sb3": _hyperparameters(model),
-        "observation_dim": int(model.observation_space.shape[0]),
-        "n_robots": n_robots,
-        "versions": _versions(),
-        "torch_threads": torch.get_num_threads(),
-        "wall_s": wall_s,
-        "setup_s": time.perf_counter() - setup_start - wall_s,
-        "stopped_by": callback.stopped_by,
-        "env_steps": callback.env_steps,
-        "transitions": transitions,
-        "updates": int(model._n_updates),
-        "episodes": callback.episodes,
-        "robot_episodes": robot_episodes,
-        "training_outcomes": dict(callback.outcomes),
-        "training_success_rate": (callback.outcomes["success"] / robot_episodes
-                                  if robot_episodes else None),
-        "black_death_fraction": 1.0 - callback.live_rows / max(1, transitions),
-        "env_steps_per_s": callback.env_steps / max(wall_s, 1e-9),
-        "updates_per_s": int(model._n_updates) / max(wall_s, 1e-9),
-        "snapshots": callback.snapshots,
-        "model": "model.zip",
-    }
+    record = _train_record(args, model, callback, n_robots, wall_s,
+                           time.perf_counter() - setup_start - wall_s)
     (out / "train.json").write_text(json.dumps(record, indent=2, default=str) + "\n")
     print(f"SB3 SAC: {record['env_steps']} env steps, {record['updates']} updates, "
           f"{record['episodes']} episodes in {wall_s / 60:.1f} min "
@@ -428,91 +346,22 @@ def train(args: Args) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------------------ evaluation
-class SB3Policy(Policy):
-    """An SB3 model behind our :class:`~policies.base.Policy` interface, fed what
-    ``ScanHistory(env, T)`` would give it.
-
-    ``evaluate`` builds its env without ``ScanHistory``, so the adapter keeps each robot's last
-    ``T`` scans and velocities itself, as ``ScanHistory`` does (same helpers, same order): at the
-    first ``act`` after ``reset`` the history holds T copies of the first scan and velocity; at
-    every later one it shifts in the observation of every robot in ``observations`` (live ones and
-    those that ended in the last step). Its input is then ``[T scans | T velocities | the env's
-    observation]`` and it acts with ``model.predict(batch, deterministic=True)`` for all live
-    robots at once.
-
-    Args:
-        model: an SB3 model (or anything with ``predict`` and ``observation_space``) trained on
-            ``ScanHistory(env, T)``'s flat observations.
-        history: T, the model's scan history length.
-        deterministic: act with the policy's mean action (SB3's ``deterministic=True``).
-    """
-
-    def __init__(self, model: Any, history: int = 3, deterministic: bool = True):
-        self.model = model
-        self.T = _check_int("history", history, 1)
-        self.deterministic = deterministic
-        self._history: ObservationHistory | None = None
-        self._started = False
-
-    @classmethod
-    def load(cls, path: str | Path, history: int = 3) -> SB3Policy:
-        """The adapter over ``SAC.load(path)`` (CPU); a FileNotFoundError naming the path when
-        there is no such file."""
-        from stable_baselines3 import SAC
-
-        path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"no SB3 model file at {path}; train one with "
-                                    f"`python benchmarks/sb3_sac.py --mode train` (writes "
-                                    f"<out>/model.zip) or pass --model PATH")
-        return cls(SAC.load(path, device="cpu"), history)
-
-    def reset(self, env: Any, seed: int | None = None) -> None:
-        fmt, layout = observation_format(env, "SB3Policy")
-        if fmt != "flat":
-            raise ValueError("SB3Policy needs the env's flat observations (obs_format='flat'), "
-                             "got dict observations")
-        n_beams = layout["scan"].stop - layout["scan"].start
-        size = max(s.stop for s in layout.values())
-        want = (self.T * n_beams + 2 * self.T + size,)
-        have = tuple(self.model.observation_space.shape)
-        if have != want:
-            raise ValueError(
-                f"the model reads observations of shape {have}; the env with a {self.T}-scan "
-                f"history gives {want} ({n_beams} beams): train and evaluate on one LiDAR and "
-                f"one history length")
-        self._history = ObservationHistory(env.possible_agents, self.T, n_beams, fmt, layout)
-        self._started = False
-
-    def act(self, observations: dict[str, Any], env: Any) -> dict[str, np.ndarray]:
-        if self._history is None:
-            raise RuntimeError("SB3Policy.act() before reset(env)")
-        obs = self._history.record(observations, fill=not self._started)
-        self._started = True
-        live = list(env.agents)
-        if not live:
-            return {}
-        batch = np.stack([obs[a] for a in live])
-        actions, _ = self.model.predict(batch, deterministic=self.deterministic)
-        return dict(zip(live, np.asarray(actions, dtype=np.float32)))
-
-
 def evaluate_model(args: Args, model_path: Path, out: Path) -> dict[str, Any]:
     """Our evaluator on ``model_path`` (see :func:`trainers.evaluate.evaluate`); writes its files
     to ``out`` (summary.json gains ``policy_file``: the model) and returns the summary."""
     import torch
 
-    from trainers.cli import EvaluateArgs
-    from trainers.evaluate import evaluate
+    from trainers.env_spec import EnvSpec
+    from trainers.evaluate import EvaluateArgs, evaluate
 
     torch.set_num_threads(args.torch_threads)
     policy = SB3Policy.load(model_path, args.history)
-    eval_args = EvaluateArgs(policy="sb3-sac", scenario=args.eval_scenario, repeats=args.repeats,
-                             seed=args.eval_seed, n_robots=args.eval_n_robots,
-                             max_cycles=args.eval_max_cycles,
-                             env_options=dict(args.eval_env_options), out=out,
-                             save_poses=args.save_poses, workers=args.workers,
-                             torch_threads=args.torch_threads, progress=args.progress)
+    env = EnvSpec(args.eval_scenario, args.eval_n_robots, args.eval_max_cycles,
+                  dict(args.eval_env_options))
+    eval_args = EvaluateArgs(policy="sb3-sac", env=env, repeats=args.repeats,
+                             seed=args.eval_seed, out=out, save_poses=args.save_poses,
+                             workers=args.workers, torch_threads=args.torch_threads,
+                             progress=args.progress)
     result = evaluate(eval_args, policy=policy)
     summary = {**result.summary, "policy_file": str(model_path)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
@@ -541,100 +390,6 @@ def models_to_evaluate(args: Args) -> list[tuple[Path, Path]]:
 
 
 # ------------------------------------------------------------------------------ comparison
-def _ci(rate: dict[str, Any]) -> str:
-    lo, hi = rate["ci95"]
-    return f"{rate['rate']:.1%} [{lo:.1%}, {hi:.1%}]"
-
-
-def _baseline_training(run: Path) -> dict[str, Any]:
-    """Minutes, updates, transitions, episodes and torch threads of our run folder."""
-    info: dict[str, Any] = {"minutes": None, "updates": None, "transitions": None,
-                            "episodes": None, "torch_threads": None}
-    metrics = run / "metrics.csv"
-    if metrics.is_file():
-        with open(metrics, newline="") as f:
-            rows = list(csv.DictReader(f))
-        if rows:
-            last = rows[-1]
-            info.update(minutes=float(last["wall_s"]) / 60.0, updates=int(last["updates"]),
-                        transitions=int(last["transitions"]), episodes=int(last["episode"]))
-    config = run / "config.json"
-    if config.is_file():
-        info["torch_threads"] = json.loads(config.read_text()).get("torch_threads")
-    return info
-
-
-def _fmt(value: Any, spec: str = "") -> str:
-    return "n/a" if value is None else format(value, spec)
-
-
-def comparison_table(baseline_summary: Path, sb3_summary: Path,
-                     baseline_run: Path | None = None, sb3_train: Path | None = None,
-                     snapshot_summaries: list[Path] | None = None) -> str:
-    """A Markdown table of our baseline and the SB3 model(s): success / collision / stuck rates
-    with 95 % Wilson intervals, training minutes, updates, transitions, torch threads; and whether
-    ours reaches at least SB3's success rate.
-
-    Args:
-        baseline_summary: our evaluator's summary.json of our baseline.
-        sb3_summary: our evaluator's summary.json of the final SB3 model.
-        baseline_run: our run folder (config.json, metrics.csv; default: the summary's parent's
-            parent).
-        sb3_train: SB3's train.json (default: beside the SB3 summary's folder).
-        snapshot_summaries: summaries of SB3 snapshots, each in ``eval_<scenario>_snapshot_<M>min``.
-    """
-    for path in (baseline_summary, sb3_summary):
-        if not Path(path).is_file():
-            raise FileNotFoundError(f"no summary.json at {path}; evaluate first "
-                                    f"(`uncertain-crowd evaluate` for ours, --mode evaluate here)")
-    ours = json.loads(Path(baseline_summary).read_text())
-    sb3 = json.loads(Path(sb3_summary).read_text())
-    run = Path(baseline_run) if baseline_run is not None else Path(baseline_summary).parent.parent
-    train_path = Path(sb3_train) if sb3_train is not None \
-        else Path(sb3_summary).parent.parent / "train.json"
-    tr = json.loads(train_path.read_text()) if train_path.is_file() else {}
-    snaps = {s["file"]: s for s in tr.get("snapshots", [])}
-    b = _baseline_training(run)
-
-    header = ("| policy | training min | updates | transitions stored | torch threads | success | "
-              "collision | stuck | robot-episodes |")
-    lines = [f"Evaluation: {ours['scenario']}, {ours['n_robots']} robots, {ours['repeats']} "
-             f"repeats (seeds {ours['seeds'][0]}..{ours['seeds'][1]}), deterministic actions; "
-             f"rates per robot-episode with 95 % Wilson intervals.", "", header,
-             "|---|---|---|---|---|---|---|---|---|"]
-
-    def row(name: str, s: dict[str, Any], minutes: Any, updates: Any, transitions: Any,
-            threads: Any) -> str:
-        r = s["rates"]
-        return (f"| {name} | {_fmt(minutes, '.1f')} | {_fmt(updates, ',')} | "
-                f"{_fmt(transitions, ',')} | {_fmt(threads)} | {_ci(r['success'])} | "
-                f"{_ci(r['collision'])} | {_ci(r['stuck'])} | {s['robot_episodes']} |")
-
-    lines.append(row("ours: SAC baseline (3 scans, conv trunk)", ours, b["minutes"], b["updates"],
-                     b["transitions"], b["torch_threads"]))
-    minutes = tr["wall_s"] / 60.0 if "wall_s" in tr else None
-    lines.append(row("SB3 SAC MlpPolicy via SuperSuit (final)", sb3, minutes, tr.get("updates"),
-                     tr.get("transitions"), tr.get("torch_threads")))
-    for path in snapshot_summaries or []:
-        s = json.loads(Path(path).read_text())
-        name = Path(path).parent.name.split("_snapshot_")[-1]
-        snap = snaps.get(f"snapshot_{name}.zip", {})
-        transitions = snap["env_steps"] * tr["n_robots"] if snap and "n_robots" in tr else None
-        lines.append(row(f"SB3 snapshot {name}", s, snap["wall_s"] / 60.0 if snap else None,
-                         snap.get("updates"), transitions, tr.get("torch_threads")))
-    for key in ("scenario", "n_robots", "repeats", "seeds"):
-        if ours.get(key) != sb3.get(key):
-            lines.append(f"\nWARNING: the evaluations differ in {key}: ours {ours.get(key)!r}, "
-                         f"SB3 {sb3.get(key)!r}: not the same evaluation.")
-    o, s_ = ours["rates"]["success"], sb3["rates"]["success"]
-    overlap = o["ci95"][0] <= s_["ci95"][1] and s_["ci95"][0] <= o["ci95"][1]
-    verdict = "yes" if o["rate"] >= s_["rate"] else "NO"
-    lines += ["", f"Ours reaches at least SB3's success rate: **{verdict}** "
-              f"({o['rate']:.1%} vs {s_['rate']:.1%}; the 95 % intervals "
-              f"{'overlap' if overlap else 'do not overlap'})."]
-    return "\n".join(lines) + "\n"
-
-
 def compare(args: Args) -> str:
     """Write ``<out>/comparison.md`` from the summaries there and our baseline's; return it."""
     out = Path(args.out)

@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 import torch
 
-from trainers.cli import CollectArgs, TrainPredictorArgs
-from trainers.collect import collect, hit_codes, make_behaviour_policy, plan_shards
+from trainers.collect import CollectArgs, collect, hit_codes, make_behaviour_policy, plan_shards
+from trainers.env_spec import EnvSpec
+from trainers.predictor_config import TrainPredictorArgs
 from trainers.scan_dataset import (
     NOISY_FLAG,
     STEP_ARRAYS,
@@ -36,11 +37,13 @@ TINY_ENV = {"world_size": "6.0", "min_start_goal_distance": "2.0", "n_beams": "2
 
 
 def tiny_args(out: Path, episodes: int = 3, seed: int = 0, **kw) -> CollectArgs:
-    opts = dict(scenario="random", policies=("goal_seeker",), episodes=episodes, seed=seed,
-                n_robots=3, max_cycles=30, episodes_per_shard=1, env_options=dict(TINY_ENV),
+    env = dict(scenario="random", n_robots=3, max_cycles=30, env_options=dict(TINY_ENV))
+    env.update({k: kw.pop(k) for k in ("scenario", "n_robots", "max_cycles", "env_options")
+                if k in kw})
+    opts = dict(policies=("goal_seeker",), episodes=episodes, seed=seed, episodes_per_shard=1,
                 progress=False)
     opts.update(kw)
-    return CollectArgs(out=out, **opts)
+    return CollectArgs(out=out, env=EnvSpec(**env), **opts)
 
 
 def load_all(root: Path) -> dict[tuple[int, int], dict[str, np.ndarray]]:
@@ -276,3 +279,19 @@ def test_cli_collect_train_eval(tmp_path):
         assert key in metrics
     for fig in ("reliability.png", "predictions.png", "sigma_by_hit.png", "sigma_vs_error.png"):
         assert (run / "eval" / fig).stat().st_size > 1000
+
+
+def test_a_collection_written_with_string_options_resumes(tmp_path):
+    # earlier versions kept the command line's strings in manifest.json ("6.0"); the options
+    # compare by their typed values, so such a folder resumes, and another value is refused
+    root = tmp_path / "old"
+    collect(tiny_args(root, episodes=1))
+    manifest = json.loads((root / "manifest.json").read_text())
+    assert manifest["config"]["env_options"] == {"world_size": 6.0,
+                                                 "min_start_goal_distance": 2.0, "n_beams": 24}
+    manifest["config"]["env_options"] = dict(TINY_ENV)
+    (root / "manifest.json").write_text(json.dumps(manifest))
+    collect(tiny_args(root, episodes=2))
+    assert len(load_all(root)) == 6
+    with pytest.raises(ValueError, match="env_options"):
+        collect(tiny_args(root, episodes=3, env_options={**TINY_ENV, "world_size": "7.0"}))

@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from trainers.cli import CollectArgs
-from trainers.collect import collect
+from trainers.collect import CollectArgs, collect
+from trainers.env_spec import EnvSpec
 from trainers.scan_dataset import HIT_CLASSES, TrajectoryDataset, dataset_summary, hit_classes
 from uncertain_crowd.core.lidar import HitKind
 from uncertain_crowd.env import OUTCOME_CODES
@@ -18,11 +18,11 @@ from uncertain_crowd.env import OUTCOME_CODES
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory) -> TrajectoryDataset:
     root = tmp_path_factory.mktemp("summary") / "d"
-    collect(CollectArgs(out=root, scenario="random", policies=("goal_seeker",), episodes=3,
-                        n_robots=3, max_cycles=30, episodes_per_shard=2, progress=False,
-                        env_options={"world_size": "6.0", "min_start_goal_distance": "2.0",
-                                     "n_beams": "24", "n_obstacles": "3",
-                                     "obstacle_noise_std": "0.2"}))
+    env = EnvSpec("random", n_robots=3, max_cycles=30,
+                  env_options={"world_size": 6.0, "min_start_goal_distance": 2.0, "n_beams": 24,
+                               "n_obstacles": 3, "obstacle_noise_std": 0.2})
+    collect(CollectArgs(out=root, env=env, policies=("goal_seeker",), episodes=3,
+                        episodes_per_shard=2, progress=False))
     return TrajectoryDataset(root)
 
 

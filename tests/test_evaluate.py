@@ -16,8 +16,9 @@ import pytest
 
 import uncertain_crowd
 from policies.base import Policy
-from trainers.cli import EvaluateArgs, main
-from trainers.evaluate import evaluate, make_eval_env
+from trainers.cli import main
+from trainers.env_spec import EnvSpec
+from trainers.evaluate import EvaluateArgs, evaluate, make_eval_env
 from trainers.stats import wilson_interval
 from uncertain_crowd.core.geometry import Wall
 from uncertain_crowd.core.layout import Layout
@@ -25,6 +26,13 @@ from uncertain_crowd.scenarios import Scenario, register_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 N_BEAMS = 24
+
+
+def eval_args(**kw) -> EvaluateArgs:
+    """EvaluateArgs with the env spec's fields (scenario, n_robots, ...) given flat, as on the
+    command line."""
+    env = {k: kw.pop(k) for k in ("scenario", "n_robots", "max_cycles", "env_options") if k in kw}
+    return EvaluateArgs(env=EnvSpec(**env), **kw)
 
 
 # ------------------------------------------------------------------------------ Wilson
@@ -112,7 +120,7 @@ def test_outcome_counts_rates_and_time_to_goal_equal_the_hand_checked_case(tmp_p
     # sqrt(0.0625 + 0.060025) = 0.349964 -> (0.150036, 0.849964); 1 of 4: centre
     # (0.25 + 0.4802) / 1.9604 = 0.372475, half 0.99980 * sqrt(0.046875 + 0.060025) = 0.326889
     # -> (0.045586, 0.699364).
-    args = EvaluateArgs(policy="scripted", scenario=WALL_SCENARIO, repeats=2, seed=4,
+    args = eval_args(policy="scripted", scenario=WALL_SCENARIO, repeats=2, seed=4,
                         out=tmp_path / "eval", progress=False)
     result = evaluate(args, policy=Scripted())
     got = [(r["repeat"], r["seed"], r["agent"], r["outcome"], r["steps"]) for r in result.rows]
@@ -165,7 +173,7 @@ def _assert_same(a, b):
 
 
 def test_evaluation_is_deterministic_and_two_workers_give_the_serial_numbers(tmp_path):
-    args = EvaluateArgs(policy="orca", scenario="sensor_malfunction", n_robots=4, max_cycles=60,
+    args = eval_args(policy="orca", scenario="sensor_malfunction", n_robots=4, max_cycles=60,
                         repeats=3, seed=11, effective_fov_deg=120.0, lidar_noise_std=0.05,
                         out=tmp_path / "a", progress=False)
     serial = evaluate(args)
@@ -203,7 +211,7 @@ def policy_files(tmp_path_factory) -> dict[str, Path]:
 
 
 def test_learned_policy_in_each_mode_and_in_two_workers(policy_files, tmp_path):
-    args = EvaluateArgs(policy=str(policy_files["uncertainty"]), scenario="circle", n_robots=3,
+    args = eval_args(policy=str(policy_files["uncertainty"]), scenario="circle", n_robots=3,
                         max_cycles=15, repeats=2, effective_fov_deg=60.0,
                         env_options={"n_beams": str(N_BEAMS)}, save_poses=False,
                         out=tmp_path / "serial", progress=False)
@@ -251,30 +259,30 @@ def test_cli_runs_end_to_end(tmp_path):
 def test_the_wrapper_stack_is_the_one_asked_for():
     from uncertain_crowd.wrappers import LidarNoise, SensorMalfunction
 
-    env = make_eval_env(EvaluateArgs(scenario="circle", n_robots=2, effective_fov_deg=90.0,
+    env = make_eval_env(eval_args(scenario="circle", n_robots=2, effective_fov_deg=90.0,
                                      lidar_noise_std=0.01))
     assert isinstance(env, SensorMalfunction) and isinstance(env.env, LidarNoise)
     obs, _ = env.reset(seed=0)
     scan = obs["robot_0"][:180]
     assert env.inside.sum() == 90          # 180 beams over 180 deg: the 90 centre ones
     assert np.all(scan[~env.inside] == np.float32(0.1))
-    assert not isinstance(make_eval_env(EvaluateArgs(scenario="circle", n_robots=2)),
+    assert not isinstance(make_eval_env(eval_args(scenario="circle", n_robots=2)),
                           (LidarNoise, SensorMalfunction))
 
 
 def test_blind_beams_read_the_fill_value_asked_for(tmp_path):
-    env = make_eval_env(EvaluateArgs(scenario="circle", n_robots=2, effective_fov_deg=90.0,
+    env = make_eval_env(eval_args(scenario="circle", n_robots=2, effective_fov_deg=90.0,
                                      malfunction_fill_m=4.0))
     obs, _ = env.reset(seed=0)
     scan = obs["robot_0"][:180]
     assert np.all(scan[~env.inside] == np.float32(4.0))
-    plain, _ = make_eval_env(EvaluateArgs(scenario="circle", n_robots=2)).reset(seed=0)
+    plain, _ = make_eval_env(eval_args(scenario="circle", n_robots=2)).reset(seed=0)
     np.testing.assert_array_equal(scan[env.inside], plain["robot_0"][:180][env.inside])
-    result = evaluate(EvaluateArgs(scenario="circle", n_robots=2, max_cycles=5, repeats=1,
+    result = evaluate(eval_args(scenario="circle", n_robots=2, max_cycles=5, repeats=1,
                                    effective_fov_deg=90.0, malfunction_fill_m=4.0,
                                    out=tmp_path / "e", save_poses=False, progress=False))
     assert result.summary["malfunction_fill_m"] == 4.0
-    default = evaluate(EvaluateArgs(scenario="circle", n_robots=2, max_cycles=5, repeats=1,
+    default = evaluate(eval_args(scenario="circle", n_robots=2, max_cycles=5, repeats=1,
                                     effective_fov_deg=90.0, out=tmp_path / "d",
                                     save_poses=False, progress=False))
     assert default.summary["malfunction_fill_m"] == 0.1
@@ -283,10 +291,10 @@ def test_blind_beams_read_the_fill_value_asked_for(tmp_path):
 # ------------------------------------------------------------------------------ bad input
 @pytest.mark.parametrize("fill", [-0.5, 4.5, math.nan])
 def test_a_fill_value_outside_the_range_is_a_clear_error(fill, tmp_path):
-    with pytest.raises(ValueError, match=r"malfunction_fill_m: fill_value must be (a finite "
-                                         r"real number )?in \[0, max_range\] = \[0, 4.0\] m, "
-                                         r"got"):
-        evaluate(EvaluateArgs(scenario="circle", n_robots=2, effective_fov_deg=90.0,
+    # the wrapper's own message (uncertain_crowd.validation), named by the option it came from
+    with pytest.raises(ValueError, match=r"malfunction_fill_m: fill_value must be .*\[0, "
+                                         r"4(\.0)?\].* got"):
+        evaluate(eval_args(scenario="circle", n_robots=2, effective_fov_deg=90.0,
                               malfunction_fill_m=fill, out=tmp_path, progress=False))
     assert not any(tmp_path.iterdir())
 
@@ -294,7 +302,7 @@ def test_a_fill_value_outside_the_range_is_a_clear_error(fill, tmp_path):
 def test_a_fill_value_without_an_effective_fov_is_a_clear_error(tmp_path):
     with pytest.raises(ValueError, match=r"malfunction_fill_m=0.4 only applies with "
                                          r"effective_fov_deg"):
-        evaluate(EvaluateArgs(scenario="circle", n_robots=2, malfunction_fill_m=0.4,
+        evaluate(eval_args(scenario="circle", n_robots=2, malfunction_fill_m=0.4,
                               out=tmp_path, progress=False))
     assert not any(tmp_path.iterdir())
 
@@ -302,7 +310,7 @@ def test_a_fill_value_without_an_effective_fov_is_a_clear_error(tmp_path):
 @pytest.mark.parametrize("fov", [0.0, -30.0, 181.0, 360.0, math.nan])
 def test_a_fov_outside_0_180_is_a_clear_error(fov, tmp_path):
     with pytest.raises(ValueError, match=r"effective_fov_deg must be in \(0, 180\] degrees, got"):
-        evaluate(EvaluateArgs(scenario="circle", n_robots=2, effective_fov_deg=fov,
+        evaluate(eval_args(scenario="circle", n_robots=2, effective_fov_deg=fov,
                               out=tmp_path, progress=False))
     assert not any(tmp_path.iterdir())   # nothing ran, nothing written
 
@@ -312,30 +320,30 @@ def test_bad_policy_mode_and_checkpoint_give_clear_errors(policy_files, tmp_path
     ours = str(policy_files["uncertainty"])
     with pytest.raises(ValueError, match=r"unknown mode 'reckless'; valid modes: "
                        r"\['over_confident', 'balanced', 'over_conservative'\]"):
-        evaluate(EvaluateArgs(policy=ours, mode="reckless", **small))
+        evaluate(eval_args(policy=ours, mode="reckless", **small))
     with pytest.raises(ValueError, match=r"mode 'balanced' applies to an uncertainty-aware "
                        r"policy file; 'orca' is a classical policy"):
-        evaluate(EvaluateArgs(policy="orca", mode="balanced", **small))
+        evaluate(eval_args(policy="orca", mode="balanced", **small))
     with pytest.raises(ValueError, match=r"stochastic actions apply to a policy file; 'orca'"):
-        evaluate(EvaluateArgs(policy="orca", stochastic=True, **small))
+        evaluate(eval_args(policy="orca", stochastic=True, **small))
     with pytest.raises(ValueError, match=r"mode 'balanced' applies .* holds a 'baseline'"):
-        evaluate(EvaluateArgs(policy=str(policy_files["baseline"]), mode="balanced", **small))
+        evaluate(eval_args(policy=str(policy_files["baseline"]), mode="balanced", **small))
     with pytest.raises(ValueError, match=r"unknown policy 'rvo'; valid policies: \['orca', "
                        r"'social_force', 'goal_seeker'\] or a policy file"):
-        evaluate(EvaluateArgs(policy="rvo", **small))
+        evaluate(eval_args(policy="rvo", **small))
     with pytest.raises(ValueError, match=r"policy file .*missing\.pt is not a file"):
-        evaluate(EvaluateArgs(policy=str(tmp_path / "missing.pt"), **small))
+        evaluate(eval_args(policy=str(tmp_path / "missing.pt"), **small))
     # a checkpoint for another beam count, and for another observation layout
     with pytest.raises(ValueError, match=r"trained for flat observations .* shape \(28,\) from 24 "
                        r"beams of 4.0 m; the env gives observations of shape \(184,\) from 180 "
                        r"beams of 4.0 m"):
-        evaluate(EvaluateArgs(policy=ours, **small))
+        evaluate(eval_args(policy=ours, **small))
     with pytest.raises(ValueError, match=r"shape \(28,\) from 24 beams .* the env gives dict "
                        r"observations \(goal, scan, velocity\) from 24 beams"):
-        evaluate(EvaluateArgs(policy=ours, env_options={"n_beams": "24", "obs_format": "dict"},
+        evaluate(eval_args(policy=ours, env_options={"n_beams": "24", "obs_format": "dict"},
                               **small))
     with pytest.raises(ValueError, match="repeats must be an integer >= 1, got 0"):
-        evaluate(EvaluateArgs(**{**small, "repeats": 0}))
+        evaluate(eval_args(**{**small, "repeats": 0}))
     assert not (tmp_path / "x").exists()
 
 
@@ -351,12 +359,13 @@ def test_rollout_runs_a_policy_file_and_rejects_unknown_names(policy_files, tmp_
     """`uncertain-crowd rollout` takes a trained policy file (the main job's last step) as well
     as a classical name; the outcomes it writes are those of run_episode on the same seed."""
     from policies.learned import LearnedPolicy, load_policy
-    from trainers.cli import RolloutArgs, rollout
+    from trainers.record import RolloutArgs, rollout
     from trainers.rollout import run_episode
 
-    args = RolloutArgs(scenario="circle", policy=str(policy_files["baseline"]), episodes=1,
-                       n_robots=3, max_cycles=15, out=tmp_path, gif=True, gif_every=5,
-                       env_options={"n_beams": str(N_BEAMS)})
+    args = RolloutArgs(env=EnvSpec("circle", n_robots=3, max_cycles=15,
+                                   env_options={"n_beams": N_BEAMS}),
+                       policy=str(policy_files["baseline"]), episodes=1, out=tmp_path, gif=True,
+                       gif_every=5)
     run_dir = rollout(args)
     assert (run_dir / "episode_0.gif").is_file()
     with open(run_dir / "outcomes.csv") as f:
@@ -369,4 +378,4 @@ def test_rollout_runs_a_policy_file_and_rejects_unknown_names(policy_files, tmp_
     with pytest.raises(ValueError, match="unknown policy 'nope'.*orca"):
         rollout(replace(args, policy="nope"))
     with pytest.raises(ValueError, match="24 beams"):
-        rollout(replace(args, env_options={}))
+        rollout(replace(args, env=replace(args.env, env_options={})))

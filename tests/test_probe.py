@@ -15,6 +15,7 @@ import torch
 from policies.actors import GaussianActor, UncertaintyAwareActor
 from policies.learned import LearnedPolicy, save_policy
 from policies.predictor import UncertaintyPredictor
+from trainers.env_spec import EnvSpec
 from trainers.probe import (
     ProbeArgs,
     actions_at,
@@ -246,7 +247,7 @@ def test_missing_policy_file_and_bad_args(tmp_path, policy_file):
     with pytest.raises(ValueError, match="max_states must be an integer >= 1, got 0"):
         probe(ProbeArgs(policy=policy_file, max_states=0))
     with pytest.raises(ValueError, match="trained for .* 24 beams"):   # env of 180 beams
-        probe(ProbeArgs(policy=policy_file, scenario="circle", n_robots=2, max_cycles=3))
+        probe(ProbeArgs(policy=policy_file, env=EnvSpec("circle", n_robots=2, max_cycles=3)))
 
 
 # ---------------------------------------------------------------------------- end to end
@@ -267,8 +268,8 @@ def test_collect_states_acts_as_the_learned_policy(tiny):
 
 
 def test_probe_end_to_end_writes_its_three_files(tmp_path, policy_file):
-    args = ProbeArgs(policy=policy_file.parent, scenario="circle", episodes=2, seed=5,
-                     max_states=40, n_robots=3, max_cycles=25, env_options=ENV_OPTIONS,
+    args = ProbeArgs(policy=policy_file.parent, episodes=2, seed=5, max_states=40,
+                     env=EnvSpec("circle", n_robots=3, max_cycles=25, env_options=ENV_OPTIONS),
                      out=tmp_path / "probe", device="cpu")
     result = probe(args)
     assert result.n_states == 40

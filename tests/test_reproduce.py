@@ -11,13 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trainers.cli import ReproduceArgs, main, reproduce_cmd
+from trainers.cli import main
 from trainers.evaluate import Evaluation, RepeatResult, summarise
 from trainers.reproduce import (
     CLAIMS,
     FOVS_DEG,
     MODES,
     SECTIONS,
+    ReproduceArgs,
     claims,
     encounter_metrics,
     find_policies,
@@ -26,6 +27,7 @@ from trainers.reproduce import (
     resolve_budget,
     uncertain_corridor_metrics,
 )
+from trainers.reproduce import main as reproduce_main
 from trainers.rollout import RobotOutcome
 
 VERDICTS = ("held", "did not hold", "not measured")
@@ -34,7 +36,7 @@ VERDICTS = ("held", "did not hold", "not measured")
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("reproduce") / "quick"
-    report = reproduce_cmd(ReproduceArgs(preset="quick", tiny=True, out=out, progress=False))
+    report = reproduce_main(ReproduceArgs(preset="quick", tiny=True, out=out, progress=False))
     assert report == out / "REPORT.md"
     return out
 
@@ -84,7 +86,7 @@ def test_quick_preset_writes_a_report_with_every_section(quick_run):
 
 def test_from_reevaluates_the_checkpoints_to_the_same_numbers(quick_run, tmp_path):
     out = tmp_path / "again"
-    report = reproduce_cmd(ReproduceArgs(preset="quick", tiny=True, from_dir=quick_run, out=out,
+    report = reproduce_main(ReproduceArgs(preset="quick", tiny=True, from_dir=quick_run, out=out,
                                          progress=False))
     text = report.read_text()
     assert "Evaluation of existing checkpoints" in text
@@ -117,7 +119,7 @@ def test_errors(tmp_path):
     with pytest.raises(SystemExit):  # the command line names the valid choices (tyro)
         main(["reproduce", "--preset", "fast"])
     with pytest.raises(ValueError, match="no such folder"):
-        reproduce_cmd(ReproduceArgs(tiny=True, from_dir=tmp_path / "missing", progress=False))
+        reproduce_main(ReproduceArgs(tiny=True, from_dir=tmp_path / "missing", progress=False))
     (tmp_path / "baseline").mkdir()
     (tmp_path / "baseline" / "policy.pt").write_bytes(b"")
     with pytest.raises(ValueError, match=r"no policy file for \['uncertainty'\]"):

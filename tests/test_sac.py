@@ -8,6 +8,7 @@ import copy
 import dataclasses
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -116,13 +117,24 @@ def test_negative_alpha_on_the_squashed_action_rewards_saturation(negative_alpha
         assert losses[0] < losses[1] < losses[2]              # saturation costs
 
 
-def test_every_config_field_is_a_cli_option():
-    import dataclasses
+def test_every_preset_sets_every_option_and_the_help_shows_the_table(capsys):
+    from trainers.cli import main
+    from trainers.sac_config import PRESETS
 
-    from trainers.cli import TrainArgs
-
-    options = {f.name for f in dataclasses.fields(TrainArgs)}
-    assert {f.name for f in dataclasses.fields(TrainConfig)} - options == set()
+    names = {f.name for f in dataclasses.fields(TrainConfig)}
+    for preset, table in PRESETS.items():
+        assert set(table) <= names, preset                       # no misspelt option
+        cfg = resolve_config(preset, policy="baseline")
+        unset = {n for n in names if getattr(cfg, n) is None}
+        assert unset <= {"predictor", "n_robots", "max_cycles", "eval_scenario"}, preset
+        assert cfg.resolved() == cfg                               # resolving is idempotent
+    # --help takes each preset's value from the table (it once said "quick 64" for 128)
+    with pytest.raises(SystemExit):
+        main(["train", "--help"])
+    text = " ".join(re.sub(r"[│╭╮╰╯─]", " ", capsys.readouterr().out).split())
+    batch = {p: t.get("batch_size", PRESETS["paper"]["batch_size"]) for p, t in PRESETS.items()}
+    assert "Transitions per gradient update. (None: the preset's, " + ", ".join(
+        f"{p} {b}" for p, b in batch.items()) + ")" in text
 
 
 # ---------------------------------------------------------------------------------- schedules

@@ -31,14 +31,16 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from dataclasses import asdict
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Annotated, Any
 
 import numpy as np
+import tyro
 
 from policies.base import Policy
-from policies.factory import CLASSICAL_POLICIES, make_classical_policy
+from trainers.env_spec import EnvSpec, make_env, parse_env_options
+from trainers.policy_factory import CLASSICAL_POLICIES, make_policy, policy_file
 from trainers.scan_dataset import (
     FORMAT,
     NOISY_FLAG,
@@ -53,12 +55,37 @@ from trainers.scan_dataset import (
 )
 from uncertain_crowd.core.lidar import HitKind
 
-if TYPE_CHECKING:
-    from trainers.cli import CollectArgs
-
 BEHAVIOUR_POLICIES = CLASSICAL_POLICIES
 # config keys that may change between runs into the same folder
 _RESUMABLE_KEYS = ("episodes", "progress", "workers")
+
+
+@dataclass
+class CollectArgs:
+    """Collect the predictor's training data: a behaviour policy drives the robots of the
+    training scenarios and every robot's trajectory (scans, velocities, actions, what each beam
+    hit, poses, outcome) is stored in shards. Resumable: re-run with the same --out to continue."""
+
+    out: Path = Path("runs/predictor_data")
+    """Dataset folder (created; an existing collection there is resumed, never duplicated)."""
+    env: Annotated[EnvSpec, tyro.conf.OmitArgPrefixes] = field(
+        default_factory=lambda: EnvSpec("multi_scenario"))
+    """The training scenario, robots, time limit and options."""
+    policies: tuple[str, ...] = ("orca", "social_force")
+    """Behaviour policies: `orca`, `social_force` (navground, privileged state), `goal_seeker`;
+    episode k uses policies[k % len(policies)]."""
+    episodes: int = 1000
+    """Total number of episodes in the folder (raise it and re-run to extend a collection)."""
+    seed: int = 0
+    """Base seed: episode k uses a seed derived from (seed, k); also seeds the 80/20 split."""
+    action_noise: float = 0.0
+    """Std of Gaussian noise added to the behaviour policy's (v, w), for more varied data."""
+    episodes_per_shard: int = 50
+    """Episodes per shard (the unit of resumption: an interrupted shard is redone)."""
+    workers: int = 1
+    """Processes collecting shards at once (the data do not depend on it)."""
+    progress: bool = True
+    """Show a progress bar."""
 
 
 def episode_seed(seed: int, k: int) -> int:
@@ -70,8 +97,8 @@ def episode_seed(seed: int, k: int) -> int:
 def make_behaviour_policy(name: str) -> Policy:
     """A behaviour policy by name: ``orca``, ``social_force`` or ``goal_seeker``."""
     if name in CLASSICAL_POLICIES:
-        return make_classical_policy(name)
-    if name.endswith((".pt", ".pth", ".zip")) or Path(name).exists():
+        return make_policy(name)[0]
+    if name.endswith((".pth", ".zip")) or policy_file(name) is not None or Path(name).exists():
         raise ValueError(
             f"behaviour policy {name!r} looks like a checkpoint; trained behaviour policies are "
             f"not supported yet; valid policies: {list(BEHAVIOUR_POLICIES)}"
@@ -149,21 +176,18 @@ def run_recorded_episode(env: Any, policy: Policy, seed: int, action_noise: floa
             if terms[agent] or truncs[agent]:
                 outcome[index[agent]] = infos[agent]["outcome_code"]
         observe(obs)
-    out = []
-    for i, r in enumerate(record):
-        r["actions"].append(np.full(2, np.nan, np.float32))  # the last step has no action
-        traj = {
-            "scans": np.asarray(r["scans"], np.float32),
-            "hits": np.asarray(r["hits"], np.uint8),
-            "velocities": np.asarray(r["velocities"], np.float32),
-            "goals": np.asarray(r["goals"], np.float32),
-            "actions": np.asarray(r["actions"], np.float32),
-            "poses": np.asarray(r["poses"], np.float32),
-            "robot": i,
-            "outcome": int(outcome[i]),
-        }
-        out.append(traj)
-    return out
+    return [_trajectory(r, i, int(outcome[i])) for i, r in enumerate(record)]
+
+
+_STEP_DTYPES = {"scans": np.float32, "hits": np.uint8, "velocities": np.float32,
+                "goals": np.float32, "actions": np.float32, "poses": np.float32}
+
+
+def _trajectory(record: dict[str, list], robot: int, outcome: int) -> dict[str, Any]:
+    """One robot's recorded steps as arrays; the last step has no action (NaN)."""
+    record["actions"].append(np.full(2, np.nan, np.float32))
+    return {**{k: np.asarray(record[k], dtype) for k, dtype in _STEP_DTYPES.items()},
+            "robot": robot, "outcome": outcome}
 
 
 class _ShardBuffer:
@@ -222,14 +246,9 @@ class _Collector:
     """One process's env and behaviour policies; collects and writes whole shards."""
 
     def __init__(self, args: CollectArgs):
-        import uncertain_crowd
-        from trainers.cli import _parse_options
-
         self.args = args
         self.policies = [make_behaviour_policy(p) for p in args.policies]
-        self.env = uncertain_crowd.parallel_env(
-            scenario=args.scenario, n_robots=args.n_robots, max_cycles=args.max_cycles,
-            **_parse_options(args.env_options))
+        self.env = make_env(args.env)
 
     def run(self, chunk: tuple[int, int], on_episode: Callable[[int], None] | None = None
             ) -> tuple[int, int]:
@@ -261,6 +280,8 @@ def _worker_run(chunk: tuple[int, int]) -> tuple[int, int]:
 def _manifest(args: CollectArgs, env: Any) -> dict[str, Any]:
     lidar = env.unwrapped.lidar
     config = {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()}
+    config.update(config.pop("env"))  # the manifest keeps the flat keys it always had
+    config["env_options"] = args.env.options()
     config["policies"] = list(args.policies)
     config.pop("out")
     import uncertain_crowd
@@ -282,6 +303,8 @@ def _check_manifest(path: Path, new: dict[str, Any]) -> None:
     a = {k: v for k, v in old["config"].items() if k not in _RESUMABLE_KEYS}
     b = {k: v for k, v in json.loads(json.dumps(new["config"])).items()
          if k not in _RESUMABLE_KEYS}
+    # options written as strings by earlier versions compare by their typed values
+    a["env_options"] = parse_env_options(a.get("env_options", {}))
     diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
     if diff:
         details = ", ".join(f"{k}: folder {a.get(k)!r} vs now {b.get(k)!r}" for k in diff)
@@ -326,7 +349,7 @@ def collect(args: CollectArgs) -> Path:
     chunks = plan_shards(covered, args.episodes, args.episodes_per_shard)
     todo = sum(b - a for a, b in chunks)
     bar = tqdm(total=args.episodes, initial=args.episodes - todo, unit="episode",
-               desc=f"collect {args.scenario}", disable=not args.progress)
+               desc=f"collect {args.env.scenario}", disable=not args.progress)
     steps = 0
     if args.workers == 1 or len(chunks) <= 1:
         def on_episode(n: int) -> None:
@@ -348,4 +371,11 @@ def collect(args: CollectArgs) -> Path:
                 bar.set_postfix(steps=steps)
     bar.close()
     env.close()
+    return root
+
+
+def main(args: CollectArgs) -> Path:
+    """``uncertain-crowd collect``: collect and print the dataset folder."""
+    root = collect(args)
+    print(f"Dataset: {root.resolve()}")
     return root

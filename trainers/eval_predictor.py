@@ -29,16 +29,14 @@ import math
 import textwrap
 from pathlib import Path
 from statistics import NormalDist
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import torch
 
 from policies.predictor import UncertaintyPredictor
+from trainers.predictor_config import EvalPredictorArgs
 from trainers.scan_dataset import HIT_CLASSES, ScanWindows, TrajectoryDataset, hit_classes
-
-if TYPE_CHECKING:
-    from trainers.cli import EvalPredictorArgs
 
 RELIABILITY_LEVELS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99)
 HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
@@ -412,3 +410,6 @@ def eval_predictor(args: EvalPredictorArgs) -> dict[str, Any]:
                   f"RMSE {v['rmse_m']:.4f} m")
     print(f"Evaluation: {out.resolve()}")
     return metrics
+
+
+main = eval_predictor

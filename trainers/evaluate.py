@@ -1,7 +1,7 @@
 """Evaluate a policy: seeded repeats of a scenario under sensor wrappers, outcome rates per
 robot-episode with 95 % Wilson intervals, the time to goal, and per-step poses for plotting.
 
-Protocol (``uncertain-crowd evaluate``, see :class:`trainers.cli.EvaluateArgs`):
+Protocol (``uncertain-crowd evaluate``, see :class:`EvaluateArgs`):
 
 - **Policy.** ``orca`` / ``social_force`` (navground, privileged state: the sensor wrappers do
   not affect them, see :mod:`policies.classical`), ``goal_seeker``, or a SAC policy file
@@ -10,7 +10,7 @@ Protocol (``uncertain-crowd evaluate``, see :class:`trainers.cli.EvaluateArgs`):
   uncertainty mapping of eq. 6 sets) from a torch generator seeded with the repeat's seed. An
   uncertainty-aware policy runs in the mode given (``over_confident``, ``balanced``,
   ``over_conservative``; default: the file's, ``balanced``).
-- **Env.** ``uncertain_crowd.parallel_env(scenario, n_robots, max_cycles, **env_options)``,
+- **Env.** the :class:`~trainers.env_spec.EnvSpec` (scenario, robots, time limit, options),
   then ``LidarNoise(std, dropout)`` when either is non-zero, then
   ``SensorMalfunction(effective_fov_deg)`` when given (beams outside the effective FOV read
   0.1 m, paper section V-D, or ``malfunction_fill_m``): noise first, so a blind beam reads
@@ -48,26 +48,77 @@ import platform
 import sys
 import time
 from collections.abc import Iterator
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
+import tyro
 
 from policies.base import Policy
-from policies.factory import CLASSICAL_POLICIES, make_classical_policy
+from trainers.env_spec import EnvSpec, make_env
+from trainers.policy_factory import check_policy_fits, make_policy
 from trainers.rollout import RobotOutcome, run_episode
 from trainers.stats import wilson_interval
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from trainers.cli import EvaluateArgs
-
 OUTCOMES = ("success", "collision", "stuck")
 MALFUNCTION_FILL_M = 0.1  # paper V-D: "set to a small value (0.1 m)"; --malfunction-fill-m
 MAX_EFFECTIVE_FOV_DEG = 180.0
 ROW_FIELDS = ("repeat", "seed", "agent", "outcome", "steps", "time_s", "total_reward")
+
+
+@dataclass
+class EvaluateArgs:
+    """Evaluate a policy: N seeded repeats of a scenario under sensor wrappers; outcome rates
+    per robot-episode (success, collision, stuck) with 95 % Wilson intervals, mean time to goal
+    of the successful ones, per-step poses. Writes summary.json, robot_episodes.csv,
+    outcome_rates.png and poses/seed_<seed>.npz to --out (see `trainers.evaluate`)."""
+
+    policy: str = "orca"
+    """`orca`, `social_force` (navground, privileged state: the sensor wrappers do not affect
+    them), `goal_seeker`, or a SAC policy file (policy.pt from `uncertain-crowd train`, or its
+    run folder)."""
+    mode: str | None = None
+    """Mode of an uncertainty-aware policy file: `over_confident`, `balanced` or
+    `over_conservative` (None: the file's, balanced)."""
+    stochastic: bool = False
+    """Sample a policy file's actions from its squashed Gaussian (seeded by the repeat's seed)
+    instead of acting with squash(mean)."""
+    env: Annotated[EnvSpec, tyro.conf.OmitArgPrefixes] = field(default_factory=EnvSpec)
+    """The scenario, robots, time limit and options."""
+    repeats: int = 10
+    """Number of repeats (episodes); repeat k uses seed `seed + k`."""
+    seed: int = 0
+    """Seed of the first repeat."""
+    effective_fov_deg: float | None = None
+    """Effective LiDAR field of view in (0, 180] degrees (SensorMalfunction: beams outside it
+    read 0.1 m, paper V-D); None: the full field of view."""
+    malfunction_fill_m: float | None = None
+    """What a beam outside the effective field of view reads, in metres, in [0, max_range]
+    (None: 0.1 m, the paper's value); only with --effective-fov-deg."""
+    lidar_noise_std: float = 0.0
+    """Gaussian range noise (m) on every beam with a return (LidarNoise, applied before
+    SensorMalfunction); 0: none."""
+    lidar_dropout: float = 0.0
+    """Probability that a beam is dropped and reads max_range (LidarNoise); 0: none."""
+    out: Path | None = None
+    """Output folder (default:
+    runs/eval/<scenario>-<policy>[-<mode>][-fov<F>]-seed<seed>-<time>)."""
+    save_poses: bool = True
+    """Write the per-step poses of every repeat (poses/seed_<seed>.npz)."""
+    workers: int = 1
+    """Processes running repeats at once, each with its own env and policy (the numbers do not
+    depend on it)."""
+    torch_threads: int = 1
+    """torch CPU threads per process for a learned policy."""
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    """Where a learned policy's networks run (auto: CUDA when torch sees a GPU, else the CPU);
+    the env always runs on the CPU."""
+    progress: bool = True
+    """Show a progress bar."""
 
 
 @dataclass
@@ -108,17 +159,6 @@ def check_effective_fov(effective_fov_deg: float | None) -> float | None:
     return float(value)
 
 
-def check_mode(mode: str | None) -> str | None:
-    """``mode`` if it is None or one of the uncertainty-aware policy's evaluation modes."""
-    if mode is None:
-        return None
-    from policies.inputs import MODES
-
-    if mode not in MODES:
-        raise ValueError(f"unknown mode {mode!r}; valid modes: {list(MODES)}")
-    return mode
-
-
 def malfunction_fill(args: EvaluateArgs) -> float | None:
     """What a blind beam reads under ``args`` (None without ``effective_fov_deg``); a
     ValueError when ``malfunction_fill_m`` is given without an effective field of view (the
@@ -132,24 +172,14 @@ def malfunction_fill(args: EvaluateArgs) -> float | None:
     return MALFUNCTION_FILL_M if args.malfunction_fill_m is None else args.malfunction_fill_m
 
 
-def env_options(options: dict[str, Any]) -> dict[str, Any]:
-    """Env/scenario options: string values parsed as JSON where they are JSON (as the command
-    line gives them), other values as they are."""
-    from trainers.cli import _parse_options
-
-    return {**options, **_parse_options({k: v for k, v in options.items() if isinstance(v, str)})}
-
-
 def make_eval_env(args: EvaluateArgs) -> Any:
     """The env of ``args`` with its sensor wrappers: ``LidarNoise`` (when the std or the dropout
     is non-zero), then ``SensorMalfunction`` (when ``effective_fov_deg`` is given)."""
-    import uncertain_crowd
     from uncertain_crowd.wrappers import LidarNoise, SensorMalfunction
 
     fov = check_effective_fov(args.effective_fov_deg)
     fill = malfunction_fill(args)
-    env = uncertain_crowd.parallel_env(scenario=args.scenario, n_robots=args.n_robots,
-                                       max_cycles=args.max_cycles, **env_options(args.env_options))
+    env = make_env(args.env)
     if args.lidar_noise_std != 0 or args.lidar_dropout != 0:
         env = LidarNoise(env, std=args.lidar_noise_std, dropout=args.lidar_dropout)
     if fov is not None:
@@ -158,82 +188,6 @@ def make_eval_env(args: EvaluateArgs) -> Any:
         except ValueError as e:  # the FOV is checked above: this is the fill value
             raise ValueError(f"malfunction_fill_m: {e}") from e
     return env
-
-
-def policy_file(name: str) -> Path | None:
-    """The policy file ``name`` names (a ``.pt`` path, an existing file, or a run folder holding
-    ``policy.pt``), or None when ``name`` is not a path."""
-    path = Path(name)
-    if path.is_dir() and (path / "policy.pt").is_file():
-        return path / "policy.pt"
-    if path.suffix == ".pt" or path.is_file():
-        return path
-    return None
-
-
-def make_policy(name: str, mode: str | None = None, stochastic: bool = False,
-                device: str = "cpu") -> tuple[Policy, dict[str, Any]]:
-    """The policy ``name`` names (a classical one, or a policy file) and what it is:
-    ``{"kind": "orca" | ... | "uncertainty" | "baseline", "mode": ..., "file": ...}``. A learned
-    policy acts with ``squash(mean)``, or with ``stochastic`` samples drawn with its
-    ``generator`` (seed it before each episode); its networks run on ``device``
-    (:func:`trainers.hardware.resolve_device`)."""
-    check_mode(mode)
-    if name in CLASSICAL_POLICIES:
-        if mode is not None:
-            raise ValueError(f"mode {mode!r} applies to an uncertainty-aware policy file; "
-                             f"{name!r} is a classical policy")
-        if stochastic:
-            raise ValueError(f"stochastic actions apply to a policy file; {name!r} is a "
-                             f"classical policy")
-        return make_classical_policy(name), {"kind": name, "mode": None, "file": None}
-    path = policy_file(name)
-    if path is None:
-        raise ValueError(f"unknown policy {name!r}; valid policies: {list(CLASSICAL_POLICIES)} or "
-                         f"a policy file (policy.pt written by `uncertain-crowd train`, or its "
-                         f"run folder)")
-    import torch
-
-    from policies.learned import LearnedPolicy, load_policy
-    from trainers.hardware import resolve_device
-
-    actor, predictor = load_policy(path, resolve_device(device))
-    if mode is not None and actor.kind != "uncertainty":
-        raise ValueError(f"mode {mode!r} applies to an uncertainty-aware policy; {path} holds a "
-                         f"{actor.kind!r} policy")
-    policy = LearnedPolicy(actor, predictor, deterministic=not stochastic, mode=mode,
-                           generator=torch.Generator() if stochastic else None)
-    return policy, {"kind": actor.kind, "mode": getattr(actor, "mode", None), "file": str(path)}
-
-
-def _describe_space(space: Any) -> str:
-    import gymnasium
-
-    if isinstance(space, gymnasium.spaces.Box):
-        return f"observations of shape {tuple(space.shape)}"
-    if isinstance(space, gymnasium.spaces.Dict):
-        return f"dict observations ({', '.join(space.spaces)})"
-    return f"{type(space).__name__} observations"
-
-
-def check_policy_fits(policy: Policy, env: Any, source: str) -> None:
-    """A ValueError naming both layouts when ``policy`` is a learned one whose observation layout
-    (flat ``[scan | goal | velocity]``) or LiDAR (beams, range) is not ``env``'s."""
-    inputs = getattr(getattr(policy, "actor", None), "inputs", None)
-    if inputs is None:
-        return
-    base = env.unwrapped
-    lidar = base.lidar
-    space = env.observation_space(base.possible_agents[0])
-    want = (inputs.n_beams + 4,)
-    import gymnasium
-
-    if not isinstance(space, gymnasium.spaces.Box) or space.shape != want \
-            or lidar.n_beams != inputs.n_beams or not np.isclose(lidar.max_range, inputs.max_range):
-        raise ValueError(
-            f"policy {source} was trained for flat observations [scan | goal | velocity] of shape "
-            f"{want} from {inputs.n_beams} beams of {inputs.max_range} m; the env gives "
-            f"{_describe_space(space)} from {lidar.n_beams} beams of {lidar.max_range} m")
 
 
 # ------------------------------------------------------------------------------ repeats
@@ -361,7 +315,7 @@ def default_out(args: EvaluateArgs, info: dict[str, Any]) -> Path:
     fov = f"-fov{args.effective_fov_deg:g}" if args.effective_fov_deg is not None else ""
     if args.malfunction_fill_m is not None:
         fov += f"-fill{args.malfunction_fill_m:g}"
-    return Path("runs/eval") / (f"{args.scenario}-{label}{fov}-seed{args.seed}-"
+    return Path("runs/eval") / (f"{args.env.scenario}-{label}{fov}-seed{args.seed}-"
                                 f"{time.strftime('%Y%m%d-%H%M%S')}")
 
 
@@ -383,30 +337,14 @@ def _write(out: Path, summary: dict[str, Any], rows: list[dict[str, Any]],
 
 
 # ------------------------------------------------------------------------------ evaluate
-def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
-    """Run ``args.repeats`` seeded repeats and summarise them (see the module docstring).
-
-    Args:
-        args: what to evaluate and how (:class:`trainers.cli.EvaluateArgs`).
-        policy: a :class:`~policies.base.Policy` to use instead of the one ``args.policy`` names
-            (which then only labels it); with ``workers`` > 1 each worker gets a copy.
-
-    Returns:
-        the :class:`Evaluation`; its files are written to ``args.out`` (default:
-        :func:`default_out`).
-    """
+def _run_repeats(args: EvaluateArgs, runner: _Runner, policy: Policy | None) -> list[RepeatResult]:
+    """Every repeat, in this process or in a pool of ``args.workers`` (in repeat order)."""
     from tqdm import tqdm
 
-    for name in ("repeats", "workers", "torch_threads"):
-        value = getattr(args, name)
-        if isinstance(value, bool) or int(value) != value or value < 1:
-            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-    start = time.perf_counter()
-    runner = _Runner(args, policy)  # validates everything before any work starts
     learned = hasattr(runner.policy, "actor")
     n_workers = min(args.workers, args.repeats)
     label = runner.info["kind"] + (f" ({runner.info['mode']})" if runner.info["mode"] else "")
-    bar = tqdm(total=args.repeats, unit="repeat", desc=f"evaluate {label} on {args.scenario}",
+    bar = tqdm(total=args.repeats, unit="repeat", desc=f"evaluate {label} on {args.env.scenario}",
                disable=not args.progress)
     repeats: list[RepeatResult] = []
     if n_workers == 1:
@@ -427,21 +365,42 @@ def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
                 bar.update(1)
         repeats.sort(key=lambda r: r.repeat)
     bar.close()
-    runner.env.close()
+    return repeats
 
+
+def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
+    """Run ``args.repeats`` seeded repeats and summarise them (see the module docstring).
+
+    Args:
+        args: what to evaluate and how (:class:`EvaluateArgs`).
+        policy: a :class:`~policies.base.Policy` to use instead of the one ``args.policy`` names
+            (which then only labels it); with ``workers`` > 1 each worker gets a copy.
+
+    Returns:
+        the :class:`Evaluation`; its files are written to ``args.out`` (default:
+        :func:`default_out`).
+    """
+    for name in ("repeats", "workers", "torch_threads"):
+        value = getattr(args, name)
+        if isinstance(value, bool) or int(value) != value or value < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    start = time.perf_counter()
+    runner = _Runner(args, policy)  # validates everything before any work starts
+    repeats = _run_repeats(args, runner, policy)
+    runner.env.close()
     rows = [{"repeat": r.repeat, "seed": r.seed, **asdict(o)} for r in repeats for o in r.robots]
     base = runner.env.unwrapped
     summary = {
         "policy": args.policy, "policy_kind": runner.info["kind"], "mode": runner.info["mode"],
         "policy_file": runner.info["file"], "stochastic": args.stochastic,
         "privileged": bool(runner.policy.privileged),
-        "scenario": args.scenario, "n_robots": len(base.possible_agents), "dt": base.dt,
+        "scenario": args.env.scenario, "n_robots": len(base.possible_agents), "dt": base.dt,
         "effective_fov_deg": check_effective_fov(args.effective_fov_deg),
         "malfunction_fill_m": malfunction_fill(args),
         "lidar_noise_std": args.lidar_noise_std, "lidar_dropout": args.lidar_dropout,
         "repeats": args.repeats, "seeds": [args.seed, args.seed + args.repeats - 1],
         **summarise(rows),
-        "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()},
+        "config": json.loads(json.dumps(asdict(args), default=str)),
         "versions": _versions(),
         "wall_s": time.perf_counter() - start,
     }
@@ -450,6 +409,22 @@ def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
     return Evaluation(summary, rows, repeats, out)
 
 
-__all__ = ["OUTCOMES", "Evaluation", "RepeatResult", "check_effective_fov", "check_mode",
-           "check_policy_fits", "evaluate", "make_eval_env", "malfunction_fill", "make_policy",
-           "plot_outcome_rates", "summarise"]
+def main(args: EvaluateArgs) -> Evaluation:
+    """``uncertain-crowd evaluate``: evaluate and print the rates."""
+    result = evaluate(args)
+    s = result.summary
+    print(f"{s['robot_episodes']} robot-episodes ({s['repeats']} repeats x {s['n_robots']} "
+          f"robots), 95 % Wilson intervals:")
+    for name, r in s["rates"].items():
+        print(f"  {name:9s} {r['rate']:6.1%}  [{r['ci95'][0]:.1%}, {r['ci95'][1]:.1%}]  "
+              f"({r['count']})")
+    t = s["time_to_goal_s"]
+    if t["n"]:
+        print(f"  time to goal {t['mean_s']:.2f} s (mean of {t['n']} successes)")
+    print(f"Output folder: {result.out.resolve()}")
+    return result
+
+
+__all__ = ["OUTCOMES", "EvaluateArgs", "Evaluation", "RepeatResult", "check_effective_fov",
+           "evaluate", "main", "make_eval_env", "malfunction_fill", "plot_outcome_rates",
+           "summarise"]

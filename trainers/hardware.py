@@ -12,7 +12,10 @@
 
 from __future__ import annotations
 
-import torch
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import torch
 
 DEVICES = ("auto", "cpu", "cuda")
 PRECISIONS = ("auto", "fp32", "bf16")
@@ -23,6 +26,8 @@ def resolve_device(name: str) -> torch.device:
     ``cuda`` on a machine where torch sees no GPU."""
     if name not in DEVICES:
         raise ValueError(f"unknown device {name!r}; valid devices: {list(DEVICES)}")
+    import torch
+
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     if name == "cuda" and not torch.cuda.is_available():
@@ -33,6 +38,8 @@ def resolve_device(name: str) -> torch.device:
 
 def cpu_has_bf16() -> bool:
     """Whether this CPU computes bf16 natively (AVX512-BF16 or AMX tiles), as torch detects it."""
+    import torch
+
     checks = ("_is_avx512_bf16_supported", "_is_amx_tile_supported")
     native = any(bool(getattr(torch.cpu, name, lambda: False)()) for name in checks)
     return native and bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())

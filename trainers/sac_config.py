@@ -1,32 +1,29 @@
-"""The configuration of a SAC training run, its presets, and how command-line options fill them.
+"""The configuration of a SAC training run (``uncertain-crowd train``), its presets, and the
+command's options.
 
-:class:`TrainConfig` is the resolved configuration, saved with every run (``config.json``) and in
-every checkpoint. ``uncertain-crowd train`` options left at None take the preset's value
-(:func:`resolve_config`); every option is described in ``uncertain-crowd train --help``.
+:class:`TrainConfig` is one dataclass for the command line, for library calls and for the saved
+run: an option left at None takes the preset's value (:data:`PRESETS`, resolved by
+:meth:`TrainConfig.resolved` / :func:`resolve_config`), and the resolved configuration is saved
+with every run (``config.json``) and in every checkpoint. :class:`TrainArgs` adds what one
+invocation does with it (a new run folder, or ``--resume``). Every option is described in
+``uncertain-crowd train --help``, with each preset's value.
 
 Presets:
 
 - ``paper``: the paper's schedule (section V-A, Table I): 500 episodes of ``multi_scenario``,
   Adam 1e-3 then 1e-4 from episode 200, gamma 0.99, tau 0.005, alpha from 0.1 down to -0.01 at
   5e-6 per gradient update (reached after 22,000 updates), batch 256, one update per env step of
-  10 robots (UTD 0.1). About an hour per 100 episodes on 2 cores (see the README).
-- ``quick``: a small policy in a few minutes on 2 cores: the same trunk with half the filters
-  and half the FC widths (16; 128, 64), 40 episodes of ``multi_scenario`` with 6 robots, time
-  limit 250 steps, batch 128, UTD 0.25 (11,000-12,700 updates), and the schedules compressed to
-  it (the learning rate drops at episode 30; alpha reaches alpha_l after 8,000 updates instead
-  of 22,000). Measured on the 2-core development machine, otherwise idle (``results/
-  quick_preset/``): the baseline trains in 341-353 s and reaches 87.5 %, 51.5 % and 99 %
-  success in ``sensor_malfunction`` (20 robots, 10 repeats) for seeds 0, 1, 2 (batch 64, the
-  earlier value: 236-256 s and 11 %, 35 %, 91.5 %); the run-to-run spread at this budget is
-  large. One torch thread: at these sizes a second thread waiting passively between operations
-  (``OMP_WAIT_POLICY=PASSIVE``, which ``train`` sets) costs more than it gives
-  (``BENCHMARKS.md``).
-- ``study``: a policy for studies over training seeds, in at most 20 minutes of training on one
-  core: the quick preset's half-width trunk, batch 128, UTD 0.25, on ``multi_scenario`` with its
-  own robot count and time limits, 70 episodes, the learning rate dropping to 1e-4 at episode
-  50, alpha reaching alpha_l after 15,000 updates, and
-  in-training evaluations in ``sensor_malfunction`` (3 episodes every 10), the scene the
-  targets are measured in. Measured results: ``results/study/``.
+  10 robots (UTD 0.1).
+- ``quick``: a small policy in minutes: the same trunk with half the filters and half the FC
+  widths, fewer robots, a shorter time limit, a higher update-to-data ratio, and the schedules
+  compressed to its budget (the learning rate drops earlier; alpha reaches alpha_l after fewer
+  updates). One torch thread: at these sizes a second thread waiting passively between
+  operations (``OMP_WAIT_POLICY=PASSIVE``, which ``train`` sets) costs more than it gives
+  (``BENCHMARKS.md``). Measured results: ``results/quick_preset/``.
+- ``study``: a policy for studies over training seeds on one core: the quick preset's
+  half-width trunk on ``multi_scenario`` with its own robot count and time limits, a longer
+  schedule, and in-training evaluations in ``sensor_malfunction``, the scene the targets are
+  measured in. Measured results: ``results/study/``.
 
 Device and precision (``device``, ``precision``; :mod:`trainers.hardware`) default to ``auto``
 in every preset: CUDA when torch sees a GPU, and bf16 autocast on a CPU with bf16 units.
@@ -36,68 +33,166 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import Annotated, Any, Literal
 
+import tyro
+
+from trainers.env_spec import EnvOptions, EnvSpec
 from trainers.hardware import DEVICES, PRECISIONS
+from trainers.presets import apply_preset, preset_hints
 
 POLICIES = ("uncertainty", "baseline")
+BASE_PRESET = "paper"
+PRESETS: dict[str, dict[str, Any]] = {
+    "quick": {
+        "n_robots": 6, "max_cycles": 250, "episodes": 40, "buffer_size": 100_000,
+        "batch_size": 128, "utd": 0.25, "learning_starts": 1_000, "random_transitions": 1_000,
+        "lr_drop_episode": 30, "v_decay": 0.11 / 8_000, "conv_channels": 16,
+        "fc_sizes": (128, 64), "eval_every": 10, "eval_episodes": 2, "checkpoint_every": 10,
+        "torch_threads": 1,
+    },
+    "study": {
+        "episodes": 70, "buffer_size": 200_000, "batch_size": 128, "utd": 0.25,
+        "learning_starts": 2_000, "random_transitions": 2_000, "lr_drop_episode": 50,
+        "v_decay": 0.11 / 15_000, "conv_channels": 16, "fc_sizes": (128, 64),
+        "eval_every": 10, "eval_episodes": 3, "eval_scenario": "sensor_malfunction",
+        "checkpoint_every": 10, "torch_threads": 1,
+    },
+    "paper": {
+        "seed": 0, "scenario": "multi_scenario", "n_robots": None, "max_cycles": None,
+        "env_options": {}, "episodes": 500, "buffer_size": 300_000, "batch_size": 256,
+        "utd": 0.1, "learning_starts": 5_000, "random_transitions": 5_000, "gamma": 0.99,
+        "tau": 0.005, "lr": 1e-3, "lr_after": 1e-4, "lr_drop_episode": 200, "alpha_h": 0.1,
+        "alpha_l": -0.01, "v_decay": 5e-6, "target_entropy": -2.0, "alpha_init": 0.1,
+        "negative_alpha": "gaussian", "speed_cap_gain": 0.0, "conv_channels": 32,
+        "fc_sizes": (256, 128), "eval_every": 25, "eval_episodes": 5, "eval_scenario": None,
+        "eval_seed": 1_000_000, "checkpoint_every": 10, "save_buffer": True, "torch_threads": 2,
+        "device": "auto", "precision": "auto",
+    },
+}
+_POSITIVE = ("episodes", "buffer_size", "batch_size", "eval_every", "checkpoint_every",
+             "torch_threads", "conv_channels")
+_NON_NEGATIVE = ("learning_starts", "random_transitions", "eval_episodes", "lr_drop_episode")
 
 
+@preset_hints(PRESETS, BASE_PRESET)
 @dataclass
 class TrainConfig:
-    """A resolved SAC run configuration (see ``uncertain-crowd train --help`` for each field)."""
+    """A SAC run's configuration (the options of ``uncertain-crowd train``, see
+    :class:`TrainArgs`): options left at None take the preset's value (:meth:`resolved`)."""
 
-    policy: str = "uncertainty"
-    preset: str = "paper"
+    policy: Literal["uncertainty", "baseline"] | None = None
+    """`uncertainty` (needs --predictor) or `baseline`; required unless --resume."""
+    preset: Literal["quick", "study", "paper"] = "quick"
+    """Budget preset that fills the options left at None: quick (the main job, minutes),
+    study (a policy for multi-seed studies), paper (section V-A)."""
     predictor: str | None = None
-    scenario: str = "multi_scenario"
+    """Predictor checkpoint (predictor.pt from `uncertain-crowd train-predictor`); required for
+    --policy uncertainty. Its beam count and range must be the env's."""
+    seed: int | None = None
+    """Seed of the weights, the episode seeds, actions and replay sampling."""
+    scenario: str | None = None
+    """Training scenario (see `uncertain_crowd.list_scenarios()`)."""
     n_robots: int | None = None
+    """Robots per episode (unset: the scenario's)."""
     max_cycles: int | None = None
-    env_options: dict[str, Any] = field(default_factory=dict)
-    episodes: int = 500
-    buffer_size: int = 300_000
-    batch_size: int = 256
-    utd: float = 0.1
-    learning_starts: int = 5_000
-    random_transitions: int = 5_000
-    gamma: float = 0.99
-    tau: float = 0.005
-    lr: float = 1e-3
-    lr_after: float = 1e-4
-    lr_drop_episode: int = 200
-    alpha_h: float = 0.1
-    alpha_l: float = -0.01
-    v_decay: float = 5e-6
-    target_entropy: float = -2.0
-    alpha_init: float = 0.1
-    negative_alpha: str = "gaussian"
-    speed_cap_gain: float = 0.0
-    conv_channels: int = 32
-    fc_sizes: tuple[int, int] = (256, 128)
-    eval_every: int = 25
-    eval_episodes: int = 5
+    """Time limit in control steps (unset: the scenario's)."""
+    env_options: EnvOptions | None = None
+    """Extra env/scenario options as KEY VALUE pairs (values parsed as JSON when possible)."""
+    episodes: int | None = None
+    """Total training episodes; an episode is one reset of the multi-robot world."""
+    buffer_size: int | None = None
+    """Replay buffer capacity in transitions."""
+    batch_size: int | None = None
+    """Transitions per gradient update."""
+    utd: float | None = None
+    """Update-to-data ratio: gradient updates per stored robot transition (0.1: one update per
+    env step of 10 robots)."""
+    learning_starts: int | None = None
+    """Stored transitions before the first update."""
+    random_transitions: int | None = None
+    """Transitions with uniform random actions at the start."""
+    gamma: float | None = None
+    """Discount (Table I)."""
+    tau: float | None = None
+    """Polyak rate of the target critics."""
+    lr: float | None = None
+    """Adam learning rate before --lr-drop-episode."""
+    lr_after: float | None = None
+    """Adam learning rate from --lr-drop-episode on."""
+    lr_drop_episode: int | None = None
+    """Episode of the learning-rate drop."""
+    alpha_h: float | None = None
+    """Temperature decay (uncertainty): initial alpha (Table I)."""
+    alpha_l: float | None = None
+    """Temperature decay (uncertainty): final alpha, negative to avoid uncertainty (Table I)."""
+    v_decay: float | None = None
+    """Temperature decay (uncertainty): alpha decrease per gradient update (alpha_l is reached
+    after (alpha_h - alpha_l) / v_decay updates)."""
+    target_entropy: float | None = None
+    """Automatic temperature (baseline): target entropy (-2 = -dim(action))."""
+    alpha_init: float | None = None
+    """Automatic temperature (baseline): initial alpha."""
+    negative_alpha: Literal["gaussian", "action"] | None = None
+    """What a negative temperature acts on (uncertainty): `gaussian`, the entropy of the Gaussian
+    before the tanh squashing, set by the mapped std alone, with the squashing's entropy loss
+    still penalised; or `action`, the squashed action's entropy as in plain SAC (diverges once
+    alpha < 0: the tanh correction then rewards saturated actions without bound)."""
+    speed_cap_gain: float | None = None
+    """Structural caution (uncertainty; not in the paper): cap each robot's top linear speed at
+    v_max / (1 + gain * sigma_bar_a), sigma_bar_a the mapped uncertainty of eq. 6, so that more
+    predicted uncertainty can only lower the reachable speed; the learned mean, which also
+    reads the uncertainty, can push towards the cap (0 = no cap, the paper's actor)."""
+    conv_channels: int | None = None
+    """Filters per convolution of actor and critics (32 as Long et al.)."""
+    fc_sizes: tuple[int, int] | None = None
+    """Widths of the two FC layers (256 128 as Long et al.)."""
+    eval_every: int | None = None
+    """Episodes between evaluations."""
+    eval_episodes: int | None = None
+    """Evaluation episodes on held-out seeds, deterministic actions (0: no evaluation)."""
     eval_scenario: str | None = None
-    eval_seed: int = 1_000_000
-    checkpoint_every: int = 10
-    save_buffer: bool = True
-    seed: int = 0
-    torch_threads: int = 2
-    device: str = "auto"
-    precision: str = "auto"
+    """Evaluation scenario (unset: the training scenario)."""
+    eval_seed: int | None = None
+    """Evaluation episode j uses seed eval_seed + j."""
+    checkpoint_every: int | None = None
+    """Episodes between checkpoints."""
+    save_buffer: bool | None = None
+    """Save the replay buffer with each checkpoint, needed for a bit-for-bit resume."""
+    torch_threads: int | None = None
+    """torch CPU threads; the env is single-threaded."""
+    device: Literal["auto", "cpu", "cuda"] | None = None
+    """Where networks, replay batches and the predictor run; the env stays on the CPU (auto =
+    CUDA when torch sees a GPU, else the CPU)."""
+    precision: Literal["auto", "fp32", "bf16"] | None = None
+    """Forward passes in fp32 or under bf16 autocast (auto = bf16 on a CPU with bf16 units,
+    AVX512-BF16 or AMX, detected at start; fp32 elsewhere). The resolved value is saved in
+    config.json."""
+
+    def resolved(self) -> TrainConfig:
+        """This configuration with every option left at None taken from the preset, checked
+        (:meth:`validate`); a resolved configuration resolves to itself."""
+        return resolve_config(self.preset, **{f.name: getattr(self, f.name)
+                                              for f in dataclasses.fields(self)
+                                              if f.name != "preset"})
+
+    def env_spec(self, scenario: str | None = None) -> EnvSpec:
+        """The training env (or, with ``scenario``, the evaluation env) of this configuration."""
+        return EnvSpec(scenario or self.scenario, self.n_robots, self.max_cycles,
+                       dict(self.env_options or {}))
 
     def validate(self) -> None:
-        """Raise ValueError naming the first bad value."""
+        """Raise ValueError naming the first bad value of a resolved configuration."""
         if self.policy not in POLICIES:
             raise ValueError(f"unknown policy {self.policy!r}; valid policies: {list(POLICIES)}")
         if self.preset not in PRESETS:
             raise ValueError(f"unknown preset {self.preset!r}; valid presets: {list(PRESETS)}")
-        positive = ("episodes", "buffer_size", "batch_size", "eval_every", "checkpoint_every",
-                    "torch_threads", "conv_channels")
-        for name in positive:
+        for name in _POSITIVE:
             value = getattr(self, name)
             if isinstance(value, bool) or int(value) != value or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        for name in ("learning_starts", "random_transitions", "eval_episodes", "lr_drop_episode"):
+        for name in _NON_NEGATIVE:
             value = getattr(self, name)
             if int(value) != value or value < 0:
                 raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
@@ -117,6 +212,9 @@ class TrainConfig:
                              f"['gaussian', 'action']")
         if len(self.fc_sizes) != 2 or min(self.fc_sizes) < 1:
             raise ValueError(f"fc_sizes must be two widths >= 1, got {self.fc_sizes!r}")
+        self._validate_policy_options()
+
+    def _validate_policy_options(self) -> None:
         if self.policy == "uncertainty" and not self.predictor:
             raise ValueError(
                 "--policy uncertainty needs --predictor PATH (a predictor checkpoint from "
@@ -139,6 +237,8 @@ class TrainConfig:
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> TrainConfig:
+        """A saved configuration (``config.json``, a checkpoint's ``config``), also one written
+        by an earlier version."""
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(d) - names - {"autocast_bf16"})
         if unknown:
@@ -146,46 +246,62 @@ class TrainConfig:
         d = dict(d)
         if "autocast_bf16" in d:  # configs written before --precision
             d.setdefault("precision", "bf16" if d.pop("autocast_bf16") else "fp32")
-        if "fc_sizes" in d:
-            d["fc_sizes"] = tuple(d["fc_sizes"])
+        for name, value in PRESETS[BASE_PRESET].items():  # fields added since: their defaults
+            d.setdefault(name, value)
+        d["fc_sizes"] = tuple(d["fc_sizes"])
         return cls(**d)
 
 
-PRESETS: dict[str, dict[str, Any]] = {
-    "paper": {},
-    "quick": {
-        "n_robots": 6, "max_cycles": 250, "episodes": 40, "buffer_size": 100_000,
-        "batch_size": 128, "utd": 0.25, "learning_starts": 1_000, "random_transitions": 1_000,
-        "lr_drop_episode": 30, "v_decay": 0.11 / 8_000, "conv_channels": 16,
-        "fc_sizes": (128, 64), "eval_every": 10, "eval_episodes": 2, "checkpoint_every": 10,
-        "torch_threads": 1,
-    },
-    "study": {
-        "episodes": 70, "buffer_size": 200_000, "batch_size": 128, "utd": 0.25,
-        "learning_starts": 2_000, "random_transitions": 2_000, "lr_drop_episode": 50,
-        "v_decay": 0.11 / 15_000, "conv_channels": 16, "fc_sizes": (128, 64),
-        "eval_every": 10, "eval_episodes": 3, "eval_scenario": "sensor_malfunction",
-        "checkpoint_every": 10, "torch_threads": 1,
-    },
-}
+_FREE = ("policy", "predictor")  # the options no preset sets
 
 
 def resolve_config(preset: str, **options: Any) -> TrainConfig:
-    """The preset's configuration with every option that is not None put over it."""
-    if preset not in PRESETS:
-        raise ValueError(f"unknown preset {preset!r}; valid presets: {list(PRESETS)}")
-    names = {f.name for f in dataclasses.fields(TrainConfig)}
-    unknown = sorted(set(options) - names)
-    if unknown:
-        raise ValueError(f"unknown option(s) {unknown}; valid options: {sorted(names)}")
-    values = {**PRESETS[preset], **{k: v for k, v in options.items() if v is not None}}
-    if values.get("predictor") is not None:
-        values["predictor"] = str(values["predictor"])
-    if "fc_sizes" in values:
-        values["fc_sizes"] = tuple(values["fc_sizes"])
-    cfg = TrainConfig(preset=preset, **values)
+    """The preset's configuration with every option that is not None put over it, checked."""
+    free = {k: options.pop(k) for k in _FREE if k in options}
+    values = apply_preset(PRESETS, preset, BASE_PRESET, **options)
+    if free.get("predictor") is not None:
+        free["predictor"] = str(free["predictor"])
+    values["fc_sizes"] = tuple(values["fc_sizes"])
+    values["env_options"] = dict(values["env_options"])
+    cfg = TrainConfig(preset=preset, **free, **values)  # type: ignore[arg-type]
     cfg.validate()
     return cfg
 
 
-__all__ = ["POLICIES", "PRESETS", "TrainConfig", "resolve_config"]
+@dataclass
+class TrainArgs:
+    """Train a navigation policy by parameter-shared decentralised SAC (paper sections IV-B,
+    IV-C): `uncertainty` (the uncertainty-aware actor: std mapped from the frozen predictor's
+    uncertainty, eq. 6, and the temperature decaying from alpha_h to alpha_l) or `baseline`
+    (three stacked scans, learned std, automatic temperature). Options left at None take the
+    preset's value: `quick` (a small policy in minutes), `study` (for multi-seed studies) or
+    `paper` (the paper's schedule: 500 episodes of multi_scenario). The run folder gets
+    config.json, checkpoint.pt, replay_buffer.npz, policy.pt, metrics.csv, eval.csv and tb/
+    (TensorBoard)."""
+
+    config: Annotated[TrainConfig, tyro.conf.OmitArgPrefixes] = field(
+        default_factory=TrainConfig)
+    """The run's configuration."""
+    resume: Path | None = None
+    """Continue the run in this folder (or its checkpoint.pt) with its saved config, bit for bit;
+    only --episodes, --max-minutes and --progress may be given with it."""
+    max_minutes: float | None = None
+    """Wall-clock budget of this invocation: after the episode that passes it, checkpoint and stop
+    (continue with --resume)."""
+    out: Path = Path("runs")
+    """Parent folder of the run folder."""
+    run_name: str | None = None
+    """Run folder name (default: <policy>-<scenario>-<preset>-seed<seed>-<time>)."""
+    progress: bool = True
+    """Show a progress bar."""
+
+    def options_given_with_resume(self) -> list[str]:
+        """The options of the configuration given besides --resume, which takes the saved one
+        (--episodes may raise its budget)."""
+        default = TrainConfig()
+        return ["--" + f.name.replace("_", "-") for f in dataclasses.fields(TrainConfig)
+                if f.name != "episodes"
+                and getattr(self.config, f.name) != getattr(default, f.name)]
+
+
+__all__ = ["BASE_PRESET", "POLICIES", "PRESETS", "TrainArgs", "TrainConfig", "resolve_config"]

@@ -1,8 +1,8 @@
 """Train the uncertainty predictor (paper eqs. 4-5) on a collected dataset.
 
 Paper (section IV-D): about 25,000 trajectories split 80/20, Adam with learning rate 1e-3,
-batch 4096, 50 epochs: the ``paper`` preset. The ``quick`` preset (3 epochs of 50,000 windows,
-batch 512) finishes in a few minutes on 2 cores. A window is the last ``T`` steps of
+batch 4096, 50 epochs: the ``paper`` preset; ``quick`` is a short one
+(:data:`trainers.predictor_config.PRESETS`). A window is the last ``T`` steps of
 (scan, velocity) before a step and the target is the scan of the next step
 (:class:`~trainers.scan_dataset.ScanWindows`); the loss (eq. 5) is taken on the last output.
 
@@ -31,7 +31,7 @@ import math
 import time
 from dataclasses import asdict
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import torch
@@ -44,30 +44,23 @@ from trainers.eval_predictor import (
     summary_metrics,
 )
 from trainers.hardware import resolve_device
+from trainers.predictor_config import BASE_PRESET, PRESETS, TrainPredictorArgs
+from trainers.presets import apply_preset
 from trainers.scan_dataset import ScanWindows, TrajectoryDataset
 
-if TYPE_CHECKING:
-    from trainers.cli import TrainPredictorArgs
-
-PRESETS: dict[str, dict[str, Any]] = {
-    "paper": {"epochs": 50, "batch_size": 4096, "lr": 1e-3, "windows_per_epoch": 0},
-    "quick": {"epochs": 3, "batch_size": 512, "lr": 1e-3, "windows_per_epoch": 50000},
-}
 # settings that must not change when a run is resumed
 _FIXED_ON_RESUME = ("data", "T", "hidden_size", "num_layers", "residual", "log_var_bounds",
                     "held_out_fraction", "batch_size", "lr", "windows_per_epoch", "seed",
                     "max_grad_norm", "eval_windows", "calibration_windows",
                     "calibration_percentiles")
+_PRESET_OPTIONS = tuple(PRESETS[BASE_PRESET])
 
 
 def resolve(args: TrainPredictorArgs) -> dict[str, Any]:
     """The effective settings: ``args`` with the options left at None taken from the preset."""
-    if args.preset not in PRESETS:
-        raise ValueError(f"unknown preset {args.preset!r}; valid presets: {list(PRESETS)}")
     hp = {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()}
-    for k, v in PRESETS[args.preset].items():
-        if hp[k] is None:
-            hp[k] = v
+    hp.update(apply_preset(PRESETS, args.preset, BASE_PRESET,
+                           **{k: hp[k] for k in _PRESET_OPTIONS}))
     hp["log_var_bounds"] = list(hp["log_var_bounds"])
     hp["calibration_percentiles"] = list(hp["calibration_percentiles"])
     for name in ("epochs", "batch_size", "T", "hidden_size", "num_layers", "threads", "log_every"):
@@ -111,78 +104,120 @@ def _save_state(path: Path, state: dict[str, Any]) -> None:
     tmp.replace(path)
 
 
-def train_predictor(args: TrainPredictorArgs) -> Path:
-    """Train (or resume) as ``args`` says; returns the path of ``predictor.pt``."""
-    from torch.utils.tensorboard import SummaryWriter
-    from tqdm import tqdm
-
-    hp = resolve(args)
-    torch.set_num_threads(int(hp["threads"]))
-    device = resolve_device(hp["device"])
-    out = Path(args.out)
-    state_path = out / "train_state.pt"
+def _read_resume_state(args: TrainPredictorArgs, hp: dict[str, Any], state_path: Path
+                       ) -> dict[str, Any] | None:
+    """The saved training state for ``--resume`` (None without it); a ValueError when a run is
+    there without ``--resume``, none with it, or its fixed settings differ."""
+    out = state_path.parent
     if state_path.exists() and not args.resume:
         raise ValueError(f"{out} holds a training run already ({state_path.name}); pass --resume "
                          f"to continue it, or choose another --out")
-    if args.resume and not state_path.exists():
+    if not args.resume:
+        return None
+    if not state_path.exists():
         raise ValueError(f"--resume: nothing to resume in {out} (no {state_path.name})")
-    dataset = TrajectoryDataset(args.data, hp["held_out_fraction"])
-    T = int(hp["T"])
-    train_w = ScanWindows(dataset, "train", T)
-    held_w = ScanWindows(dataset, "held_out", T)
-    sample_seed = np.random.SeedSequence(hp["seed"], spawn_key=(7,)).generate_state(1)[0]
-    eval_idx = sample_windows(len(held_w), hp["eval_windows"], int(sample_seed))
-    calib_idx = sample_windows(len(train_w), hp["calibration_windows"], int(sample_seed) + 1)
+    st = torch.load(state_path, map_location="cpu", weights_only=True)
+    changed = [k for k in _FIXED_ON_RESUME if st["config"].get(k) != hp[k]]
+    if changed:
+        details = ", ".join(f"{k}: {st['config'].get(k)!r} -> {hp[k]!r}" for k in changed)
+        raise ValueError(f"cannot resume {out} with other settings ({details}); use the "
+                         f"original options")
+    return st
 
-    torch.manual_seed(hp["seed"])
-    model = UncertaintyPredictor(dataset.n_beams, hp["hidden_size"], hp["num_layers"],
-                                 dataset.max_range, tuple(hp["log_var_bounds"]), T,
-                                 hp["residual"])
-    if args.resume:
-        st = torch.load(state_path, map_location="cpu", weights_only=True)
-        changed = [k for k in _FIXED_ON_RESUME if st["config"].get(k) != hp[k]]
-        if changed:
-            details = ", ".join(f"{k}: {st['config'].get(k)!r} -> {hp[k]!r}" for k in changed)
-            raise ValueError(f"cannot resume {out} with other settings ({details}); use the "
-                             f"original options")
-        model.load_state_dict(st["model"])
-    model = model.to(device)  # the optimiser's state follows the parameters' device
-    opt = torch.optim.Adam(model.parameters(), lr=hp["lr"])
-    rng = np.random.default_rng(hp["seed"])
-    start_epoch, step, history = 0, 0, []
-    if args.resume:
-        opt.load_state_dict(st["optimizer"])
-        rng.bit_generator.state = st["numpy_rng"]
-        torch.set_rng_state(st["torch_rng"])
-        start_epoch, step, history = st["epoch"], st["step"], st["history"]
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(hp, indent=1))
-    writer = SummaryWriter(str(out / "tb"), purge_step=step if args.resume else None)
-    r = dataset.max_range
-    bs = int(hp["batch_size"])
-    epochs = int(hp["epochs"])
-    n_per_epoch = len(train_w) if hp["windows_per_epoch"] == 0 else min(
-        len(train_w), int(hp["windows_per_epoch"]))
-    steps_per_epoch = math.ceil(n_per_epoch / bs)
-    total = steps_per_epoch * epochs if hp["max_steps"] is None else min(
-        steps_per_epoch * epochs, int(hp["max_steps"]))
-    bar = tqdm(total=total, initial=min(step, total), unit="step", desc="train-predictor",
-               disable=not args.progress)
-    print(f"train-predictor: {len(train_w)} training windows ({(~dataset.held_out).sum()} "
-          f"trajectories), {len(held_w)} held-out windows ({dataset.held_out.sum()}); "
-          f"{n_per_epoch} windows x {epochs} epochs, batch {bs}", flush=True)
-    stopped = hp["max_steps"] is not None and step >= hp["max_steps"]
-    epoch = start_epoch
-    for epoch in range(start_epoch, epochs):
-        if stopped:
-            break
+
+def _zero_sums() -> dict[str, float]:
+    return {"loss": 0.0, "se": 0.0, "c1": 0.0, "c2": 0.0, "n": 0}
+
+
+class PredictorTraining:
+    """One predictor training run: the data, the model, the optimiser, the window order and
+    the logs; :meth:`run` trains the remaining epochs."""
+
+    def __init__(self, args: TrainPredictorArgs):
+        from torch.utils.tensorboard import SummaryWriter
+
+        hp = self.hp = resolve(args)
+        torch.set_num_threads(int(hp["threads"]))
+        self.args, self.device, self.out = args, resolve_device(hp["device"]), Path(args.out)
+        self.state_path = self.out / "train_state.pt"
+        st = _read_resume_state(args, hp, self.state_path)
+        self.dataset = TrajectoryDataset(args.data, hp["held_out_fraction"])
+        self.T = int(hp["T"])
+        self.train_w = ScanWindows(self.dataset, "train", self.T)
+        self.held_w = ScanWindows(self.dataset, "held_out", self.T)
+        sample_seed = np.random.SeedSequence(hp["seed"], spawn_key=(7,)).generate_state(1)[0]
+        self.eval_idx = sample_windows(len(self.held_w), hp["eval_windows"], int(sample_seed))
+        self.calib_idx = sample_windows(len(self.train_w), hp["calibration_windows"],
+                                        int(sample_seed) + 1)
+        torch.manual_seed(hp["seed"])
+        model = UncertaintyPredictor(self.dataset.n_beams, hp["hidden_size"], hp["num_layers"],
+                                     self.dataset.max_range, tuple(hp["log_var_bounds"]), self.T,
+                                     hp["residual"])
+        if st is not None:
+            model.load_state_dict(st["model"])
+        self.model = model.to(self.device)  # the optimiser's state follows the parameters'
+        self.opt = torch.optim.Adam(self.model.parameters(), lr=hp["lr"])
+        self.rng = np.random.default_rng(hp["seed"])
+        self.start_epoch, self.step, self.history = 0, 0, []
+        if st is not None:
+            self.opt.load_state_dict(st["optimizer"])
+            self.rng.bit_generator.state = st["numpy_rng"]
+            torch.set_rng_state(st["torch_rng"])
+            self.start_epoch, self.step, self.history = st["epoch"], st["step"], st["history"]
+        self.out.mkdir(parents=True, exist_ok=True)
+        (self.out / "config.json").write_text(json.dumps(hp, indent=1))
+        self.writer = SummaryWriter(str(self.out / "tb"),
+                                    purge_step=self.step if st is not None else None)
+        self.batch_size, self.epochs = int(hp["batch_size"]), int(hp["epochs"])
+        self.n_per_epoch = len(self.train_w) if hp["windows_per_epoch"] == 0 else min(
+            len(self.train_w), int(hp["windows_per_epoch"]))
+
+    def _stop(self) -> bool:
+        return self.hp["max_steps"] is not None and self.step >= self.hp["max_steps"]
+
+    def run(self) -> Path:
+        """Train the remaining epochs; returns the path of ``predictor.pt``."""
+        from tqdm import tqdm
+
+        hp, bs, epochs = self.hp, self.batch_size, self.epochs
+        steps_per_epoch = math.ceil(self.n_per_epoch / bs)
+        total = steps_per_epoch * epochs if hp["max_steps"] is None else min(
+            steps_per_epoch * epochs, int(hp["max_steps"]))
+        bar = tqdm(total=total, initial=min(self.step, total), unit="step",
+                   desc="train-predictor", disable=not self.args.progress)
+        held_out = self.dataset.held_out
+        print(f"train-predictor: {len(self.train_w)} training windows ({(~held_out).sum()} "
+              f"trajectories), {len(self.held_w)} held-out windows ({held_out.sum()}); "
+              f"{self.n_per_epoch} windows x {epochs} epochs, batch {bs}", flush=True)
+        for epoch in range(self.start_epoch, epochs):
+            if self._stop():
+                break
+            t0 = time.perf_counter()
+            sums, seen = self._train_epoch(epoch, bar)
+            row = self._end_epoch(epoch, sums, seen, time.perf_counter() - t0)
+            tqdm.write(f"epoch {epoch + 1}/{epochs}: train loss {row['train_loss']:.4f}, "
+                       f"held-out loss {row['held_out_loss']:.4f}, RMSE "
+                       f"{row['held_out_rmse_m']:.4f} m (persistence "
+                       f"{row['held_out_persistence_rmse_m']:.4f} m), coverage "
+                       f"{row['held_out_coverage_1sigma']:.3f}/"
+                       f"{row['held_out_coverage_2sigma']:.3f}, sigma_lo/hi "
+                       f"{row['sigma_lo']:.4f}/{row['sigma_hi']:.4f}, "
+                       f"{row['samples_per_s']:.0f} windows/s")
+        bar.close()
+        self.writer.close()
+        return self.out / "predictor.pt"
+
+    def _train_epoch(self, epoch: int, bar: Any) -> tuple[dict[str, float], int]:
+        """The gradient steps of one epoch (paper eq. 5 on the last output of each window);
+        returns the sums of the loss, squared error and coverage counts, and the windows seen."""
+        model, opt, hp, r = self.model, self.opt, self.hp, self.dataset.max_range
         model.train()
-        order = rng.permutation(len(train_w))[:n_per_epoch]
-        sums = {"loss": 0.0, "se": 0.0, "c1": 0.0, "c2": 0.0, "n": 0}
-        log = {"loss": 0.0, "se": 0.0, "c1": 0.0, "c2": 0.0, "n": 0}
+        order = self.rng.permutation(len(self.train_w))[:self.n_per_epoch]
+        sums, log = _zero_sums(), _zero_sums()
         t0, seen = time.perf_counter(), 0
-        for s in range(0, n_per_epoch, bs):
-            scans, vels, target = _tensors(train_w.batch(order[s:s + bs]), r, device)
+        for s in range(0, self.n_per_epoch, self.batch_size):
+            scans, vels, target = _tensors(self.train_w.batch(order[s:s + self.batch_size]), r,
+                                           self.device)
             pred, log_var, _ = model(scans, vels, last_only=True)
             pred, log_var = pred[:, -1], log_var[:, -1]
             loss = heteroscedastic_loss(pred, target, log_var)  # paper eq. 5
@@ -191,7 +226,7 @@ def train_predictor(args: TrainPredictorArgs) -> Path:
             if hp["max_grad_norm"] is not None:
                 torch.nn.utils.clip_grad_norm_(model.parameters(), hp["max_grad_norm"])
             opt.step()
-            step += 1
+            self.step += 1
             seen += len(target)
             with torch.no_grad():
                 err = target - pred
@@ -202,30 +237,35 @@ def train_predictor(args: TrainPredictorArgs) -> Path:
             for d in (sums, log):
                 for k, v in part.items():
                     d[k] += v
-            if step % hp["log_every"] == 0:
-                n = log["n"]
-                writer.add_scalar("losses/train", log["loss"] / n, step)
-                writer.add_scalar("metrics/train_rmse_m", math.sqrt(log["se"] / n) * r, step)
-                writer.add_scalar("metrics/train_coverage_1sigma", log["c1"] / n, step)
-                writer.add_scalar("metrics/train_coverage_2sigma", log["c2"] / n, step)
-                writer.add_scalar("charts/samples_per_s", seen / (time.perf_counter() - t0), step)
-                log = dict.fromkeys(log, 0.0)
-                log["n"] = 0
+            if self.step % hp["log_every"] == 0:
+                self._log_train(log, seen / (time.perf_counter() - t0))
+                log = _zero_sums()
             bar.update(1)
             bar.set_postfix(epoch=epoch + 1, loss=f"{part['loss'] / part['n']:.3f}")
-            if hp["max_steps"] is not None and step >= hp["max_steps"]:
-                stopped = True
+            if self._stop():
                 break
-        train_time = time.perf_counter() - t0
-        # ---- end of epoch: held-out metrics, calibration, checkpoints
+        return sums, seen
+
+    def _log_train(self, log: dict[str, float], samples_per_s: float) -> None:
+        n, r, w, step = log["n"], self.dataset.max_range, self.writer, self.step
+        w.add_scalar("losses/train", log["loss"] / n, step)
+        w.add_scalar("metrics/train_rmse_m", math.sqrt(log["se"] / n) * r, step)
+        w.add_scalar("metrics/train_coverage_1sigma", log["c1"] / n, step)
+        w.add_scalar("metrics/train_coverage_2sigma", log["c2"] / n, step)
+        w.add_scalar("charts/samples_per_s", samples_per_s, step)
+
+    def _end_epoch(self, epoch: int, sums: dict[str, float], seen: int,
+                   train_time: float) -> dict[str, Any]:
+        """Held-out metrics, calibration, the history row, TensorBoard and the checkpoints."""
+        model, hp, r, bs = self.model, self.hp, self.dataset.max_range, self.batch_size
         model.eval()
-        held = predict_windows(model, held_w, eval_idx, max(bs, 1024))
+        held = predict_windows(model, self.held_w, self.eval_idx, max(bs, 1024))
         held_m = summary_metrics(held["pred"], held["target"], held["log_var"], r)
-        sigma_lo, sigma_hi = calibrate(model, train_w, calib_idx,
+        sigma_lo, sigma_hi = calibrate(model, self.train_w, self.calib_idx,
                                        tuple(hp["calibration_percentiles"]), max(bs, 1024))
         model.set_calibration(sigma_lo, sigma_hi)
         n = max(sums["n"], 1)
-        row = {"epoch": epoch + 1, "step": step, "train_loss": sums["loss"] / n,
+        row = {"epoch": epoch + 1, "step": self.step, "train_loss": sums["loss"] / n,
                "train_rmse_m": math.sqrt(sums["se"] / n) * r,
                "train_coverage_1sigma": sums["c1"] / n, "train_coverage_2sigma": sums["c2"] / n,
                "held_out_loss": held_m["loss_eq5"], "held_out_rmse_m": held_m["rmse_m"],
@@ -234,42 +274,49 @@ def train_predictor(args: TrainPredictorArgs) -> Path:
                "held_out_coverage_2sigma": held_m["coverage_2sigma"],
                "sigma_lo": sigma_lo, "sigma_hi": sigma_hi,
                "samples_per_s": seen / max(train_time, 1e-9)}
-        history.append(row)
-        writer.add_scalar("losses/held_out", row["held_out_loss"], step)
-        writer.add_scalar("metrics/held_out_rmse_m", row["held_out_rmse_m"], step)
-        writer.add_scalar("metrics/held_out_persistence_rmse_m",
-                          row["held_out_persistence_rmse_m"], step)
-        writer.add_scalar("metrics/held_out_coverage_1sigma", row["held_out_coverage_1sigma"], step)
-        writer.add_scalar("metrics/held_out_coverage_2sigma", row["held_out_coverage_2sigma"], step)
-        writer.add_scalar("calibration/sigma_lo", sigma_lo, step)
-        writer.add_scalar("calibration/sigma_hi", sigma_hi, step)
-        writer.add_scalar("charts/epoch", epoch + 1, step)
-        writer.flush()
-        model.save(out / "predictor.pt", train={
-            "dataset": str(args.data), "dataset_config": dataset.manifest["config"],
-            "T": T, "epochs_done": epoch + 1, "steps": step,
+        self.history.append(row)
+        self._log_epoch(row)
+        self._save(epoch, held_m)
+        return row
+
+    def _log_epoch(self, row: dict[str, Any]) -> None:
+        w, step = self.writer, self.step
+        for tag, key in (("losses/held_out", "held_out_loss"),
+                         ("metrics/held_out_rmse_m", "held_out_rmse_m"),
+                         ("metrics/held_out_persistence_rmse_m", "held_out_persistence_rmse_m"),
+                         ("metrics/held_out_coverage_1sigma", "held_out_coverage_1sigma"),
+                         ("metrics/held_out_coverage_2sigma", "held_out_coverage_2sigma"),
+                         ("calibration/sigma_lo", "sigma_lo"), ("calibration/sigma_hi", "sigma_hi"),
+                         ("charts/epoch", "epoch")):
+            w.add_scalar(tag, row[key], step)
+        w.flush()
+
+    def _save(self, epoch: int, held_m: dict[str, Any]) -> None:
+        """``predictor.pt`` (with its training info), ``train_state.pt`` and ``history.json``."""
+        hp, dataset = self.hp, self.dataset
+        self.model.save(self.out / "predictor.pt", train={
+            "dataset": str(self.args.data), "dataset_config": dataset.manifest["config"],
+            "T": self.T, "epochs_done": epoch + 1, "steps": self.step,
             "held_out_fraction": dataset.held_out_fraction, "split_seed": dataset.split_seed,
-            "n_train_windows": len(train_w), "n_held_out_windows": len(held_w),
+            "n_train_windows": len(self.train_w), "n_held_out_windows": len(self.held_w),
             "calibration_percentiles": list(hp["calibration_percentiles"]),
-            "calibration_windows": int(len(calib_idx)), "held_out_metrics": held_m,
+            "calibration_windows": int(len(self.calib_idx)), "held_out_metrics": held_m,
             "settings": hp,
         })
-        _save_state(state_path, {
-            "config": hp, "optimizer": opt.state_dict(),
-            "model": {k: v.cpu() for k, v in model.state_dict().items()},
-            "epoch": epoch + 1, "step": step, "numpy_rng": rng.bit_generator.state,
-            "torch_rng": torch.get_rng_state(), "history": history,
+        _save_state(self.state_path, {
+            "config": hp, "optimizer": self.opt.state_dict(),
+            "model": {k: v.cpu() for k, v in self.model.state_dict().items()},
+            "epoch": epoch + 1, "step": self.step, "numpy_rng": self.rng.bit_generator.state,
+            "torch_rng": torch.get_rng_state(), "history": self.history,
         })
-        (out / "history.json").write_text(json.dumps(history, indent=1))
-        tqdm.write(f"epoch {epoch + 1}/{epochs}: train loss {row['train_loss']:.4f}, held-out "
-                   f"loss {row['held_out_loss']:.4f}, RMSE {row['held_out_rmse_m']:.4f} m "
-                   f"(persistence "
-                   f"{row['held_out_persistence_rmse_m']:.4f} m), "
-                   f"coverage {row['held_out_coverage_1sigma']:.3f}/"
-                   f"{row['held_out_coverage_2sigma']:.3f}, sigma_lo/hi {sigma_lo:.4f}/"
-                   f"{sigma_hi:.4f}, {row['samples_per_s']:.0f} windows/s")
-    bar.close()
-    writer.close()
-    path = out / "predictor.pt"
+        (self.out / "history.json").write_text(json.dumps(self.history, indent=1))
+
+
+def train_predictor(args: TrainPredictorArgs) -> Path:
+    """Train (or resume) as ``args`` says; returns the path of ``predictor.pt``."""
+    path = PredictorTraining(args).run()
     print(f"Predictor: {path.resolve()}")
     return path
+
+
+main = train_predictor

@@ -43,10 +43,8 @@ the ``multi_scenario`` member drawn. ``eval.csv`` / ``eval/*``: the evaluations.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
-import platform
 import time
 import warnings
 from dataclasses import dataclass
@@ -57,12 +55,21 @@ import numpy as np
 import torch
 
 from policies.checkpoint_io import load_checked
+from trainers.env_spec import make_env
 from trainers.hardware import resolve_device, resolve_precision
 from trainers.replay import ReplayBuffer
 from trainers.run_lock import RunLock
-from trainers.sac import SoftActorCritic
-from trainers.sac_config import TrainConfig
-from trainers.schedules import LearningRateSchedule, TemperatureSchedule
+from trainers.sac_config import TrainArgs, TrainConfig
+from trainers.sac_setup import (
+    CsvLog,
+    build_learner,
+    episode_seed,
+    load_predictor,
+    make_observer,
+    outcome_rates,
+    versions,
+)
+from trainers.schedules import LearningRateSchedule
 from uncertain_crowd.env import outcome_name
 
 CHECKPOINT_FORMAT = "uncertain-crowd/sac-checkpoint"
@@ -72,103 +79,13 @@ METRIC_FIELDS = (
     "collision_rate", "stuck_rate", "alpha", "policy_entropy", "critic_loss", "actor_loss",
     "alpha_loss", "q_mean", "learning_rate", "sps", "updates_per_s", "member", "gaussian_entropy",
 )
+_STAT_COLUMNS = {"losses/critic": "critic_loss", "losses/actor": "actor_loss",
+                 "losses/alpha": "alpha_loss", "losses/q_mean": "q_mean",
+                 "charts/policy_entropy": "policy_entropy",
+                 "charts/gaussian_entropy": "gaussian_entropy"}
 PROBE_STATES = 1000  # buffer states of the in-training uncertainty probe
 EVAL_FIELDS = ("episode", "updates", "transitions", "wall_s", "robot_episodes", "success_rate",
                "collision_rate", "stuck_rate", "reward", "time_to_goal_s")
-
-
-def episode_seed(seed: int, episode: int) -> int:
-    """The env seed of training episode ``episode`` (a 32-bit hash of (seed, episode))."""
-    return int(np.random.SeedSequence([int(seed), int(episode)]).generate_state(1)[0])
-
-
-def versions() -> dict[str, str]:
-    import uncertain_crowd
-
-    return {"torch": str(torch.__version__), "numpy": np.__version__,
-            "uncertain_crowd": uncertain_crowd.__version__, "python": platform.python_version()}
-
-
-def make_env(cfg: TrainConfig, scenario: str | None = None) -> Any:
-    """The training (or, with ``scenario``, evaluation) env of ``cfg``."""
-    import uncertain_crowd
-
-    return uncertain_crowd.parallel_env(scenario=scenario or cfg.scenario, n_robots=cfg.n_robots,
-                                        max_cycles=cfg.max_cycles, **cfg.env_options)
-
-
-def load_predictor(path: str | Path, env: Any) -> Any:
-    """The frozen predictor at ``path``; ValueError when it does not fit ``env``'s LiDAR."""
-    from policies.predictor import UncertaintyPredictor
-
-    lidar = env.unwrapped.lidar
-    predictor = UncertaintyPredictor.load(path, n_beams=lidar.n_beams)
-    if not np.isclose(predictor.max_range, lidar.max_range):
-        raise ValueError(f"predictor {path} was trained for max_range {predictor.max_range} m, "
-                         f"the env has {lidar.max_range} m")
-    if not predictor.calibrated:
-        warnings.warn(f"predictor {path} has no calibration (sigma_lo, sigma_hi); the mapping of "
-                      f"eq. 6 uses its log-variance bounds", stacklevel=2)
-    return predictor.requires_grad_(False).eval()
-
-
-def build_learner(cfg: TrainConfig, n_beams: int, max_range: float, predictor: Any = None,
-                  generator: torch.Generator | None = None,
-                  device: torch.device | str = "cpu") -> SoftActorCritic:
-    """Actor, twin critics and learner for ``cfg`` (weights initialised on the CPU from
-    ``generator``, then moved to ``device``, so a seed gives the same initial weights anywhere);
-    ``cfg.precision`` must be resolved (``fp32`` or ``bf16``)."""
-    from policies.actors import GaussianActor, UncertaintyAwareActor
-    from policies.critics import TwinQCritic
-
-    widths = {"conv_channels": cfg.conv_channels, "fc_sizes": tuple(cfg.fc_sizes)}
-    if cfg.policy == "uncertainty":
-        actor = UncertaintyAwareActor.from_predictor(
-            predictor, negative_alpha=cfg.negative_alpha, speed_cap_gain=cfg.speed_cap_gain,
-            generator=generator, **widths)
-        temperature = TemperatureSchedule(cfg.alpha_h, cfg.alpha_l, cfg.v_decay)
-    else:
-        actor = GaussianActor(n_beams, max_range, generator=generator, **widths)
-        temperature = None
-    critic = TwinQCritic.for_actor(actor, generator=generator)
-    actor, critic = actor.to(device), critic.to(device)
-    return SoftActorCritic(actor, critic, temperature, cfg.gamma, cfg.tau, cfg.lr,
-                           cfg.target_entropy, cfg.alpha_init, cfg.precision)
-
-
-def make_observer(cfg: TrainConfig, predictor: Any, n_robots: int, n_beams: int) -> Any:
-    from policies.observers import PredictorObserver, ScanStackObserver
-
-    if cfg.policy == "uncertainty":
-        return PredictorObserver(predictor, n_robots)
-    return ScanStackObserver(n_robots, n_beams)
-
-
-def _rates(outcomes: list[str]) -> dict[str, float]:
-    n = max(len(outcomes), 1)
-    return {f"{k}_rate": outcomes.count(k) / n for k in ("success", "collision", "stuck")}
-
-
-class _CsvLog:
-    """Append rows to a CSV file; on resume, drop the rows of episodes after the checkpoint."""
-
-    def __init__(self, path: Path, fields: tuple[str, ...], keep_before: int | None):
-        self.path, self.fields = path, fields
-        rows = []
-        if keep_before is not None and path.exists():
-            with open(path, newline="") as f:
-                rows = [r for r in csv.DictReader(f) if int(r["episode"]) < keep_before]
-        self._write(rows, "w")
-
-    def _write(self, rows: list[dict], mode: str) -> None:
-        with open(self.path, mode, newline="") as f:
-            w = csv.DictWriter(f, fieldnames=self.fields)
-            if mode == "w":
-                w.writeheader()
-            w.writerows(rows)
-
-    def add(self, row: dict[str, Any]) -> None:
-        self._write([{k: row.get(k, "") for k in self.fields}], "a")
 
 
 @dataclass
@@ -185,13 +102,13 @@ class Trainer:
     """One SAC run: the env, the learner, the buffer, the RNGs and the run folder."""
 
     def __init__(self, cfg: TrainConfig, run_dir: Path, state: dict[str, Any] | None = None):
-        cfg.validate()
+        cfg = cfg.resolved()
         self.device = resolve_device(cfg.device)
         # the precision is resolved once and saved, so a resumed run keeps it
         cfg = dataclasses.replace(cfg, precision=resolve_precision(cfg.precision, self.device))
         self.cfg, self.run_dir = cfg, Path(run_dir)
         torch.set_num_threads(cfg.torch_threads)
-        self.env = make_env(cfg)
+        self.env = make_env(cfg.env_spec())
         base = self.env.unwrapped
         self.n_robots = len(base.possible_agents)
         self.n_beams, self.max_range = base.lidar.n_beams, base.lidar.max_range
@@ -226,8 +143,8 @@ class Trainer:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         (self.run_dir / "config.json").write_text(json.dumps(cfg.to_json(), indent=2) + "\n")
         keep = self.episode if state is not None else None
-        self.metrics = _CsvLog(self.run_dir / "metrics.csv", METRIC_FIELDS, keep)
-        self.evals = _CsvLog(self.run_dir / "eval.csv", EVAL_FIELDS, keep)
+        self.metrics = CsvLog(self.run_dir / "metrics.csv", METRIC_FIELDS, keep)
+        self.evals = CsvLog(self.run_dir / "eval.csv", EVAL_FIELDS, keep)
         from torch.utils.tensorboard import SummaryWriter
 
         self.writer = SummaryWriter(str(self.run_dir / "tb"),
@@ -236,10 +153,10 @@ class Trainer:
     # -------------------------------------------------------------------------- episodes
     def run_episode(self) -> dict[str, Any]:
         """Collect one training episode (with its updates); returns its statistics."""
-        cfg, env, sac, buf = self.cfg, self.env, self.sac, self.buffer
+        cfg, env, buf = self.cfg, self.env, self.buffer
         ep = self.episode
         lr = self.lr_schedule(ep)
-        sac.set_lr(lr)
+        self.sac.set_lr(lr)
         t0 = time.perf_counter()
         obs, _ = env.reset(seed=episode_seed(cfg.seed, ep))
         names = env.possible_agents
@@ -255,12 +172,7 @@ class Trainer:
         while env.agents:
             live = np.array([index[a] for a in env.agents])
             x = current[live]
-            if buf.added < cfg.random_transitions:
-                u = torch.rand(len(live), 2, generator=self.act_gen)
-                actions = (self.low + (self.high - self.low) * u).numpy()
-            else:
-                actions = sac.actor.act(torch.from_numpy(x).to(self.device), False,
-                                        self.act_gen).cpu().numpy()
+            actions = self._actions(x)
             obs, rewards, terms, truncs, infos = env.step(
                 {names[i]: actions[k] for k, i in enumerate(live)})
             next_x = self.observer.step(live, np.stack([obs[names[i]] for i in live]))
@@ -269,40 +181,48 @@ class Trainer:
             buf.add(x, actions, reward, next_x, terminated, live, ep)
             current[live] = next_x
             returns[live] += reward
-            for i in live:
-                if terms[names[i]] or truncs[names[i]]:
-                    outcomes.append(outcome_name(infos[names[i]]["outcome_code"]))
+            outcomes += [outcome_name(infos[names[i]]["outcome_code"]) for i in live
+                         if terms[names[i]] or truncs[names[i]]]
             steps += 1
             transitions += len(live)
             if buf.added >= cfg.learning_starts:
-                self.credit += len(live) * cfg.utd
                 tu = time.perf_counter()
-                while self.credit >= 1.0:
-                    batch = buf.sample(cfg.batch_size, self.replay_rng, self.device)
-                    s = sac.update(batch, self.update_gen)
-                    for k, v in s.items():
-                        stats.setdefault(k, []).append(v)
-                    self.credit -= 1.0
-                    updates += 1
+                updates += self._learn(len(live), stats)
                 update_time += time.perf_counter() - tu
         wall = time.perf_counter() - t0
-        member = getattr(env.unwrapped.scenario, "last_member", "")
         row = {
-            "episode": ep, "transitions": buf.added, "updates": sac.updates, "steps": steps,
-            "robots": self.n_robots, "reward": float(returns.mean()), **_rates(outcomes),
-            "alpha": sac.alpha, "learning_rate": lr,
-            "sps": transitions / wall,
-            "updates_per_s": updates / update_time if updates else 0.0, "member": member,
+            "episode": ep, "transitions": buf.added, "updates": self.sac.updates, "steps": steps,
+            "robots": self.n_robots, "reward": float(returns.mean()), **outcome_rates(outcomes),
+            "alpha": self.sac.alpha, "learning_rate": lr, "sps": transitions / wall,
+            "updates_per_s": updates / update_time if updates else 0.0,
+            "member": getattr(env.unwrapped.scenario, "last_member", ""),
+            **{col: float(np.mean(stats[k])) for k, col in _STAT_COLUMNS.items() if k in stats},
         }
-        names_map = {"losses/critic": "critic_loss", "losses/actor": "actor_loss",
-                     "losses/alpha": "alpha_loss", "losses/q_mean": "q_mean",
-                     "charts/policy_entropy": "policy_entropy",
-                     "charts/gaussian_entropy": "gaussian_entropy"}
-        for k, col in names_map.items():
-            if k in stats:
-                row[col] = float(np.mean(stats[k]))
         self.episode += 1
         return row
+
+    def _actions(self, x: np.ndarray) -> np.ndarray:
+        """Uniform random actions for the first ``random_transitions`` transitions, then samples
+        of the actor at the inputs ``x`` of the live robots."""
+        if self.buffer.added < self.cfg.random_transitions:
+            u = torch.rand(len(x), 2, generator=self.act_gen)
+            return (self.low + (self.high - self.low) * u).numpy()
+        return self.sac.actor.act(torch.from_numpy(x).to(self.device), False,
+                                  self.act_gen).cpu().numpy()
+
+    def _learn(self, n_stored: int, stats: dict[str, list[float]]) -> int:
+        """``utd`` gradient updates per stored transition (the fractional part carried over);
+        appends their statistics to ``stats``, returns the number of updates made."""
+        cfg = self.cfg
+        self.credit += n_stored * cfg.utd
+        updates = 0
+        while self.credit >= 1.0:
+            batch = self.buffer.sample(cfg.batch_size, self.replay_rng, self.device)
+            for k, v in self.sac.update(batch, self.update_gen).items():
+                stats.setdefault(k, []).append(v)
+            self.credit -= 1.0
+            updates += 1
+        return updates
 
     # ------------------------------------------------------------------------------ eval
     def evaluate(self) -> dict[str, float]:
@@ -312,7 +232,7 @@ class Trainer:
 
         cfg = self.cfg
         if self.eval_env is None:
-            self.eval_env = make_env(cfg, cfg.eval_scenario)
+            self.eval_env = make_env(cfg.env_spec(cfg.eval_scenario))
         policy = LearnedPolicy(self.sac.actor, self.predictor, deterministic=True)
         outcomes, rewards, times = [], [], []
         for j in range(cfg.eval_episodes):
@@ -323,7 +243,7 @@ class Trainer:
                 if r.outcome == "success":
                     times.append(r.time_s)
         self.sac.actor.train()
-        return {"robot_episodes": len(outcomes), **_rates(outcomes),
+        return {"robot_episodes": len(outcomes), **outcome_rates(outcomes),
                 "reward": float(np.mean(rewards)) if rewards else 0.0,
                 "time_to_goal_s": float(np.mean(times)) if times else float("nan")}
 
@@ -463,10 +383,10 @@ class Trainer:
 
     def _log_sensitivity(self, ep: int) -> None:
         """TensorBoard ``sensitivity/*``: the deterministic action's response to scaling the
-        uncertainty input from c = 0 to 2 on fixed buffer states (:func:`trainers.probe.
+        uncertainty input from c = 0 to 2 on fixed buffer states (:func:`trainers.sensitivity.
         sensitivity`; uncertainty-aware policy only), so a run shows whether the mechanism is
         learned."""
-        from trainers.probe import sensitivity
+        from trainers.sensitivity import sensitivity
 
         if self.cfg.policy != "uncertainty" or self.buffer.size < PROBE_STATES:
             return
@@ -542,5 +462,38 @@ def resume(path: str | Path, episodes: int | None = None, max_minutes: float | N
         return _run_to_end(Trainer(cfg, run_dir, state), max_minutes, progress)
 
 
-__all__ = ["CHECKPOINT_FORMAT", "TrainResult", "Trainer", "build_learner", "episode_seed",
-           "make_env", "read_checkpoint", "resume", "train"]
+def run_name(cfg: TrainConfig) -> str:
+    """The default run folder name: ``<policy>-<scenario>-<preset>-seed<seed>-<time>``."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    return f"{cfg.policy}-{cfg.scenario}-{cfg.preset}-seed{cfg.seed}-{stamp}"
+
+
+def main(args: TrainArgs) -> TrainResult:
+    """``uncertain-crowd train``: start or resume a SAC run and print how it went."""
+    if args.resume is not None:
+        given = args.options_given_with_resume()
+        if given:
+            raise ValueError(
+                f"--resume continues the saved run with its saved config; only --episodes, "
+                f"--max-minutes and --progress may be given with it, got {given}")
+        result = resume(args.resume, args.config.episodes, args.max_minutes, args.progress)
+    else:
+        if args.config.policy is None:
+            raise ValueError("--policy is required: `uncertainty` (with --predictor) or "
+                             "`baseline`; or --resume RUN_DIR to continue a run")
+        cfg = args.config.resolved()
+        result = train(cfg, args.out / (args.run_name or run_name(cfg)), args.max_minutes,
+                       args.progress)
+    state = "finished" if result.finished else "stopped (continue with --resume)"
+    print(f"\n{result.episodes_done} episodes, {state}.")
+    if result.last_eval:
+        e = result.last_eval
+        print(f"Last evaluation: success {e['success_rate']:.1%}, collision "
+              f"{e['collision_rate']:.1%}, stuck {e['stuck_rate']:.1%} over "
+              f"{e['robot_episodes']} robot-episodes.")
+    print(f"Run folder: {result.run_dir.resolve()}")
+    return result
+
+
+__all__ = ["CHECKPOINT_FORMAT", "TrainResult", "Trainer", "main", "read_checkpoint", "resume",
+           "run_name", "train"]

@@ -1,0 +1,173 @@
+"""The protocol of ``uncertain-crowd reproduce`` (the paper's section V, fixed before any run;
+see :mod:`trainers.reproduce`): the cases, the budgets that only set how much work each step
+does, and the metrics of the resilient behaviours computed from the evaluations' poses."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from trainers.evaluate import Evaluation
+
+PRESET_NAMES = ("paper", "quick")
+FOVS_DEG = (180.0, 150.0, 120.0, 90.0, 60.0)
+MODES = ("over_confident", "balanced", "over_conservative")
+MODE_COLOURS = {"over_confident": "tab:green", "balanced": "gold", "over_conservative": "tab:red"}
+SWEEP_POLICIES = ("uncertainty", "baseline", "orca")
+BEHAVIOURS = ("encounter", "narrow_corridor", "uncertain_corridor")
+BEHAVIOUR_OPTIONS = {"encounter": {"lateral_jitter": 0.1},
+                     "narrow_corridor": {},
+                     "uncertain_corridor": {"noisy_side": "left"}}
+EVAL_SEED = 10_000
+SECTIONS = ("Protocol", "Sensor malfunction (paper V-D)", "Encounter (paper V-B)",
+            "Narrow corridor (paper V-B)", "Uncertain corridor (paper V-B)", "Claims", "Commands")
+CLAIMS = ("sensor_malfunction", "encounter", "narrow_corridor", "uncertain_corridor")
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How much work each step does (the protocol does not change with it)."""
+
+    collect_episodes: int
+    collect_scenario: str
+    collect_n_robots: int | None
+    collect_max_cycles: int | None
+    collect_env_options: dict[str, Any]
+    predictor: dict[str, Any]          # TrainPredictorArgs overrides
+    train: dict[str, Any]              # TrainConfig overrides (both policies)
+    sweep_repeats: int
+    sweep_n_robots: int
+    behaviour_repeats: int
+    eval_max_cycles: int | None
+    n_beams: int | None
+
+
+TINY_N_BEAMS = 24
+# the budgets as presets (trainers.presets): `tiny` is the smoke-test budget of --tiny
+BUDGETS: dict[str, dict[str, Any]] = {
+    "paper": dict(collect_episodes=1000, collect_scenario="multi_scenario",
+                  collect_n_robots=None, collect_max_cycles=None, collect_env_options={},
+                  predictor={}, train={}, sweep_repeats=50, sweep_n_robots=20,
+                  behaviour_repeats=20, eval_max_cycles=None, n_beams=None),
+    "quick": dict(collect_episodes=100, sweep_repeats=5, behaviour_repeats=3),
+    "tiny": dict(
+        collect_episodes=2, collect_scenario="random", collect_n_robots=3, collect_max_cycles=30,
+        collect_env_options={"world_size": 6.0, "min_start_goal_distance": 2.0},
+        predictor=dict(epochs=1, batch_size=32, windows_per_epoch=64, T=3, hidden_size=8,
+                       eval_windows=32, calibration_windows=32, max_steps=2, threads=1),
+        train=dict(scenario="circle", n_robots=3, max_cycles=15, episodes=2,
+                   env_options={"radius": 1.0}, buffer_size=2000, batch_size=8,
+                   learning_starts=10, random_transitions=10, conv_channels=4, fc_sizes=(8, 8),
+                   eval_every=10, eval_episodes=0, checkpoint_every=10, torch_threads=1),
+        sweep_repeats=1, sweep_n_robots=3, behaviour_repeats=1, eval_max_cycles=15,
+        n_beams=TINY_N_BEAMS),
+}
+
+
+def env_options(budget: Budget, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The env options of an evaluation under ``budget``: its beam count, and ``extra``."""
+    return {**({} if budget.n_beams is None else {"n_beams": budget.n_beams}), **(extra or {})}
+
+
+def layout_of(scenario: str, env_options: dict[str, Any], seed: int) -> Any:
+    """The layout the env builds for ``scenario`` at ``seed``."""
+    from trainers.env_spec import EnvSpec, make_env
+
+    env = make_env(EnvSpec(scenario, n_robots=1, env_options=dict(env_options)))
+    env.reset(seed=seed)
+    layout = env.unwrapped.layout
+    env.close()
+    return layout
+
+
+def _point_polygon_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """Distance from each point (K, 2) to a convex polygon's boundary (0 inside)."""
+    a, b = vertices, np.roll(vertices, -1, axis=0)
+    ab = b - a
+    t = np.clip(((points[:, None] - a) * ab).sum(-1) / (ab * ab).sum(-1), 0.0, 1.0)
+    d = np.linalg.norm(points[:, None] - (a + t[..., None] * ab), axis=-1).min(1)
+    cross = ab[:, 0] * (points[:, None, 1] - a[:, 1]) - ab[:, 1] * (points[:, None, 0] - a[:, 0])
+    inside = (cross >= 0).all(1)
+    return np.where(inside, 0.0, d)
+
+
+def _obstacle_distance(points: np.ndarray, obstacle: Any) -> np.ndarray:
+    if hasattr(obstacle, "vertices"):
+        return _point_polygon_distance(points, np.asarray(obstacle.vertices, np.float64))
+    c = np.asarray(obstacle.center, np.float64)
+    return np.maximum(np.linalg.norm(points - c, axis=1) - obstacle.radius, 0.0)
+
+
+def path_of(repeat: Any, i: int = 0) -> np.ndarray:
+    """The positions ``(T, 2)`` of robot ``i`` while it is in its episode (its first pose when
+    it never was)."""
+    return repeat.poses[repeat.active[:, i], i, :2] if repeat.active[:, i].any() \
+        else repeat.poses[:1, i, :2]
+
+
+def encounter_metrics(ev: Evaluation) -> dict[str, Any]:
+    """Minimum centre distance robot 0 - dynamic obstacle 0 per repeat (while the robot is in
+    its episode), collision rate, time to goal."""
+    dists = []
+    for r in ev.repeats:
+        act = r.active[:, 0].copy()
+        act[0] = True  # the pose after the reset
+        d = np.linalg.norm(r.poses[act, 0, :2] - r.dynamic_positions[act, 0], axis=1)
+        dists.append(float(d.min()))
+    return {"min_distance_m": float(np.mean(dists)), "min_distance_per_repeat": dists,
+            **evaluation_rates(ev)}
+
+
+def narrow_corridor_metrics(ev: Evaluation) -> dict[str, Any]:
+    """Rates, time to goal, and the share of repeats in which the robot entered (x > 0)."""
+    entered = [bool((path_of(r)[:, 0] > 0.0).any()) for r in ev.repeats]
+    return {"entered_rate": float(np.mean(entered)), **evaluation_rates(ev)}
+
+
+def uncertain_corridor_metrics(ev: Evaluation, layout: Any, radius: float) -> dict[str, Any]:
+    """Mean x inside the corridor's length (> 0: away from the noisy row), minimum clearance
+    from the noisy and from the plain pillars (means over repeats)."""
+    noisy = [o for o in layout.obstacles if o.noise_std > 0]
+    plain = [o for o in layout.obstacles if o.noise_std == 0]
+    verts = np.concatenate([np.asarray(o.vertices) for o in layout.obstacles])
+    y_lo, y_hi = verts[:, 1].min(), verts[:, 1].max()
+    noisy_sign = float(np.sign(np.mean([np.asarray(o.vertices)[:, 0].mean() for o in noisy])))
+    xs, d_noisy, d_plain = [], [], []
+    for r in ev.repeats:
+        p = path_of(r)
+        inside = (p[:, 1] >= y_lo) & (p[:, 1] <= y_hi)
+        xs.append(float(-noisy_sign * p[inside, 0].mean()) if inside.any() else math.nan)
+        d_noisy.append(float(min(_obstacle_distance(p, o).min() for o in noisy)) - radius)
+        d_plain.append(float(min(_obstacle_distance(p, o).min() for o in plain)) - radius)
+    return {"signed_mean_x_m": _nanmean(xs), "route": _route(_nanmean(xs)),
+            "clearance_noisy_m": float(np.mean(d_noisy)),
+            "clearance_plain_m": float(np.mean(d_plain)), **evaluation_rates(ev)}
+
+
+def _nanmean(values: list[float]) -> float:
+    a = np.asarray(values, np.float64)
+    return float(np.nanmean(a)) if np.isfinite(a).any() else math.nan
+
+
+def _route(signed_x: float) -> str:
+    if not math.isfinite(signed_x):
+        return "did not reach the corridor"
+    return "plain side" if signed_x > 0 else "noisy side"
+
+
+def evaluation_rates(ev: Evaluation) -> dict[str, Any]:
+    """Success, collision and stuck rates, mean time to goal and robot-episodes of ``ev``."""
+    s = ev.summary
+    return {"success": s["rates"]["success"]["rate"], "collision": s["rates"]["collision"]["rate"],
+            "stuck": s["rates"]["stuck"]["rate"], "time_to_goal_s": s["time_to_goal_s"]["mean_s"],
+            "robot_episodes": s["robot_episodes"]}
+
+
+__all__ = ["BEHAVIOURS", "BEHAVIOUR_OPTIONS", "BUDGETS", "CLAIMS", "EVAL_SEED", "FOVS_DEG",
+           "MODES", "MODE_COLOURS", "PRESET_NAMES", "SECTIONS", "SWEEP_POLICIES", "Budget",
+           "encounter_metrics", "env_options", "evaluation_rates", "layout_of",
+           "narrow_corridor_metrics", "path_of", "uncertain_corridor_metrics"]

@@ -21,6 +21,7 @@ import random
 import time
 from collections import Counter
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -140,6 +141,61 @@ def evaluate(actor: Actor, episodes: int, seed: int) -> Counter:
     return counts
 
 
+def make_agent(obs_dim: int, act_dim: int, space: Any, args: Args) -> tuple[tuple, Any, float]:
+    """The actor, twin critics, their targets and optimisers; the temperature's (log alpha, its
+    optimiser, the target entropy) with --autotune, else None; the initial temperature."""
+    actor = Actor(obs_dim, act_dim, args.hidden, space.low, space.high)
+    qf1, qf2 = (QNetwork(obs_dim, act_dim, args.hidden) for _ in range(2))
+    qf1_target, qf2_target = (QNetwork(obs_dim, act_dim, args.hidden) for _ in range(2))
+    qf1_target.load_state_dict(qf1.state_dict())
+    qf2_target.load_state_dict(qf2.state_dict())
+    q_optimizer = torch.optim.Adam(list(qf1.parameters()) + list(qf2.parameters()), lr=args.q_lr)
+    actor_optimizer = torch.optim.Adam(actor.parameters(), lr=args.policy_lr)
+    nets = (actor, qf1, qf2, qf1_target, qf2_target, q_optimizer, actor_optimizer)
+    if not args.autotune:
+        return nets, None, args.alpha
+    log_alpha = torch.zeros(1, requires_grad=True)
+    tune = (log_alpha, torch.optim.Adam([log_alpha], lr=args.q_lr), -float(act_dim))
+    return nets, tune, log_alpha.exp().item()
+
+
+def update(nets: tuple, batch: tuple, alpha: float, tune: tuple | None, args: Args) -> float:
+    """One SAC gradient update of the critics, the actor and (with ``tune``: log alpha, its
+    optimiser, the target entropy) the temperature; returns the temperature."""
+    actor, qf1, qf2, qf1_target, qf2_target, q_optimizer, actor_optimizer = nets
+    b_obs, b_act, b_rew, b_next, b_term = batch
+    with torch.no_grad():
+        next_a, next_logp, _ = actor.get_action(b_next)
+        q_next = torch.min(qf1_target(b_next, next_a), qf2_target(b_next, next_a))
+        q_next = q_next - alpha * next_logp
+        target = b_rew + (1 - b_term) * args.gamma * q_next.view(-1)
+    q1, q2 = qf1(b_obs, b_act).view(-1), qf2(b_obs, b_act).view(-1)
+    qf_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
+    q_optimizer.zero_grad()
+    qf_loss.backward()
+    q_optimizer.step()
+
+    pi, log_pi, _ = actor.get_action(b_obs)
+    actor_loss = (alpha * log_pi - torch.min(qf1(b_obs, pi), qf2(b_obs, pi))).mean()
+    actor_optimizer.zero_grad()
+    actor_loss.backward()
+    actor_optimizer.step()
+    if tune is not None:
+        log_alpha, a_optimizer, target_entropy = tune
+        with torch.no_grad():
+            _, log_pi, _ = actor.get_action(b_obs)
+        alpha_loss = (-log_alpha.exp() * (log_pi + target_entropy)).mean()
+        a_optimizer.zero_grad()
+        alpha_loss.backward()
+        a_optimizer.step()
+        alpha = log_alpha.exp().item()
+
+    for net, tgt in ((qf1, qf1_target), (qf2, qf2_target)):
+        for p, tp in zip(net.parameters(), tgt.parameters()):
+            tp.data.copy_(args.tau * p.data + (1 - args.tau) * tp.data)
+    return alpha
+
+
 def main(args: Args) -> None:
     random.seed(args.seed)
     np.random.seed(args.seed)
@@ -151,20 +207,8 @@ def main(args: Args) -> None:
     space = env.action_space(env.possible_agents[0])
     obs_dim = env.observation_space(env.possible_agents[0]).shape[0]
     act_dim = space.shape[0]
-    actor = Actor(obs_dim, act_dim, args.hidden, space.low, space.high)
-    qf1, qf2 = (QNetwork(obs_dim, act_dim, args.hidden) for _ in range(2))
-    qf1_target, qf2_target = (QNetwork(obs_dim, act_dim, args.hidden) for _ in range(2))
-    qf1_target.load_state_dict(qf1.state_dict())
-    qf2_target.load_state_dict(qf2.state_dict())
-    q_optimizer = torch.optim.Adam(list(qf1.parameters()) + list(qf2.parameters()), lr=args.q_lr)
-    actor_optimizer = torch.optim.Adam(actor.parameters(), lr=args.policy_lr)
-    if args.autotune:
-        target_entropy = -float(act_dim)
-        log_alpha = torch.zeros(1, requires_grad=True)
-        alpha = log_alpha.exp().item()
-        a_optimizer = torch.optim.Adam([log_alpha], lr=args.q_lr)
-    else:
-        alpha = args.alpha
+    nets, tune, alpha = make_agent(obs_dim, act_dim, space, args)
+    actor = nets[0]
     rb = ReplayBuffer(args.buffer_size, obs_dim, act_dim)
 
     start = time.perf_counter()
@@ -195,35 +239,7 @@ def main(args: Args) -> None:
 
         if step >= args.learning_starts:
             for _ in range(args.updates_per_step):
-                b_obs, b_act, b_rew, b_next, b_term = rb.sample(args.batch_size, rng)
-                with torch.no_grad():
-                    next_a, next_logp, _ = actor.get_action(b_next)
-                    q_next = torch.min(qf1_target(b_next, next_a), qf2_target(b_next, next_a))
-                    q_next = q_next - alpha * next_logp
-                    target = b_rew + (1 - b_term) * args.gamma * q_next.view(-1)
-                q1, q2 = qf1(b_obs, b_act).view(-1), qf2(b_obs, b_act).view(-1)
-                qf_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
-                q_optimizer.zero_grad()
-                qf_loss.backward()
-                q_optimizer.step()
-
-                pi, log_pi, _ = actor.get_action(b_obs)
-                actor_loss = (alpha * log_pi - torch.min(qf1(b_obs, pi), qf2(b_obs, pi))).mean()
-                actor_optimizer.zero_grad()
-                actor_loss.backward()
-                actor_optimizer.step()
-                if args.autotune:
-                    with torch.no_grad():
-                        _, log_pi, _ = actor.get_action(b_obs)
-                    alpha_loss = (-log_alpha.exp() * (log_pi + target_entropy)).mean()
-                    a_optimizer.zero_grad()
-                    alpha_loss.backward()
-                    a_optimizer.step()
-                    alpha = log_alpha.exp().item()
-
-                for net, tgt in ((qf1, qf1_target), (qf2, qf2_target)):
-                    for p, tp in zip(net.parameters(), tgt.parameters()):
-                        tp.data.copy_(args.tau * p.data + (1 - args.tau) * tp.data)
+                alpha = update(nets, rb.sample(args.batch_size, rng), alpha, tune, args)
 
     minutes = (time.perf_counter() - start) / 60
     counts = evaluate(actor, args.eval_episodes, seed=10_000 + args.seed)

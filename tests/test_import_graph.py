@@ -21,15 +21,6 @@ MAX_FUNCTION_LINES = 60
 LONG_FUNCTIONS = {
     "uncertain_crowd/core/lidar.py::cast_rays": "the numba ray-casting kernel, one loop nest",
 }
-# over the limits today, in files other work of issue 14 is changing: listed so that the tests
-# fail on any new offender; an entry goes when its file is split
-NOT_YET_SPLIT = {
-    "uncertain_crowd/env.py",                          # 501 lines
-    "uncertain_crowd/env.py::__init__",
-    "uncertain_crowd/core/world.py::__init__",
-    "uncertain_crowd/rendering.py::render",
-    "examples/cleanrl_sac.py::main",                   # CleanRL's one-file shape
-}
 
 
 def _module_name(path: Path) -> str:
@@ -136,8 +127,7 @@ def test_nothing_imports_the_command_line_table():
 
 def test_no_file_over_500_lines():
     long = sorted(f"{p.relative_to(ROOT)}: {n}" for p in _files()
-                  if (n := len(p.read_text().splitlines())) > MAX_FILE_LINES
-                  and p.relative_to(ROOT).as_posix() not in NOT_YET_SPLIT)
+                  if (n := len(p.read_text().splitlines())) > MAX_FILE_LINES)
     assert long == [], "\n".join(long)
 
 
@@ -159,6 +149,6 @@ def long_functions() -> dict[str, int]:
 
 def test_no_function_over_60_lines():
     over = {k: n for k, n in long_functions().items()
-            if k not in LONG_FUNCTIONS and k not in NOT_YET_SPLIT}
+            if k not in LONG_FUNCTIONS}
     assert over == {}, "functions over 60 lines:\n" + "\n".join(
         f"{k}: {n}" for k, n in sorted(over.items()))

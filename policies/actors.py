@@ -28,6 +28,7 @@ from policies import squashed_gaussian as sg
 from policies.inputs import MODES, NetworkInputs, ScanStackInput, UncertaintyInput
 from policies.mapping import mapped_uncertainty, speed_cap, uncertainty_mapping
 from policies.trunk import LongTrunk
+from uncertain_crowd.validation import check_bool, check_real
 
 NEGATIVE_ALPHA = ("gaussian", "action")
 
@@ -135,15 +136,9 @@ class UncertaintyAwareActor(SquashedGaussianActor):
         if negative_alpha not in NEGATIVE_ALPHA:
             raise ValueError(f"unknown negative_alpha {negative_alpha!r}; valid choices: "
                              f"{list(NEGATIVE_ALPHA)}")
-        gain = speed_cap_gain
-        if isinstance(gain, bool) or not isinstance(gain, (int, float)) or not 0 <= gain < 1e6:
-            raise ValueError(f"speed_cap_gain must be a finite number >= 0 (0: no cap, the "
-                             f"paper's actor), got {speed_cap_gain!r}")
-        self.speed_cap_gain = float(gain)
-        if not isinstance(mean_reads_uncertainty, bool):
-            raise ValueError(f"mean_reads_uncertainty must be True or False, got "
-                             f"{mean_reads_uncertainty!r}")
-        self.mean_reads_uncertainty = mean_reads_uncertainty
+        self.speed_cap_gain = check_real("speed_cap_gain", speed_cap_gain, 0.0, 1e6,
+                                         high_open=True, hint=" (0: no cap, the paper's actor)")
+        self.mean_reads_uncertainty = check_bool("mean_reads_uncertainty", mean_reads_uncertainty)
         self.negative_alpha = negative_alpha
         self.inputs = UncertaintyInput(n_beams, max_range, sigma_lo, sigma_hi, mode)
         self.log_std_min, self.log_std_max = float(log_std_min), float(log_std_max)

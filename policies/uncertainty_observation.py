@@ -33,7 +33,7 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
 from policies.predictor import PredictorRunner, UncertaintyPredictor
-from uncertain_crowd.wrappers._scan_wrapper import stack_scans_and_velocities
+from uncertain_crowd.wrappers import stack_scans_and_velocities
 
 
 class UncertaintyObservation(BaseParallelWrapper):
@@ -77,6 +77,7 @@ class UncertaintyObservation(BaseParallelWrapper):
         sigma_space = gymnasium.spaces.Box(self.sigma_bounds[0], self.sigma_bounds[1], (b,),
                                            np.float32)
         layout = getattr(env, "obs_layout", None)
+        self._space: gymnasium.Space
         if isinstance(inner, gymnasium.spaces.Dict):
             missing = {"scan", "velocity"} - set(inner.spaces)
             if missing:

@@ -55,7 +55,16 @@ scenario's default), ``max_cycles`` (None: the scenario's time limit), ``render_
 kernel; ``"box2d"`` casts every beam with Box2D's ``RayCast``, the slow reference),
 ``normalize_obs`` (False), ``max_goal_distance`` (None: the diagonal of the scenario's region;
 metres, the cap of the observed goal distance), and any option of the scenario (a misspelt
-option is an error that lists the valid ones).
+option is an error that lists the valid ones). Every argument is checked by
+:mod:`uncertain_crowd.validation`: a bad value is a ``ValueError`` (a scenario's: a
+``ScenarioError``) naming it and its valid range, e.g. ``dt`` in (0, 1] s, ``n_robots`` in
+[1, 1000], ``robot_radius`` in (0, 1000] m; bools are not numbers.
+
+Privileged state: :meth:`UncertainCrowdEnv.world_state` returns a read-only
+:class:`~uncertain_crowd.core.state.WorldState` (every robot's pose, velocity, goal and radius,
+the static geometry, the dynamic obstacles; with ``scan=True`` what each beam of the last scan
+hit), which classical baselines, data collection and evaluation read. The reward is
+:func:`uncertain_crowd.reward.navigation_reward`.
 
 Pickling (``pickle``, ``cloudpickle``) rebuilds the env from its constructor arguments
 (``EzPickle``): the copy must be reset before use.
@@ -67,18 +76,35 @@ bound, ``normalize_obs``.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import gymnasium
 import numpy as np
 from gymnasium.utils import EzPickle, seeding
 from pettingzoo import ParallelEnv
 
+from uncertain_crowd.core.geometry import GeometryError
+from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.core.lidar import LidarConfig
+from uncertain_crowd.core.state import WorldState
 from uncertain_crowd.core.world import ENDED_ROBOTS, LIDAR_BACKENDS, World
-from uncertain_crowd.scenarios import make_scenario
+from uncertain_crowd.reward import GOAL_TOLERANCE_M, navigation_reward
+from uncertain_crowd.scenarios import ScenarioError, make_scenario
+from uncertain_crowd.validation import (
+    MAX_COORDINATE_M,
+    MAX_DT_S,
+    MAX_LENGTH_M,
+    MAX_ROBOTS,
+    MAX_STEPS,
+    check_bool,
+    check_choice,
+    check_int,
+    check_real,
+    shown,
+)
 
 OBS_FORMATS = ("flat", "dict")
+NUMERIC_KINDS = "iuf"  # numpy dtype kinds an action may have: integers and reals
 RENDER_MODES = ("human", "rgb_array")
 V_MAX, W_MAX = 1.0, 1.0
 OUTCOME_NAMES = ("running", "success", "collision", "stuck")  # index = infos[robot]["outcome_code"]
@@ -115,6 +141,20 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         "render_fps": 10,
         "is_parallelizable": True,
     }
+    # The episode's state, None (0) until the first reset (immutable class defaults).
+    #: The simulator core of the current episode; read :meth:`world_state` instead, which gives
+    #: a documented, read-only snapshot.
+    world: World | None = None
+    #: The current episode's :class:`~uncertain_crowd.core.layout.Layout` (walls, obstacles,
+    #: dynamic obstacles' scripts, starts, goals).
+    layout: Layout | None = None
+    #: The current episode's time limit in control steps (``max_cycles`` or the layout's).
+    time_limit: int | None = None
+    np_random: np.random.Generator | None = None
+    np_random_seed: int | None = None
+    num_cycles: int = 0  # control steps since the reset
+    episode: int = 0  # resets so far
+    _renderer: Any = None
 
     def __init__(
         self,
@@ -128,7 +168,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         n_beams: int = 180,
         fov_deg: float = 180.0,
         max_range: float = 4.0,
-        goal_tolerance: float = 0.1,
+        goal_tolerance: float = GOAL_TOLERANCE_M,
         rotation_penalty: bool = False,
         ended_robots: str = "remove",
         render_rays: bool = False,
@@ -147,67 +187,37 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             lidar_backend=lidar_backend, normalize_obs=normalize_obs,
             max_goal_distance=max_goal_distance, **scenario_options,
         )
-        if n_robots is not None and (
-            isinstance(n_robots, bool) or int(n_robots) != n_robots or n_robots < 1
-        ):
-            raise ValueError(f"n_robots must be an integer >= 1 or None, got {n_robots!r}")
-        if render_mode is not None and render_mode not in RENDER_MODES:
-            raise ValueError(
-                f"unknown render_mode {render_mode!r}; valid choices: {list(RENDER_MODES)} or None"
-            )
-        if obs_format not in OBS_FORMATS:
-            raise ValueError(
-                f"unknown obs_format {obs_format!r}; valid choices: {list(OBS_FORMATS)}"
-            )
-        if lidar_backend not in LIDAR_BACKENDS:
-            raise ValueError(
-                f"unknown lidar_backend {lidar_backend!r}; valid choices: {list(LIDAR_BACKENDS)}"
-            )
-        if ended_robots not in ENDED_ROBOTS:
-            raise ValueError(
-                f"unknown ended_robots {ended_robots!r}; valid choices: {list(ENDED_ROBOTS)}"
-            )
-        if max_cycles is not None and (int(max_cycles) != max_cycles or max_cycles < 1):
-            raise ValueError(f"max_cycles must be an integer >= 1 or None, got {max_cycles!r}")
-        for name, value in (("robot_radius", robot_radius), ("dt", dt),
-                            ("goal_tolerance", goal_tolerance)):
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-        self.scenario = make_scenario(scenario, n_robots, **scenario_options)
-        self.scenario_name = scenario
-        self.lidar = LidarConfig(n_beams=int(n_beams), fov_deg=float(fov_deg),
-                                 max_range=float(max_range))
-        self.max_cycles = max_cycles
-        self.render_mode = render_mode
-        self.obs_format = obs_format
-        self.robot_radius = float(robot_radius)
-        self.dt = float(dt)
-        self.goal_tolerance = float(goal_tolerance)
-        self.rotation_penalty = bool(rotation_penalty)
-        self.ended_robots = ended_robots
-        self.render_rays = bool(render_rays)
-        self.render_trails = bool(render_trails)
-        self.lidar_backend = lidar_backend
-        if not isinstance(normalize_obs, (bool, np.bool_)):
-            raise ValueError(f"normalize_obs must be True or False, got {normalize_obs!r}")
-        self.normalize_obs = bool(normalize_obs)
-        self.extent = tuple(float(x) for x in self.scenario.extent(self.robot_radius))
-        xmin, ymin, xmax, ymax = self.extent
-        if max_goal_distance is None:
-            max_goal_distance = float(np.hypot(xmax - xmin, ymax - ymin))
-        elif (isinstance(max_goal_distance, bool) or not isinstance(max_goal_distance, (int, float))
-              or not np.isfinite(max_goal_distance) or max_goal_distance <= 0):
-            raise ValueError(
-                f"max_goal_distance must be a positive finite number of metres or None (the "
-                f"diagonal of the scenario's region), got {max_goal_distance!r}"
-            )
-        #: The goal distance an observation reads at most (m).
-        self.max_goal_distance = float(max_goal_distance)
-
+        if n_robots is not None:
+            n_robots = check_int("n_robots", n_robots, 1, MAX_ROBOTS, hint=" or None")
+        self.render_mode = check_choice("render_mode", render_mode, RENDER_MODES,
+                                        allow_none=True)
+        self.obs_format = check_choice("obs_format", obs_format, OBS_FORMATS)
+        self.lidar_backend = check_choice("lidar_backend", lidar_backend, LIDAR_BACKENDS)
+        self.ended_robots = check_choice("ended_robots", ended_robots, ENDED_ROBOTS)
+        self.max_cycles = None if max_cycles is None else check_int(
+            "max_cycles", max_cycles, 1, MAX_STEPS, hint=" or None")
+        self.robot_radius = check_real("robot_radius", robot_radius, 0.0, MAX_LENGTH_M,
+                                       low_open=True, unit="m")
+        self.dt = check_real("dt", dt, 0.0, MAX_DT_S, low_open=True, unit="s")
+        self.goal_tolerance = check_real("goal_tolerance", goal_tolerance, 0.0, MAX_LENGTH_M,
+                                         low_open=True, unit="m")
+        self.rotation_penalty = check_bool("rotation_penalty", rotation_penalty)
+        self.render_rays = check_bool("render_rays", render_rays)
+        self.render_trails = check_bool("render_trails", render_trails)
+        self.normalize_obs = check_bool("normalize_obs", normalize_obs)
+        self.lidar = LidarConfig(n_beams=n_beams, fov_deg=fov_deg, max_range=max_range)
+        self._make_scenario(scenario, n_robots, max_goal_distance, scenario_options)
         n = self.scenario.n_robots
         self.possible_agents = [f"robot_{i}" for i in range(n)]
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self.agents: list[str] = []
+        self._build_spaces()
+        self.observation_spaces = dict.fromkeys(self.possible_agents, self._obs_space)
+        self.action_spaces = dict.fromkeys(self.possible_agents, self._act_space)
+        self._distance = np.zeros(n)
+
+    # ---------------------------------------------------------------------------------- spaces
+    def _build_spaces(self) -> None:
         b = self.lidar.n_beams
         self.obs_layout = {"scan": slice(0, b), "goal": slice(b, b + 2),
                            "velocity": slice(b + 2, b + 4)}
@@ -223,7 +233,8 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         vel_space = gymnasium.spaces.Box(
             np.array([0.0, -W_MAX], np.float32), np.array([V_MAX, W_MAX], np.float32),
             dtype=np.float32)
-        if obs_format == "flat":
+        self._obs_space: gymnasium.Space
+        if self.obs_format == "flat":
             self._obs_space = gymnasium.spaces.Box(
                 np.concatenate([scan_space.low, goal_space.low, vel_space.low]),
                 np.concatenate([scan_space.high, goal_space.high, vel_space.high]),
@@ -234,15 +245,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self._act_space = gymnasium.spaces.Box(
             np.array([0.0, -W_MAX], np.float32), np.array([V_MAX, W_MAX], np.float32),
             dtype=np.float32)
-        self.observation_spaces = dict.fromkeys(self.possible_agents, self._obs_space)
-        self.action_spaces = dict.fromkeys(self.possible_agents, self._act_space)
-        self.world: World | None = None
-        self.np_random: np.random.Generator | None = None
-        self.np_random_seed: int | None = None
-        self.num_cycles = 0
-        self._renderer = None
 
-    # ---------------------------------------------------------------------------------- spaces
     def observation_space(self, agent: str) -> gymnasium.Space:
         self._check_agent_name(agent)
         return self._obs_space
@@ -264,11 +267,15 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             self.np_random, self.np_random_seed = seeding.np_random(seed)
         layout = self.scenario.build(self.np_random, self.robot_radius)
         self._check_bounds(layout)
+        try:
+            self.world = World(layout, self.robot_radius, self.lidar, self.dt, self.ended_robots,
+                               self.np_random, self.lidar_backend)
+        except GeometryError as err:
+            raise ScenarioError(f"scenario {self.scenario_name!r}: {err}") from None
         self.layout = layout
-        self.world = World(layout, self.robot_radius, self.lidar, self.dt, self.ended_robots,
-                           self.np_random, self.lidar_backend)
         self.time_limit = self.max_cycles if self.max_cycles is not None else layout.max_cycles
         self.num_cycles = 0
+        self.episode += 1
         self.agents = list(self.possible_agents)
         idx = np.arange(len(self.agents))
         self._distance = self._goal_distance(idx)
@@ -297,18 +304,12 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         collided = world.collisions()[alive]
         d = self._goal_distance(alive)
         arrived = (d < self.goal_tolerance) & ~collided
-        progress = 2.5 * (self._distance[alive] - d)  # paper eq. (3)
+        parts = navigation_reward(self._distance[alive], d, arrived, collided,
+                                  commands[alive, 1], self.rotation_penalty)  # paper eq. (3)
         self._distance[alive] = d
-        r_arrival = np.where(arrived, 20.0, 0.0)
-        r_collision = np.where(collided, -20.0, 0.0)
-        r_progress = np.where(arrived | collided, 0.0, progress)
-        r_rotation = np.zeros(len(alive))
-        if self.rotation_penalty:
-            w = np.abs(commands[alive, 1])
-            r_rotation = np.where(w > 0.7, -0.1 * w, 0.0)
-        reward = r_arrival + r_collision + r_progress + r_rotation
+        reward = parts.total
         terminated = arrived | collided
-        truncated = ~terminated & (self.num_cycles >= self.time_limit)
+        truncated = ~terminated & (self.num_cycles >= cast(int, self.time_limit))
 
         obs = self._observe(alive)
         rewards, terms, truncs, infos = {}, {}, {}, {}
@@ -319,10 +320,10 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             terms[a] = bool(terminated[k])
             truncs[a] = bool(truncated[k])
             info = {
-                "reward_arrival": float(r_arrival[k]),
-                "reward_collision": float(r_collision[k]),
-                "reward_progress": float(r_progress[k]),
-                "reward_rotation": float(r_rotation[k]),
+                "reward_arrival": float(parts.arrival[k]),
+                "reward_collision": float(parts.collision[k]),
+                "reward_progress": float(parts.progress[k]),
+                "reward_rotation": float(parts.rotation[k]),
                 "distance_to_goal": float(d[k]),
                 "outcome_code": 0,
             }
@@ -353,12 +354,17 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         if missing:
             raise KeyError(f"no action for live agent(s) {missing}; every live agent must act")
         live = self.agents
-        try:
-            acts = np.asarray([actions[a] for a in live], dtype=np.float64)
-        except (ValueError, TypeError):
-            acts = None  # ragged or not numeric: find the culprit below
+        rows = [actions[a] for a in live]
+        acts = None
+        # fast path: numeric arrays that stack to (n, 2) finite values; else check one by one
+        if all(type(r) is np.ndarray and r.dtype.kind in NUMERIC_KINDS for r in rows):
+            try:
+                acts = np.asarray(rows)
+            except ValueError:  # ragged
+                acts = None
         if acts is None or acts.shape != (len(live), 2) or not np.isfinite(acts).all():
-            acts = np.stack([self._check_action(a, actions[a]) for a in live]) if live else acts
+            acts = np.stack([self._check_action(a, r) for a, r in zip(live, rows)]) if live \
+                else acts
         commands = np.zeros((len(self.possible_agents), 2))
         if live:
             commands[[self._index[a] for a in live]] = acts
@@ -369,11 +375,17 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
     @staticmethod
     def _check_action(agent: str, action: Any) -> np.ndarray:
         try:
-            act = np.asarray(action, dtype=np.float64)
+            act = np.asarray(action)
         except (ValueError, TypeError) as err:
+            act = np.asarray(None)  # ragged
+            cause: Exception | None = err
+        else:
+            cause = None
+        if act.dtype.kind not in NUMERIC_KINDS:  # strings, bools, objects, complex numbers
             raise ValueError(
-                f"action for {agent!r} is not a numeric (v, w) pair: {action!r}"
-            ) from err
+                f"action for {agent!r} is not a numeric (v, w) pair: {shown(action)}"
+            ) from cause
+        act = act.astype(np.float64)
         if act.size != 2:
             raise ValueError(
                 f"action for {agent!r} must have shape (2,) = (v, w), got shape {act.shape}"
@@ -382,6 +394,26 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         if not np.all(np.isfinite(act)):
             raise ValueError(f"action for {agent!r} is not finite: {act.tolist()}")
         return act
+
+    def _make_scenario(self, scenario: str, n_robots: int | None,
+                       max_goal_distance: float | None, options: dict[str, Any]) -> None:
+        self.scenario = make_scenario(scenario, n_robots, **options)
+        self.scenario_name: str = self.scenario.name
+        extent = tuple(float(x) for x in self.scenario.extent(self.robot_radius))
+        if not all(np.isfinite(x) and abs(x) <= MAX_COORDINATE_M for x in extent):
+            raise ScenarioError(
+                f"scenario {self.scenario_name!r} with these options spans the region {extent} "
+                f"(m), beyond +-{MAX_COORDINATE_M:g} m (Box2D's float32 positions lose "
+                f"precision there); use fewer robots or smaller distances"
+            )
+        self.extent = cast(tuple[float, float, float, float], extent)
+        xmin, ymin, xmax, ymax = self.extent
+        if max_goal_distance is None:
+            max_goal_distance = float(np.hypot(xmax - xmin, ymax - ymin))
+        #: The goal distance an observation reads at most (m).
+        self.max_goal_distance = check_real(
+            "max_goal_distance", max_goal_distance, 0.0, 3 * MAX_COORDINATE_M, low_open=True,
+            unit="m", hint=" or None (the diagonal of the scenario's region)")
 
     def _check_bounds(self, layout) -> None:
         xmin, ymin, xmax, ymax = self.extent
@@ -394,16 +426,41 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
                 f"scenario whose bounds depend on the draw must override Scenario.extent"
             )
 
+    # ------------------------------------------------------------------------- privileged state
+    def world_state(self, scan: bool = False) -> WorldState:
+        """A read-only snapshot of the world after the latest ``reset`` or ``step``: every
+        robot's pose, velocity, goal and radius, the static geometry, the dynamic obstacles, and
+        with ``scan=True`` the last observation's LiDAR reading with what each beam hit
+        (:class:`~uncertain_crowd.core.state.WorldState`).
+
+        This is privileged information: what classical baselines, data collection and
+        evaluation read; a LiDAR policy gets only its observation.
+        """
+        if self.world is None:
+            raise RuntimeError("world_state() called before reset(); call env.reset() first")
+        member = getattr(self.scenario, "last_member", None) or self.scenario_name
+        return WorldState.of(self.world, tuple(self.possible_agents), self.episode,
+                             self.num_cycles, member, scan)
+
+    # The last scan's rows, hit kinds and owners as trainers/collect.py reads them (kept until it
+    # reads world_state(scan=True).scan: robots, kind, owner).
+    last_scan_robots = property(lambda self: self._last_scan_part("robots"))
+    last_hit_kind = property(lambda self: self._last_scan_part("kind"))
+    last_hit_owner = property(lambda self: self._last_scan_part("owner"))
+
+    def _last_scan_part(self, part: str) -> np.ndarray | None:
+        scan = None if self.world is None else self.world.last_scan
+        return None if scan is None else getattr(scan, part)
+
     # ---------------------------------------------------------------------------- observations
     def _goal_distance(self, idx: np.ndarray) -> np.ndarray:
-        w = self.world
+        w = cast(World, self.world)  # after reset
         delta = w.goals[idx] - w.positions[idx]
         return np.hypot(delta[:, 0], delta[:, 1])
 
     def _observe(self, idx: np.ndarray) -> dict[str, Any]:
-        w = self.world
-        scans, self.last_hit_kind, self.last_hit_owner = w.scan(idx)
-        self.last_scan_robots = idx
+        w = cast(World, self.world)  # after reset
+        scans, _, _ = w.scan(idx)
         delta = w.goals[idx] - w.positions[idx]
         bearing = _wrap_angle(np.arctan2(delta[:, 1], delta[:, 0]) - w.headings[idx])
         distance = np.minimum(np.hypot(delta[:, 0], delta[:, 1]), self.max_goal_distance)

@@ -16,7 +16,7 @@ import numpy as np
 from Box2D import b2_staticBody, b2World
 
 from uncertain_crowd.core.dynamic import DynamicScript
-from uncertain_crowd.core.geometry import CircleObstacle, static_primitives
+from uncertain_crowd.core.geometry import CircleObstacle, GeometryError, static_primitives
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.core.lidar import HitKind, LidarConfig, cast_rays, reference_scan
 
@@ -101,24 +101,15 @@ class World:
         self.positions = np.array([(b.position.x, b.position.y) for b in self.robot_bodies],
                                   dtype=np.float64).reshape(-1, 2)
         self.headings = np.array([b.angle for b in self.robot_bodies], dtype=np.float64)
-        self.dynamic_bodies, self.dynamic_scripts = [], []
-        for j, spec in enumerate(layout.dynamic_obstacles):
-            body = self.b2.CreateKinematicBody(position=spec.waypoints[0])
-            body.CreateCircleFixture(radius=spec.radius, density=1.0, friction=0.0)
-            body.userData = (HitKind.DYNAMIC, j)
-            self.dynamic_bodies.append(body)
-            self.dynamic_scripts.append(DynamicScript(spec, rng))
-        self.dynamic_positions = np.array(
-            [spec.waypoints[0] for spec in layout.dynamic_obstacles], dtype=np.float64
-        ).reshape(-1, 2)
-        self.dynamic_velocities = np.zeros_like(self.dynamic_positions)
-        self.dynamic_radii = np.array([s.radius for s in layout.dynamic_obstacles]).reshape(-1)
+        self._build_dynamic(rng)
         self._angles = lidar.angles
         self._da = float(self._angles[1] - self._angles[0]) if lidar.n_beams > 1 else 1.0
         #: The most recent :meth:`scan` (None before the first): what the robots last observed.
         #: The renderer draws its rays from it, so drawing never scans again (a scan with noisy
         #: obstacles draws from the generator and would change the episode).
         self.last_scan: LidarReading | None = None
+        #: What :mod:`uncertain_crowd.core.state` builds once per episode (static geometry).
+        self.snapshot_cache: dict[str, dict[str, np.ndarray]] = {}
         self._rebuild_lookup()
 
     # ----------------------------------------------------------------------------- construction
@@ -134,7 +125,15 @@ class World:
                 body.CreateCircleFixture(radius=obs.radius, friction=0.0)
             else:
                 body = self.b2.CreateStaticBody()
-                body.CreatePolygonFixture(vertices=list(obs.vertices), friction=0.0)
+                try:
+                    body.CreatePolygonFixture(vertices=list(obs.vertices), friction=0.0)
+                except AssertionError as err:  # Box2D's float32 checks (area, convex hull)
+                    raise GeometryError(
+                        f"obstacle {i}, a polygon of bounding radius {obs.bounding_radius():.3g} "
+                        f"m at {obs.center}, is too small for Box2D so far from the origin "
+                        f"(float32: {str(err).rsplit(': ', 1)[-1]}); use larger obstacles or "
+                        f"a smaller scene"
+                    ) from None
             body.userData = (HitKind.OBSTACLE, i)
         self.static = static_primitives(layout.walls, layout.obstacles)
         obstacle_noise = np.array([o.noise_std for o in layout.obstacles], dtype=np.float64)
@@ -143,6 +142,20 @@ class World:
             [d.noise_std for d in layout.dynamic_obstacles], dtype=np.float64
         ).reshape(-1)
         self._any_noise = bool(np.any(obstacle_noise > 0) or np.any(self._dynamic_noise > 0))
+
+    def _build_dynamic(self, rng: np.random.Generator) -> None:
+        specs = self.layout.dynamic_obstacles
+        self.dynamic_bodies, self.dynamic_scripts = [], []
+        for j, spec in enumerate(specs):
+            body = self.b2.CreateKinematicBody(position=spec.waypoints[0])
+            body.CreateCircleFixture(radius=spec.radius, density=1.0, friction=0.0)
+            body.userData = (HitKind.DYNAMIC, j)
+            self.dynamic_bodies.append(body)
+            self.dynamic_scripts.append(DynamicScript(spec, rng))
+        self.dynamic_positions = np.array([spec.waypoints[0] for spec in specs],
+                                          dtype=np.float64).reshape(-1, 2)
+        self.dynamic_velocities = np.zeros_like(self.dynamic_positions)
+        self.dynamic_radii = np.array([s.radius for s in specs]).reshape(-1)
 
     def _rebuild_lookup(self) -> None:
         # primitive index -> (kind, owner); the last entry stands for "nothing hit"
@@ -180,9 +193,9 @@ class World:
             body.linearVelocity = script.velocity(self.dynamic_positions[j], self.dt)
         self.b2.Step(self.dt, VELOCITY_ITERATIONS, POSITION_ITERATIONS)
         self.b2.contactManager.Collide()  # touching flags for the new positions
-        poses = [(b.position.x, b.position.y, b.angle) for b in (bodies[i] for i in active)]
-        if poses:
-            poses = np.asarray(poses)
+        read = [(b.position.x, b.position.y, b.angle) for b in (bodies[i] for i in active)]
+        if read:
+            poses = np.asarray(read)
             self.positions[active] = poses[:, :2]
             self.headings[active] = poses[:, 2]
         for j, body in enumerate(self.dynamic_bodies):

@@ -19,12 +19,14 @@ env's observation space is built from them before any episode is drawn.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 
 from uncertain_crowd.core.layout import Layout
+from uncertain_crowd.validation import MAX_ROBOTS, check_int, shown
 
 _REGISTRY: dict[str, type[Scenario]] = {}
 
@@ -41,14 +43,8 @@ class Scenario:
     n_robots: int = 1
 
     def __post_init__(self) -> None:
-        if isinstance(self.n_robots, bool) or int(self.n_robots) != self.n_robots:
-            raise ScenarioError(f"n_robots must be an integer >= 1, got {self.n_robots!r}")
-        if self.n_robots < 1:
-            raise ScenarioError(
-                f"n_robots must be an integer >= 1, got {self.n_robots!r} for scenario "
-                f"{self.name!r}"
-            )
-        self.n_robots = int(self.n_robots)
+        self.n_robots = check_int("n_robots", self.n_robots, 1, MAX_ROBOTS, error=ScenarioError,
+                                  context=self.name)
 
     def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
         raise NotImplementedError
@@ -68,10 +64,13 @@ class Scenario:
     @classmethod
     def options(cls) -> dict[str, Any]:
         """Option names and defaults."""
-        return {
-            f.name: (f.default if f.default is not dataclasses.MISSING else f.default_factory())
-            for f in dataclasses.fields(cls)
-        }
+        return {f.name: _default(f) for f in dataclasses.fields(cls)}
+
+
+def _default(f: dataclasses.Field) -> Any:
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    return cast(Callable[[], Any], f.default_factory)()
 
 
 def register_scenario(name: str):
@@ -93,8 +92,9 @@ def list_scenarios() -> list[str]:
 
 
 def scenario_class(name: str) -> type[Scenario]:
-    if name not in _REGISTRY:
-        raise ScenarioError(f"unknown scenario {name!r}; valid scenarios: {list_scenarios()}")
+    if not isinstance(name, str) or name not in _REGISTRY:
+        raise ScenarioError(f"unknown scenario {shown(name)}; valid scenarios: "
+                            f"{list_scenarios()}")
     return _REGISTRY[name]
 
 
@@ -119,7 +119,7 @@ def sample_points(
     low: np.ndarray,
     high: np.ndarray,
     min_separation: float,
-    avoid: list[tuple[np.ndarray, float]] = (),
+    avoid: Sequence[tuple[np.ndarray, float]] = (),
     accept=None,
     max_tries: int = 200,
     what: str = "robots",

@@ -7,7 +7,8 @@ from typing import Any
 import numpy as np
 from pettingzoo import ParallelEnv
 
-from uncertain_crowd.wrappers._scan_wrapper import ScanTransform, check_real, derived_rng
+from uncertain_crowd.validation import check_choice, check_real
+from uncertain_crowd.wrappers.scan_transform import ScanTransform, derived_rng
 
 #: What the beams outside the effective field of view read (see :class:`SensorMalfunction`).
 MALFUNCTION_KINDS = ("fill", "noise", "dropout", "stuck")
@@ -59,25 +60,14 @@ class SensorMalfunction(ScanTransform):
 
     def __init__(self, env: ParallelEnv, effective_fov_deg: float, fill_value: float = 0.1,
                  kind: str = "fill", noise_std: float = 0.5, dropout: float = 0.5):
-        fov = check_real("effective_fov_deg", effective_fov_deg, "(0, 360] degrees")
-        if not 0.0 < fov <= 360.0:
-            raise ValueError(
-                f"effective_fov_deg must be in (0, 360] degrees, got {effective_fov_deg!r}"
-            )
-        if not isinstance(kind, str) or kind not in MALFUNCTION_KINDS:
-            raise ValueError(f"unknown malfunction kind {kind!r}; valid kinds: "
-                             f"{list(MALFUNCTION_KINDS)}")
-        std = check_real("noise_std", noise_std, "(0, inf) m")
-        if not std > 0.0:
-            raise ValueError(f"noise_std must be > 0 m, got {noise_std!r}")
-        p = check_real("dropout", dropout, "(0, 1]")
-        if not 0.0 < p <= 1.0:
-            raise ValueError(f"dropout must be a probability in (0, 1], got {dropout!r}")
+        fov = check_real("effective_fov_deg", effective_fov_deg, 0.0, 360.0, low_open=True,
+                         unit="degrees")
+        kind = check_choice("malfunction kind", kind, MALFUNCTION_KINDS)
+        std = check_real("noise_std", noise_std, 0.0, None, low_open=True, unit="m")
+        p = check_real("dropout", dropout, 0.0, 1.0, low_open=True)
         super().__init__(env)
-        valid = f"[0, max_range] = [0, {self.max_range}] m"
-        fill = check_real("fill_value", fill_value, valid)
-        if not 0.0 <= fill <= self.max_range:
-            raise ValueError(f"fill_value must be in {valid}, got {fill_value!r}")
+        fill = check_real("fill_value", fill_value, 0.0, self.max_range, unit="m",
+                          hint=" (max_range)")
         self.effective_fov_deg = fov
         self.fill_value = fill
         self.kind = kind

@@ -122,9 +122,10 @@ def test_t_interval_worked_example():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    (dict(variants=("baseline", "nope")), r"variants: unknown or none \['nope'\]; valid: "),
-    (dict(malfunctions=("melted",)), r"malfunctions: unknown or none \['melted'\]"),
-    (dict(fovs_deg=(180.0,)), r"fovs_deg must lie in \(0, 180\) degrees .*got 180.0"),
+    (dict(variants=("baseline", "nope")), r"unknown variant\(s\) \['nope'\]; valid variants: "),
+    (dict(variants=()), "variants must be a non-empty sequence of variants"),
+    (dict(malfunctions=("melted",)), r"unknown malfunction\(s\) \['melted'\]"),
+    (dict(fovs_deg=(180.0,)), r"fovs_deg must be a finite number in \(0, 180\) degrees .*got 180"),
     (dict(repeats=0), "repeats must be an integer >= 1, got 0"),
     (dict(workers=True), "workers must be an integer >= 1, got True"),
     (dict(seeds=(1, 1)), r"seeds must be distinct training seeds, got \(1, 1\)"),

@@ -215,18 +215,15 @@ def run_graph(roots: list[Task], followers: Callable[[Task], list[Task]], worker
 
 def check_args(args: StudyArgs) -> None:
     """Clear errors for bad study options, before any work starts."""
-    for name, valid in (("variants", VARIANTS), ("malfunctions", MALFUNCTIONS)):
-        unknown = [v for v in getattr(args, name) if v not in valid]
-        if unknown or not getattr(args, name):
-            raise ValueError(f"{name}: unknown or none {unknown or []}; valid: {list(valid)}")
+    from uncertain_crowd.validation import check_choices, check_int, check_real
+
+    check_choices("variants", args.variants, list(VARIANTS), item="variant")
+    check_choices("malfunctions", args.malfunctions, list(MALFUNCTIONS), item="malfunction")
     for fov in args.fovs_deg:
-        if isinstance(fov, bool) or not isinstance(fov, (int, float)) or not 0 < fov < 180:
-            raise ValueError(f"fovs_deg must lie in (0, 180) degrees (180 is the full cell), "
-                             f"got {fov!r}")
+        check_real("fovs_deg", fov, 0.0, 180.0, low_open=True, high_open=True, unit="degrees",
+                   hint=" (180 is the full-FOV cell)")
     for name in ("repeats", "sweep_repeats", "n_robots", "workers", "probe_episodes"):
-        value = getattr(args, name)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        check_int(name, getattr(args, name), low=1)
     if not args.seeds or len(set(args.seeds)) != len(args.seeds):
         raise ValueError(f"seeds must be distinct training seeds, got {args.seeds!r}")
     if any(VARIANTS[v]["policy"] == "uncertainty" for v in args.variants) \

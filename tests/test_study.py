@@ -38,6 +38,7 @@ def tiny_study(tmp_path_factory):
     args = StudyArgs(out=root / "s", predictor=tiny_predictor(root / "predictor.pt"),
                      seeds=(0, 1), variants=("baseline", "uncertainty"), preset="quick",
                      episodes=1, malfunctions=("fill0.1", "stuck"), fovs_deg=(90.0,),
+                     behaviours=("encounter", "corridor0.7"), behaviour_repeats=1,
                      repeats=1, sweep_repeats=1, n_robots=3, probe_episodes=1, workers=1,
                      extra_train=TINY_TRAIN)
     return args, study(args)
@@ -71,6 +72,18 @@ def test_the_study_trains_probes_evaluates_and_reports_every_cell(tiny_study):
     assert f"| baseline | {over_seeds(rates)} |" in text
     assert "uncertainty vs baseline: **" in text
     assert (args.out / "sweep.png").stat().st_size > 0
+    # behaviour scenes: each mode of the uncertainty-aware policy, the baseline once
+    cells = args.out / "cells" / "uncertainty-seed0"
+    for mode in ("over_confident", "balanced", "over_conservative"):
+        m = json.loads((cells / f"encounter-{mode}" / "metrics.json").read_text())
+        assert m["min_distance_m"] >= 0 and m["robot_episodes"] == 1
+    assert json.loads((cells / "encounter-balanced" / "summary.json").read_text())["mode"] \
+        == "balanced"
+    assert (args.out / "cells" / "baseline-seed1" / "corridor0.7" / "metrics.json").is_file()
+    c = json.loads((cells / "corridor0.7-balanced" / "summary.json").read_text())
+    assert c["scenario"] == "narrow_corridor" and c["config"]["env_options"] == {"width": 0.7}
+    assert "### corridor0.7: `narrow_corridor`" in text and "| uncertainty (over_confident) |" \
+        in text
 
 
 def test_a_rerun_keeps_what_is_there_and_recomputes_a_removed_cell_identically(tiny_study):

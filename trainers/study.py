@@ -8,7 +8,8 @@ Layout of ``--out`` (every step skips what is already there, so a rerun resumes)
     <variant>-seed<s>/probe/           the uncertainty sensitivity (trainers.probe), uncertainty
                                        variants only
     cells/<variant>-seed<s>/<cell>/    one evaluation (trainers.evaluate): ``full`` (the full field
-                                       of view) or ``<malfunction>-fov<F>``
+                                       of view), ``<malfunction>-fov<F>``, or a behaviour scene
+                                       ``<scene>[-<mode>]`` (with ``metrics.json``)
     REPORT.md, sweep.png, cells.csv    trainers.study_report
 
 Budgets: every variant gets the preset's episodes (``--episodes`` overrides them for all);
@@ -47,6 +48,15 @@ MALFUNCTIONS: dict[str, tuple[str, float | None]] = {
     "dropout": ("dropout", None),
     "stuck": ("stuck", None),
 }
+#: behaviour scene -> (scenario, options): paper V-B's scenes, made harder in one respect each
+BEHAVIOURS: dict[str, tuple[str, dict[str, Any]]] = {
+    "encounter": ("encounter", {"lateral_jitter": 0.1}),            # the paper's, 0.5 m/s
+    "encounter_fast": ("encounter", {"lateral_jitter": 0.1, "obstacle_speed": 1.0}),
+    "corridor0.4": ("narrow_corridor", {"width": 0.4}),              # the paper's width
+    "corridor0.7": ("narrow_corridor", {"width": 0.7}),
+    "corridor1.0": ("narrow_corridor", {"width": 1.0}),
+}
+MODES = ("over_confident", "balanced", "over_conservative")
 EVAL_SCENARIO = "sensor_malfunction"
 EVAL_SEED = 0  # repeats 0 .. R-1 of sensor_malfunction, as results/study's evaluations
 
@@ -84,6 +94,11 @@ class StudyArgs:
     """Repeats of each malfunction cell."""
     n_robots: int = 20
     """Robots of the evaluation scenario."""
+    behaviours: tuple[str, ...] = tuple(BEHAVIOURS)
+    """Behaviour scenes (see trainers.study.BEHAVIOURS), one robot, each mode of the
+    uncertainty-aware variants."""
+    behaviour_repeats: int = 20
+    """Repeats of each behaviour cell."""
     probe: bool = True
     """Probe the uncertainty sensitivity of the uncertainty-aware variants."""
     probe_episodes: int = 5
@@ -151,6 +166,30 @@ def eval_task(args: StudyArgs, variant: str, seed: int, malfunction: str | None,
             repeats=args.sweep_repeats if malfunction else args.repeats,
             effective_fov_deg=fov, malfunction=kind, malfunction_fill_m=fill, out=out,
             save_poses=False, progress=False, torch_threads=1, device=args.device))
+    return {"cell": str(out)}
+
+
+def behaviour_task(args: StudyArgs, variant: str, seed: int, scene: str,
+                   mode: str | None) -> dict[str, Any]:
+    """Evaluate one behaviour cell and its scene's metrics (kept when they exist)."""
+    import json
+
+    from trainers.cli import EvaluateArgs
+    from trainers.evaluate import evaluate
+    from trainers.reproduce import encounter_metrics, narrow_corridor_metrics
+
+    out = args.out / "cells" / run_name(variant, seed) / (scene + (f"-{mode}" if mode else ""))
+    if not (out / "metrics.json").is_file():
+        scenario, options = BEHAVIOURS[scene]
+        ev = evaluate(EvaluateArgs(
+            policy=str(args.out / run_name(variant, seed) / "policy.pt"), mode=mode,
+            scenario=scenario, env_options=dict(options), seed=EVAL_SEED,
+            repeats=args.behaviour_repeats, out=out, save_poses=False, progress=False,
+            torch_threads=1, device=args.device))
+        metrics = (encounter_metrics if scenario == "encounter" else narrow_corridor_metrics)(ev)
+        tmp = out / "metrics.json.tmp"
+        tmp.write_text(json.dumps(metrics, indent=1))
+        tmp.replace(out / "metrics.json")
     return {"cell": str(out)}
 
 
@@ -222,7 +261,10 @@ def check_args(args: StudyArgs) -> None:
     for fov in args.fovs_deg:
         check_real("fovs_deg", fov, 0.0, 180.0, low_open=True, high_open=True, unit="degrees",
                    hint=" (180 is the full-FOV cell)")
-    for name in ("repeats", "sweep_repeats", "n_robots", "workers", "probe_episodes"):
+    if args.behaviours:
+        check_choices("behaviours", args.behaviours, list(BEHAVIOURS), item="behaviour")
+    for name in ("repeats", "sweep_repeats", "n_robots", "workers", "probe_episodes",
+                 "behaviour_repeats"):
         check_int(name, getattr(args, name), low=1)
     if not args.seeds or len(set(args.seeds)) != len(args.seeds):
         raise ValueError(f"seeds must be distinct training seeds, got {args.seeds!r}")
@@ -254,7 +296,9 @@ def after_training(args: StudyArgs, task: Task) -> list[Task]:
     cells = [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
     probe = [(probe_task, (args, v, s))] if args.probe and \
         VARIANTS[v]["policy"] == "uncertainty" else []
-    return probe + [(eval_task, (args, v, s, m, f)) for m, f in cells]
+    modes = MODES if VARIANTS[v]["policy"] == "uncertainty" else (None,)
+    scenes = [(behaviour_task, (args, v, s, b, mode)) for b in args.behaviours for mode in modes]
+    return probe + [(eval_task, (args, v, s, m, f)) for m, f in cells] + scenes
 
 
 def study_cmd(args: StudyArgs) -> Path:
@@ -263,5 +307,5 @@ def study_cmd(args: StudyArgs) -> Path:
     return path
 
 
-__all__ = ["MALFUNCTIONS", "VARIANTS", "StudyArgs", "cell_name", "run_graph", "run_name",
+__all__ = ["BEHAVIOURS", "MALFUNCTIONS", "MODES", "VARIANTS", "StudyArgs", "cell_name", "run_graph", "run_name",
            "study"]

@@ -74,7 +74,9 @@ def gather(args: StudyArgs) -> dict[str, Any]:
     from trainers.study import VARIANTS, cell_name, run_name
 
     cells = [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
-    data: dict[str, Any] = {"runs": {}, "probes": {}, "cells": {}}
+    from trainers.study import MODES
+
+    data: dict[str, Any] = {"runs": {}, "probes": {}, "cells": {}, "scenes": {}}
     for v in args.variants:
         for s in args.seeds:
             run_dir = args.out / run_name(v, s)
@@ -82,6 +84,12 @@ def gather(args: StudyArgs) -> dict[str, Any]:
             if VARIANTS[v]["policy"] == "uncertainty":
                 probe = read_json(run_dir / "probe" / "probe.json")
                 data["probes"][v, s] = probe["summary"] if probe else None
+            modes = MODES if VARIANTS[v]["policy"] == "uncertainty" else (None,)
+            for b in args.behaviours:
+                for mode in modes:
+                    name = b + (f"-{mode}" if mode else "")
+                    data["scenes"][v, s, name] = read_json(
+                        args.out / "cells" / run_name(v, s) / name / "metrics.json")
             for m, f in cells:
                 name = cell_name(m, f)
                 data["cells"][v, s, name] = read_json(args.out / "cells" / run_name(v, s) / name /
@@ -186,6 +194,78 @@ def claim_line(args: StudyArgs, data: dict[str, Any], m: str, v: str) -> str:
             f"difference at FOV {f:g} deg: {over_seeds(diff, True)}).")
 
 
+def scene_values(data: dict[str, Any], v: str, seeds: tuple[int, ...], cell: str,
+                 key: str) -> list[float] | None:
+    """Per-seed values of a behaviour metric (None while a cell is missing or a value is not
+    measured, e.g. a time to goal without arrivals)."""
+    out = [data["scenes"].get((v, s, cell)) for s in seeds]
+    if any(c is None or c.get(key) is None for c in out):
+        return None
+    values = [float(c[key]) for c in out]
+    return None if any(math.isnan(x) for x in values) else values
+
+
+def _mean_text(values: list[float] | None, unit: str) -> str:
+    if values is None:
+        return "-"
+    if unit == "%":
+        return over_seeds(values)
+    return f"{sum(values) / len(values):.2f} {unit} ({' / '.join(f'{x:.2f}' for x in values)})"
+
+
+def behaviour_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
+    """Per scene: rates and the scene's metric by variant and mode, and the paper's claim."""
+    from trainers.study import BEHAVIOURS, MODES, VARIANTS
+
+    lines = [f"## Behaviours (paper V-B; one robot, {args.behaviour_repeats} repeats per seed "
+             "and cell)", "", "Seed mean (per seed). Encounter: the mean over repeats of the "
+             "minimum centre distance to the obstacle. Corridor: the share of repeats in which "
+             "the robot entered the corridor.", ""]
+    for b in args.behaviours:
+        scenario, options = BEHAVIOURS[b]
+        metric, unit = ("min_distance_m", "m") if scenario == "encounter" else \
+            ("entered_rate", "%")
+        lines += [f"### {b}: `{scenario}` {options}", "",
+                  f"| policy | success | collision | stuck | time to goal | {metric} |",
+                  "|---|---|---|---|---|---|"]
+        for v in args.variants:
+            modes = MODES if VARIANTS[v]["policy"] == "uncertainty" else (None,)
+            for mode in modes:
+                cell = b + (f"-{mode}" if mode else "")
+                vals = [scene_values(data, v, args.seeds, cell, k) for k in
+                        ("success", "collision", "stuck", "time_to_goal_s", metric)]
+                lines.append(f"| {v}" + (f" ({mode})" if mode else "") + " | " + " | ".join(
+                    _mean_text(x, u) for x, u in zip(vals, ("%", "%", "%", "s", unit))) + " |")
+        lines += [""] + [scene_claim(args, data, b, v) for v in args.variants
+                         if VARIANTS[v]["policy"] == "uncertainty"] + [""]
+    return lines
+
+
+def scene_claim(args: StudyArgs, data: dict[str, Any], b: str, v: str) -> str:
+    """The paper's claim for a scene, on seed means (the criteria of trainers.reproduce)."""
+    from trainers.study import BEHAVIOURS
+
+    def mean(mode: str, key: str) -> float | None:
+        x = scene_values(data, v, args.seeds, f"{b}-{mode}", key)
+        return None if x is None else sum(x) / len(x)
+
+    if BEHAVIOURS[b][0] == "encounter":
+        d_c, d_b = mean("over_conservative", "min_distance_m"), mean("balanced", "min_distance_m")
+        hit = mean("over_confident", "collision")
+        if None in (d_c, d_b, hit):
+            return f"- {v}: not measured."
+        ok = d_c > d_b and hit > 0
+        return (f"- {v}: **{'holds' if ok else 'does not hold'}** (over-conservative keeps "
+                f"{d_c:.2f} m vs balanced {d_b:.2f} m; over-confident collision {pct(hit)}).")
+    t_oc, t_b = mean("over_confident", "time_to_goal_s"), mean("balanced", "time_to_goal_s")
+    entered = mean("over_conservative", "entered_rate")
+    if None in (t_oc, t_b, entered):
+        return f"- {v}: not measured (a mode never arrived on some seed)."
+    ok = t_oc < t_b and entered < 0.5
+    return (f"- {v}: **{'holds' if ok else 'does not hold'}** (time to goal over-confident "
+            f"{t_oc:.2f} s vs balanced {t_b:.2f} s; over-conservative entered {pct(entered)}).")
+
+
 def write_cells_csv(args: StudyArgs, data: dict[str, Any]) -> None:
     with open(args.out / "cells.csv", "w", newline="") as fh:
         w = csv.writer(fh)
@@ -246,7 +326,8 @@ def write_report(args: StudyArgs, wall_s: float) -> Path:
         "; evaluation `sensor_malfunction`, deterministic actions, final policies (policy.pt).",
         "", "![sweep](sweep.png)", ""]
     text = header + training_section(args, data) + full_fov_section(args, data) + \
-        sensitivity_section(args, data) + sweep_section(args, data)
+        sensitivity_section(args, data) + sweep_section(args, data) + \
+        behaviour_section(args, data)
     path = args.out / "REPORT.md"
     path.write_text("\n".join(text) + "\n")
     return path

@@ -81,7 +81,8 @@ def test_the_study_trains_probes_evaluates_and_reports_every_cell(tiny_study):
         == "balanced"
     assert (args.out / "cells" / "baseline-seed1" / "corridor0.7" / "metrics.json").is_file()
     c = json.loads((cells / "corridor0.7-balanced" / "summary.json").read_text())
-    assert c["scenario"] == "narrow_corridor" and c["config"]["env_options"] == {"width": 0.7}
+    assert c["scenario"] == "narrow_corridor"
+    assert c["config"]["env"]["env_options"] == {"width": 0.7}
     assert "### corridor0.7: `narrow_corridor`" in text and "| uncertainty (over_confident) |" \
         in text
 

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from trainers.study import StudyArgs
+    from trainers.study_config import StudyArgs
 
 #: t_{0.975, df} for df = 1 .. 30 (two-sided 95 %); beyond, the normal 1.96 is within 4 %
 T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
@@ -71,10 +71,10 @@ def read_json(path: Path) -> dict[str, Any] | None:
 
 def gather(args: StudyArgs) -> dict[str, Any]:
     """Everything the folder holds for ``args``'s variants, seeds and cells."""
-    from trainers.study import VARIANTS, cell_name, run_name
+    from trainers.study_config import VARIANTS, cell_name, run_name
 
     cells = [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
-    from trainers.study import MODES
+    from trainers.study_config import MODES
 
     data: dict[str, Any] = {"runs": {}, "probes": {}, "cells": {}, "scenes": {}}
     for v in args.variants:
@@ -118,7 +118,8 @@ def training_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
 def full_fov_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
     lines = [f"## Full field of view ({args.repeats} repeats x {args.n_robots} robots per seed)",
              "", "Success: seed mean [95 % t-interval over seeds] (per seed).", "",
-             "| variant | success | collision | stuck | every seed >= 95 % |", "|---|---|---|---|---|"]
+             "| variant | success | collision | stuck | every seed >= 95 % |",
+             "|---|---|---|---|---|"]
     for v in args.variants:
         cells = [data["cells"].get((v, s, "full")) for s in args.seeds]
         if any(c is None for c in cells):
@@ -127,8 +128,9 @@ def full_fov_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
         rate = {k: [c["rates"][k]["rate"] for c in cells] for k in ("success", "collision",
                                                                       "stuck")}
         ok = "yes" if min(rate["success"]) >= TARGET_SUCCESS else "no"
-        lines.append(f"| {v} | {over_seeds(rate['success'])} | {pct(t_interval(rate['collision'])[0])}"
-                     f" | {pct(t_interval(rate['stuck'])[0])} | {ok} |")
+        mean = {k: pct(t_interval(x)[0]) for k, x in rate.items()}
+        lines.append(f"| {v} | {over_seeds(rate['success'])} | {mean['collision']} | "
+                     f"{mean['stuck']} | {ok} |")
     return lines + [""]
 
 
@@ -154,7 +156,7 @@ def sensitivity_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
 
 def sweep_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
     """Per malfunction: success by FOV and variant, and the central claim's verdict."""
-    from trainers.study import MALFUNCTIONS, VARIANTS, cell_name
+    from trainers.study_config import MALFUNCTIONS, VARIANTS, cell_name
 
     aware = [v for v in args.variants if VARIANTS[v]["policy"] == "uncertainty"]
     lines = [f"## Sensor malfunction sweep ({args.sweep_repeats} repeats x {args.n_robots} "
@@ -177,7 +179,7 @@ def sweep_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
 
 
 def claim_line(args: StudyArgs, data: dict[str, Any], m: str, v: str) -> str:
-    from trainers.study import cell_name
+    from trainers.study_config import cell_name
 
     worst = None
     for f in args.fovs_deg:
@@ -215,7 +217,7 @@ def _mean_text(values: list[float] | None, unit: str) -> str:
 
 def behaviour_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
     """Per scene: rates and the scene's metric by variant and mode, and the paper's claim."""
-    from trainers.study import BEHAVIOURS, MODES, VARIANTS
+    from trainers.study_config import BEHAVIOURS, MODES, VARIANTS
 
     lines = [f"## Behaviours (paper V-B; one robot, {args.behaviour_repeats} repeats per seed "
              "and cell)", "", "Seed mean (per seed). Encounter: the mean over repeats of the "
@@ -243,7 +245,7 @@ def behaviour_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
 
 def scene_claim(args: StudyArgs, data: dict[str, Any], b: str, v: str) -> str:
     """The paper's claim for a scene, on seed means (the criteria of trainers.reproduce)."""
-    from trainers.study import BEHAVIOURS
+    from trainers.study_config import BEHAVIOURS
 
     def mean(mode: str, key: str) -> float | None:
         x = scene_values(data, v, args.seeds, f"{b}-{mode}", key)
@@ -284,7 +286,7 @@ def plot_sweep(args: StudyArgs, data: dict[str, Any]) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from trainers.study import cell_name
+    from trainers.study_config import cell_name
 
     n = len(args.malfunctions)
     fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.2), sharey=True, squeeze=False)

@@ -19,6 +19,7 @@ from trainers.probe import ProbeArgs
 from trainers.record import RolloutArgs
 from trainers.reproduce import ReproduceArgs
 from trainers.sac_config import TrainArgs
+from trainers.study_config import StudyArgs
 
 # command name -> (its options, the module whose main(options) runs it; imported when it runs)
 COMMANDS: dict[str, tuple[type, str]] = {
@@ -30,10 +31,11 @@ COMMANDS: dict[str, tuple[type, str]] = {
     "train": (TrainArgs, "trainers.train_sac"),
     "evaluate": (EvaluateArgs, "trainers.evaluate"),
     "reproduce": (ReproduceArgs, "trainers.reproduce"),
+    "study": (StudyArgs, "trainers.study"),
 }
 # what a command needs in its environment before torch is first imported: OpenMP threads that
 # spin between the SAC updates steal the env's core, so they sleep
-ENVIRONMENT = {"train": {"OMP_WAIT_POLICY": "PASSIVE"}}
+ENVIRONMENT = {"train": {"OMP_WAIT_POLICY": "PASSIVE"}, "study": {"OMP_WAIT_POLICY": "PASSIVE"}}
 
 
 def main(argv: list[str] | None = None) -> None:

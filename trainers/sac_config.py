@@ -41,6 +41,7 @@ import tyro
 from trainers.env_spec import EnvOptions, EnvSpec
 from trainers.hardware import DEVICES, PRECISIONS
 from trainers.presets import apply_preset, preset_hints
+from uncertain_crowd.validation import check_bool
 
 POLICIES = ("uncertainty", "baseline")
 BASE_PRESET = "paper"
@@ -65,7 +66,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         "utd": 0.1, "learning_starts": 5_000, "random_transitions": 5_000, "gamma": 0.99,
         "tau": 0.005, "lr": 1e-3, "lr_after": 1e-4, "lr_drop_episode": 200, "alpha_h": 0.1,
         "alpha_l": -0.01, "v_decay": 5e-6, "target_entropy": -2.0, "alpha_init": 0.1,
-        "negative_alpha": "gaussian", "speed_cap_gain": 0.0, "conv_channels": 32,
+        "negative_alpha": "gaussian", "speed_cap_gain": 0.0, "mean_reads_uncertainty": True,
+        "conv_channels": 32,
         "fc_sizes": (256, 128), "eval_every": 25, "eval_episodes": 5, "eval_scenario": None,
         "eval_seed": 1_000_000, "checkpoint_every": 10, "save_buffer": True, "torch_threads": 2,
         "device": "auto", "precision": "auto",
@@ -144,6 +146,11 @@ class TrainConfig:
     v_max / (1 + gain * sigma_bar_a), sigma_bar_a the mapped uncertainty of eq. 6, so that more
     predicted uncertainty can only lower the reachable speed; the learned mean, which also
     reads the uncertainty, can push towards the cap (0 = no cap, the paper's actor)."""
+    mean_reads_uncertainty: bool | None = None
+    """Whether the mean of the uncertainty-aware actor reads the uncertainty channel (True = the
+    paper's actor). With `--mean-reads-uncertainty False` (not in the paper) the mean reads the
+    scan and the predicted scan only, so that with --speed-cap-gain > 0 more predicted
+    uncertainty can only lower the deterministic speed."""
     conv_channels: int | None = None
     """Filters per convolution of actor and critics (32 as Long et al.)."""
     fc_sizes: tuple[int, int] | None = None
@@ -226,6 +233,10 @@ class TrainConfig:
         if self.policy == "baseline" and self.speed_cap_gain:
             raise ValueError("--speed-cap-gain is for --policy uncertainty (it caps the speed by "
                              "the predicted uncertainty); the baseline has none")
+        check_bool("mean_reads_uncertainty", self.mean_reads_uncertainty)
+        if self.policy == "baseline" and not self.mean_reads_uncertainty:
+            raise ValueError("--mean-reads-uncertainty False is for --policy uncertainty (the "
+                             "baseline reads no uncertainty)")
         if self.policy == "baseline" and self.predictor:
             raise ValueError("--predictor is for --policy uncertainty; the baseline reads three "
                              "stacked scans and no predictor")

@@ -1,0 +1,232 @@
+"""The study over training seeds: one command trains every variant on every seed with the same
+budget, evaluates the malfunction grid, probes the uncertainty sensitivity and writes
+``REPORT.md`` (``uncertain-crowd study``).
+
+Layout of ``--out`` (every step skips what is already there, so a rerun resumes)::
+
+    <variant>-seed<s>/                 a training run (trainers.train_sac), resumed if unfinished
+    <variant>-seed<s>/probe/           the uncertainty sensitivity (trainers.probe), uncertainty
+                                       variants only
+    cells/<variant>-seed<s>/<cell>/    one evaluation (trainers.evaluate): ``full`` (the full field
+                                       of view), ``<malfunction>-fov<F>``, or a behaviour scene
+                                       ``<scene>[-<mode>]`` (with ``metrics.json``)
+    REPORT.md, sweep.png, cells.csv    trainers.study_report
+
+Budgets: every variant gets the preset's episodes (``--episodes`` overrides them for all);
+the number of updates follows from the transitions collected and is reported per run.
+
+The tasks run on a pool of ``--workers`` processes, one torch thread each: every training at
+once, and each run's probe and evaluation cells as soon as its training is done. A task depends
+on its arguments only, so the pool's size and the order change no number.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from trainers.study_config import (
+    BEHAVIOURS,
+    EVAL_SCENARIO,
+    EVAL_SEED,
+    MALFUNCTIONS,
+    MODES,
+    VARIANTS,
+    StudyArgs,
+    cell_name,
+    run_name,
+)
+
+
+# ------------------------------------------------------------------------------ the tasks
+def train_task(args: StudyArgs, variant: str, seed: int) -> dict[str, Any]:
+    """Train (or resume, or keep) one run; returns its budget."""
+    from trainers.sac_config import resolve_config
+    from trainers.train_sac import read_checkpoint, resume, train
+
+    run_dir = args.out / run_name(variant, seed)
+    if (run_dir / "checkpoint.pt").exists():
+        state = read_checkpoint(run_dir / "checkpoint.pt")
+        if int(state["episode"]) < int(state["config"]["episodes"]):
+            resume(run_dir, progress=False)
+    else:
+        options = {**VARIANTS[variant], "seed": seed, "torch_threads": 1, "device": args.device,
+                   "episodes": args.episodes, **parsed(args.extra_train)}
+        if options["policy"] == "uncertainty":
+            options["predictor"] = str(args.predictor)
+        train(resolve_config(args.preset, **options), run_dir, progress=False)
+    return {"run": run_dir.name}
+
+
+def probe_task(args: StudyArgs, variant: str, seed: int) -> dict[str, Any]:
+    from trainers.probe import ProbeArgs, probe
+
+    run_dir = args.out / run_name(variant, seed)
+    if not (run_dir / "probe" / "probe.json").is_file():
+        probe(ProbeArgs(policy=run_dir, episodes=args.probe_episodes, out=run_dir / "probe",
+                        device=args.device))
+    return {"run": run_dir.name}
+
+
+def eval_task(args: StudyArgs, variant: str, seed: int, malfunction: str | None,
+              fov: float | None) -> dict[str, Any]:
+    """Evaluate one cell (kept when its summary exists)."""
+    from trainers.env_spec import EnvSpec
+    from trainers.evaluate import EvaluateArgs, evaluate
+
+    out = args.out / "cells" / run_name(variant, seed) / cell_name(malfunction, fov)
+    if not (out / "summary.json").is_file():
+        kind, fill = MALFUNCTIONS[malfunction] if malfunction else ("fill", None)
+        evaluate(EvaluateArgs(
+            policy=str(args.out / run_name(variant, seed) / "policy.pt"),
+            env=EnvSpec(EVAL_SCENARIO, args.n_robots), seed=EVAL_SEED,
+            repeats=args.sweep_repeats if malfunction else args.repeats,
+            effective_fov_deg=fov, malfunction=kind, malfunction_fill_m=fill, out=out,
+            save_poses=False, progress=False, torch_threads=1, device=args.device))
+    return {"cell": str(out)}
+
+
+def behaviour_task(args: StudyArgs, variant: str, seed: int, scene: str,
+                   mode: str | None) -> dict[str, Any]:
+    """Evaluate one behaviour cell and its scene's metrics (kept when they exist)."""
+    import json
+
+    from trainers.env_spec import EnvSpec
+    from trainers.evaluate import EvaluateArgs, evaluate
+    from trainers.reproduce_protocol import encounter_metrics, narrow_corridor_metrics
+
+    out = args.out / "cells" / run_name(variant, seed) / (scene + (f"-{mode}" if mode else ""))
+    if not (out / "metrics.json").is_file():
+        scenario, options = BEHAVIOURS[scene]
+        ev = evaluate(EvaluateArgs(
+            policy=str(args.out / run_name(variant, seed) / "policy.pt"), mode=mode,
+            env=EnvSpec(scenario, env_options=dict(options)), seed=EVAL_SEED,
+            repeats=args.behaviour_repeats, out=out, save_poses=False, progress=False,
+            torch_threads=1, device=args.device))
+        metrics = (encounter_metrics if scenario == "encounter" else narrow_corridor_metrics)(ev)
+        tmp = out / "metrics.json.tmp"
+        tmp.write_text(json.dumps(metrics, indent=1))
+        tmp.replace(out / "metrics.json")
+    return {"cell": str(out)}
+
+
+def parsed(options: dict[str, str]) -> dict[str, Any]:
+    from trainers.env_spec import parse_env_options
+
+    return parse_env_options(options) if options else {}
+
+
+# ------------------------------------------------------------------------------ the backend
+def _call(task: tuple[Callable[..., dict[str, Any]], tuple[Any, ...]]) -> dict[str, Any]:
+    fn, fn_args = task
+    import torch
+
+    torch.set_num_threads(1)
+    return fn(*fn_args)
+
+
+Task = tuple[Callable[..., dict[str, Any]], tuple[Any, ...]]
+
+
+def run_graph(roots: list[Task], followers: Callable[[Task], list[Task]], workers: int,
+              desc: str = "study") -> int:
+    """Run ``roots`` and, as each task finishes, the tasks ``followers(task)`` names, on
+    ``workers`` spawned processes (inline for one); returns the number of tasks run. A task's
+    error stops the study (the tasks already finished keep their files)."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    from tqdm import tqdm
+
+    bar = tqdm(desc=desc, unit="task", total=len(roots))
+    done = 0
+    if workers == 1:
+        queue = list(roots)
+        while queue:
+            task = queue.pop(0)
+            _call(task)
+            done += 1
+            more = followers(task)
+            queue = more + queue  # depth first: a run's cells right after its training
+            bar.total += len(more)
+            bar.update(1)
+        bar.close()
+        return done
+    import multiprocessing as mp
+
+    with ProcessPoolExecutor(workers, mp.get_context("spawn")) as pool:
+        pending = {pool.submit(_call, t): t for t in roots}
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                task = pending.pop(future)
+                future.result()  # re-raises a task's error here
+                done += 1
+                for t in followers(task):
+                    pending[pool.submit(_call, t)] = t
+                    bar.total += 1
+                bar.update(1)
+    bar.close()
+    return done
+
+
+def check_args(args: StudyArgs) -> None:
+    """Clear errors for bad study options, before any work starts."""
+    from uncertain_crowd.validation import check_choices, check_int, check_real
+
+    check_choices("variants", args.variants, list(VARIANTS), item="variant")
+    check_choices("malfunctions", args.malfunctions, list(MALFUNCTIONS), item="malfunction")
+    for fov in args.fovs_deg:
+        check_real("fovs_deg", fov, 0.0, 180.0, low_open=True, high_open=True, unit="degrees",
+                   hint=" (180 is the full-FOV cell)")
+    if args.behaviours:
+        check_choices("behaviours", args.behaviours, list(BEHAVIOURS), item="behaviour")
+    for name in ("repeats", "sweep_repeats", "n_robots", "workers", "probe_episodes",
+                 "behaviour_repeats"):
+        check_int(name, getattr(args, name), low=1)
+    if not args.seeds or len(set(args.seeds)) != len(args.seeds):
+        raise ValueError(f"seeds must be distinct training seeds, got {args.seeds!r}")
+    if any(VARIANTS[v]["policy"] == "uncertainty" for v in args.variants) \
+            and not Path(args.predictor).is_file():
+        raise ValueError(f"predictor {str(args.predictor)!r} is not a file (the uncertainty "
+                         f"variants need one: `uncertain-crowd train-predictor`)")
+
+
+def study(args: StudyArgs) -> Path:
+    """Run (or resume) the whole study; returns the report's path."""
+    from trainers.study_report import write_report
+
+    check_args(args)
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # inherited by the spawned workers
+    start = time.perf_counter()
+    args.out.mkdir(parents=True, exist_ok=True)
+    if not args.report_only:
+        roots = [(train_task, (args, v, s)) for s in args.seeds for v in args.variants]
+        run_graph(roots, lambda task: after_training(args, task), args.workers)
+    return write_report(args, time.perf_counter() - start)
+
+
+def after_training(args: StudyArgs, task: Task) -> list[Task]:
+    """What a finished training run unlocks: its probe and its evaluation cells."""
+    if task[0] is not train_task:
+        return []
+    _, v, s = task[1]
+    cells = [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
+    probe = [(probe_task, (args, v, s))] if args.probe and \
+        VARIANTS[v]["policy"] == "uncertainty" else []
+    modes = MODES if VARIANTS[v]["policy"] == "uncertainty" else (None,)
+    scenes = [(behaviour_task, (args, v, s, b, mode)) for b in args.behaviours for mode in modes]
+    return probe + [(eval_task, (args, v, s, m, f)) for m, f in cells] + scenes
+
+
+def main(args: StudyArgs) -> Path:
+    """``uncertain-crowd study``: run or resume the study, print the report's path."""
+    path = study(args)
+    print(f"Report: {path.resolve()}")
+    return path
+
+
+__all__ = ["StudyArgs", "main", "run_graph", "study"]

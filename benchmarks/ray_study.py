@@ -22,7 +22,8 @@ from pathlib import Path
 
 import tyro
 
-from trainers.study import MALFUNCTIONS, StudyArgs, eval_task, study
+from trainers.study import eval_task, study
+from trainers.study_config import MALFUNCTIONS, StudyArgs
 from trainers.task_graph import run_graph
 
 TINY_TRAIN = {"max_cycles": "60", "learning_starts": "100", "random_transitions": "100"}
@@ -45,6 +46,7 @@ def tiny_study(root: Path) -> StudyArgs:
                      seeds=(0, 1), variants=("baseline", "uncertainty"), preset="quick",
                      episodes=1, malfunctions=("fill0.1", "stuck"), fovs_deg=(90.0,),
                      repeats=1, sweep_repeats=1, n_robots=3, probe_episodes=1,
+                     behaviours=(),  # the timed workload of BENCHMARKS.md: no behaviour cells
                      extra_train=TINY_TRAIN)
 
 

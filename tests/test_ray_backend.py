@@ -25,9 +25,15 @@ from pathlib import Path
 import pytest
 from test_study import TINY_TRAIN, tiny_predictor
 
-from trainers.study import StudyArgs, study
+from trainers.env_spec import EnvSpec
+from trainers.evaluate import EvaluateArgs, evaluate
+from trainers.study import study
+from trainers.study_config import StudyArgs
 
 CELLS = ("full", "stuck-fov90")
+BEHAVIOUR_CELLS = {"baseline": ("encounter",),
+                   "uncertainty": tuple(f"encounter-{m}" for m in
+                                        ("over_confident", "balanced", "over_conservative"))}
 STUDY_TIMEOUT_S = 300
 
 
@@ -35,19 +41,24 @@ def tiny_args(root: Path, **kwargs) -> StudyArgs:
     return StudyArgs(out=root / "local", predictor=root / "predictor.pt", seeds=(0,),
                      variants=("baseline", "uncertainty"), preset="quick", episodes=1,
                      malfunctions=("stuck",), fovs_deg=(90.0,), repeats=1, sweep_repeats=1,
-                     n_robots=3, probe_episodes=1, workers=1, extra_train=TINY_TRAIN, **kwargs)
+                     behaviours=("encounter",), behaviour_repeats=1, n_robots=3,
+                     probe_episodes=1, workers=1, extra_train=TINY_TRAIN, **kwargs)
 
 
 def assert_same_numbers(a: StudyArgs, b: StudyArgs) -> None:
-    """Every cell's counts, rates and time to goal, every probe, and REPORT.md from its first
-    table of results on (the header and the training minutes are times) are equal."""
+    """Every cell's counts, rates and time to goal, every behaviour cell's metrics, every probe,
+    and REPORT.md from its first table of results on (the header and the training minutes are
+    times) are equal."""
     for v in a.variants:
         for s in a.seeds:
-            for cell in CELLS:
-                x, y = (json.loads((d.out / "cells" / f"{v}-seed{s}" / cell / "summary.json")
-                                   .read_text()) for d in (a, b))
+            cells = [d.out / "cells" / f"{v}-seed{s}" for d in (a, b)]
+            for cell in CELLS + BEHAVIOUR_CELLS[v]:
+                x, y = (json.loads((c / cell / "summary.json").read_text()) for c in cells)
                 for key in ("counts", "rates", "time_to_goal_s"):
                     assert x[key] == y[key], (v, s, cell, key)
+            for cell in BEHAVIOUR_CELLS[v]:
+                x, y = (json.loads((c / cell / "metrics.json").read_text()) for c in cells)
+                assert x == y, (v, s, cell)
             if v == "uncertainty":
                 x, y = (json.loads((d.out / f"{v}-seed{s}" / "probe" / "probe.json").read_text())
                         for d in (a, b))
@@ -62,12 +73,9 @@ def test_the_ray_backend_without_ray_is_an_error_naming_the_extra(monkeypatch, t
     with pytest.raises(ImportError, match=r"pip install 'uncertain-crowd\[ray\]'"):
         study(StudyArgs(out=tmp_path / "s", variants=("baseline",), backend="ray"))
     assert not (tmp_path / "s").exists()
-    from trainers.cli import EvaluateArgs
-    from trainers.evaluate import evaluate
-
     with pytest.raises(ImportError, match=r"uncertain-crowd\[ray\]"):
-        evaluate(EvaluateArgs(policy="goal_seeker", repeats=1, n_robots=2, backend="ray",
-                              out=tmp_path / "e", progress=False))
+        evaluate(EvaluateArgs(policy="goal_seeker", repeats=1, env=EnvSpec(n_robots=2),
+                              backend="ray", out=tmp_path / "e", progress=False))
     assert not (tmp_path / "e").exists()
 
 
@@ -105,10 +113,7 @@ def test_a_ray_started_for_the_command_gives_the_local_numbers(local_study):
 
 @needs_ray
 def test_evaluate_on_ray_gives_the_local_numbers(tmp_path):
-    from trainers.cli import EvaluateArgs
-    from trainers.evaluate import evaluate
-
-    base = EvaluateArgs(policy="goal_seeker", repeats=3, n_robots=3, max_cycles=80,
+    base = EvaluateArgs(policy="goal_seeker", repeats=3, env=EnvSpec(n_robots=3, max_cycles=80),
                         save_poses=False, progress=False, out=tmp_path / "local")
     local = evaluate(base)
     on_ray = evaluate(replace(base, backend="ray", workers=2, out=tmp_path / "ray"))
@@ -126,6 +131,7 @@ def study_command(args: StudyArgs, address: str) -> list[str]:
             "--variants", *args.variants, "--preset", args.preset,
             "--episodes", str(args.episodes), "--malfunctions", *args.malfunctions,
             "--fovs-deg", *map(str, args.fovs_deg), "--repeats", "1", "--sweep-repeats", "1",
+            "--behaviours", *args.behaviours, "--behaviour-repeats", str(args.behaviour_repeats),
             "--n-robots", str(args.n_robots), "--probe-episodes", "1", "--extra-train", *extra,
             "--backend", "ray", "--ray-address", address]
 

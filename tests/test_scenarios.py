@@ -206,7 +206,8 @@ def test_bad_options_are_clear_errors() -> None:
         make_scenario("uncertain_corridor", noisy_side="up")
     with pytest.raises(ScenarioError, match=r"0.2 m wide cannot pass a robot of radius 0.12"):
         build("narrow_corridor", 0, width=0.2)
-    with pytest.raises(ScenarioError, match="obstacle_speed must be >= 0, got -1"):
+    with pytest.raises(ScenarioError,
+                       match=r"obstacle_speed must be a finite number in \[0, 10\] m/s, got -1"):
         make_scenario("encounter", obstacle_speed=-1)
 
 
@@ -478,14 +479,15 @@ def test_uncertain_corridor_random_side_draws_both() -> None:
 
 
 def test_uncertain_corridor_bad_options_are_clear_errors() -> None:
-    with pytest.raises(ScenarioError, match=r"n_pillars must be >= 2.*got 1"):
-        make_scenario("uncertain_corridor", n_pillars=1)
-    with pytest.raises(ScenarioError, match=r"n_pillars must be an integer >= 0, got 2.5"):
-        make_scenario("uncertain_corridor", n_pillars=2.5)
+    for bad in (1, 2.5):
+        with pytest.raises(ScenarioError,
+                           match=rf"n_pillars must be an integer in \[2, 10000\], got {bad}"):
+            make_scenario("uncertain_corridor", n_pillars=bad)
     with pytest.raises(ScenarioError, match=r"8 pillars of 0.8 m .* corridor_length must be > "
                                             r"n_pillars \* pillar_size = 6.4 m"):
         make_scenario("uncertain_corridor", n_pillars=8, pillar_size=0.8)
-    with pytest.raises(ScenarioError, match=r"side_clearance must be > 0, got 0"):
+    with pytest.raises(ScenarioError,
+                       match=r"side_clearance must be a finite number in \(0, 1000\] m, got 0"):
         make_scenario("uncertain_corridor", side_clearance=0)
     with pytest.raises(ScenarioError, match=r"0.4 m wide has lanes of 0.2 m .* radius 0.12 m; "
                                             r"corridor_width must be > 0.48 m"):
@@ -504,11 +506,10 @@ def test_uncertain_corridor_noisy_beams_vary_plain_beams_do_not(side: str) -> No
     ref, _ = plain_env.reset(seed=3)
     scan = noisy_env.obs_layout["scan"]
     truth = ref["robot_0"][scan].astype(np.float64)
-    kind, owner = noisy_env.unwrapped.last_hit_kind[0], noisy_env.unwrapped.last_hit_owner[0]
-    layout = noisy_env.layout
+    state = noisy_env.world_state(scan=True)
+    kind, owner = state.scan.kind[0], state.scan.owner[0]
     hit_obstacle = kind == HitKind.OBSTACLE
-    beam_std = np.zeros(len(kind))
-    beam_std[hit_obstacle] = [layout.obstacles[o].noise_std for o in owner[hit_obstacle]]
+    beam_std = state.beam_noise_std()[0]
     noisy, plain = beam_std > 0, hit_obstacle & (beam_std == 0)
     # the start sees both rows alike (24 beams each on their first two pillars)
     assert noisy.sum() == plain.sum() >= 20
@@ -521,7 +522,7 @@ def test_uncertain_corridor_noisy_beams_vary_plain_beams_do_not(side: str) -> No
         still = {"robot_0": np.zeros(2, np.float32)}
         obs, *_ = noisy_env.step(still)
         ref, *_ = plain_env.step(still)
-        np.testing.assert_array_equal(noisy_env.unwrapped.last_hit_owner[0], owner)
+        np.testing.assert_array_equal(noisy_env.world_state(scan=True).scan.owner[0], owner)
         residual.append(obs["robot_0"][scan].astype(np.float64) - ref["robot_0"][scan])
     residual = np.asarray(residual)  # (steps, beams)
 

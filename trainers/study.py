@@ -8,7 +8,8 @@ Layout of ``--out`` (every step skips what is already there, so a rerun resumes)
     <variant>-seed<s>/probe/           the uncertainty sensitivity (trainers.probe), uncertainty
                                        variants only
     cells/<variant>-seed<s>/<cell>/    one evaluation (trainers.evaluate): ``full`` (the full field
-                                       of view) or ``<malfunction>-fov<F>``
+                                       of view), ``<malfunction>-fov<F>``, or a behaviour scene
+                                       ``<scene>[-<mode>]`` (with ``metrics.json``)
     REPORT.md, sweep.png, cells.csv    trainers.study_report
 
 Budgets: every variant gets the preset's episodes (``--episodes`` overrides them for all);
@@ -24,94 +25,29 @@ worker is retried, and it resumes (a training from its last checkpoint) or finds
 
 from __future__ import annotations
 
+import json
 import os
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
-from trainers.task_graph import BackendArgs, Task, check_backend, run_graph
-
-#: variant -> training options over the preset (``policy`` says which actor)
-VARIANTS: dict[str, dict[str, Any]] = {
-    "baseline": {"policy": "baseline"},
-    "uncertainty": {"policy": "uncertainty"},
-    "uncertainty_cap1": {"policy": "uncertainty", "speed_cap_gain": 1.0},
-    "uncertainty_mono1": {"policy": "uncertainty", "speed_cap_gain": 1.0,
-                          "mean_reads_uncertainty": False},
-    "uncertainty_mono05": {"policy": "uncertainty", "speed_cap_gain": 0.5,
-                           "mean_reads_uncertainty": False},
-}
-#: malfunction -> (SensorMalfunction kind, fill value in metres or None)
-MALFUNCTIONS: dict[str, tuple[str, float | None]] = {
-    "fill0.1": ("fill", 0.1),    # the paper's 0.1 m
-    "fill0.4": ("fill", 0.4),    # the paper's other reading: 0.1 of the normalised range
-    "fill4": ("fill", 4.0),      # the maximum range: the blind sector looks free
-    "noise": ("noise", None),    # detectable: the reading jumps from step to step
-    "dropout": ("dropout", None),
-    "stuck": ("stuck", None),
-}
-EVAL_SCENARIO = "sensor_malfunction"
-EVAL_SEED = 0  # repeats 0 .. R-1 of sensor_malfunction, as results/study's evaluations
-
-
-@dataclass
-class StudyArgs(BackendArgs):
-    """Train each variant on each training seed with equal budgets (the `study` preset by
-    default), evaluate sensor_malfunction at the full field of view and under each malfunction
-    at each effective FOV, probe the uncertainty sensitivity, and write REPORT.md with per-seed
-    values, seed means and intervals over seeds. Rerunning the command resumes: finished runs,
-    probes and cells are kept."""
-
-    out: Path = Path("runs/study")
-    """Study folder (runs, cells and the report)."""
-    predictor: Path = Path("results/predictor/predictor.pt")
-    """Predictor checkpoint of the uncertainty-aware variants."""
-    seeds: tuple[int, ...] = (0, 1, 2)
-    """Training seeds."""
-    variants: tuple[str, ...] = ("baseline", "uncertainty", "uncertainty_mono1")
-    """Variants to train and compare (see trainers.study.VARIANTS: baseline, uncertainty = the
-    paper's forms; uncertainty_cap1 = speed cap of gain 1; uncertainty_mono1 and
-    uncertainty_mono05 = speed cap of gain 1 or 0.5 with a mean that does not read the
-    uncertainty)."""
-    preset: Literal["study", "quick", "paper"] = "study"
-    """Training preset of every run."""
-    episodes: int | None = None
-    """Training episodes of every run (None: the preset's)."""
-    malfunctions: tuple[str, ...] = tuple(MALFUNCTIONS)
-    """Malfunctions of the sweep (see trainers.study.MALFUNCTIONS)."""
-    fovs_deg: tuple[float, ...] = (150.0, 120.0, 90.0, 60.0)
-    """Effective fields of view of the sweep, in (0, 180) degrees (180 is the `full` cell)."""
-    repeats: int = 50
-    """Repeats of the full-FOV cell (20 robots each)."""
-    sweep_repeats: int = 20
-    """Repeats of each malfunction cell."""
-    n_robots: int = 20
-    """Robots of the evaluation scenario."""
-    probe: bool = True
-    """Probe the uncertainty sensitivity of the uncertainty-aware variants."""
-    probe_episodes: int = 5
-    """Rollout episodes whose states the probe uses (see `uncertain-crowd probe --help`)."""
-    workers: int = 2
-    """Processes running tasks at once (one torch thread each); with --backend ray and no
-    --ray-address, the CPUs of the Ray started here (a cluster's own CPUs decide otherwise)."""
-    device: Literal["auto", "cpu", "cuda"] = "cpu"
-    """Where each task's networks run (on Ray, `cuda` asks a GPU for each task)."""
-    report_only: bool = False
-    """Only write the report from what the folder holds."""
-    extra_train: dict[str, str] = field(default_factory=dict)
-    """Extra training options for every run, KEY VALUE (values parsed as JSON when possible)."""
+from trainers.atomic_io import write_text_atomic
+from trainers.study_config import (
+    BEHAVIOURS,
+    EVAL_SCENARIO,
+    EVAL_SEED,
+    MALFUNCTIONS,
+    MODES,
+    VARIANTS,
+    StudyArgs,
+    cell_name,
+    run_name,
+)
+from trainers.task_graph import Task, check_backend, run_graph
 
 
 # ------------------------------------------------------------------------------ the tasks
-def run_name(variant: str, seed: int) -> str:
-    return f"{variant}-seed{seed}"
-
-
-def cell_name(malfunction: str | None, fov: float | None) -> str:
-    return "full" if malfunction is None else f"{malfunction}-fov{fov:g}"
-
-
 def train_task(args: StudyArgs, variant: str, seed: int) -> dict[str, Any]:
     """Train (or resume, or keep) one run; returns its budget."""
     from trainers.sac_config import resolve_config
@@ -144,42 +80,63 @@ def probe_task(args: StudyArgs, variant: str, seed: int) -> dict[str, Any]:
 def eval_task(args: StudyArgs, variant: str, seed: int, malfunction: str | None,
               fov: float | None) -> dict[str, Any]:
     """Evaluate one cell (kept when its summary exists)."""
-    from trainers.cli import EvaluateArgs
-    from trainers.evaluate import evaluate
+    from trainers.env_spec import EnvSpec
+    from trainers.evaluate import EvaluateArgs, evaluate
 
     out = args.out / "cells" / run_name(variant, seed) / cell_name(malfunction, fov)
     if not (out / "summary.json").is_file():
         kind, fill = MALFUNCTIONS[malfunction] if malfunction else ("fill", None)
         evaluate(EvaluateArgs(
             policy=str(args.out / run_name(variant, seed) / "policy.pt"),
-            scenario=EVAL_SCENARIO, n_robots=args.n_robots, seed=EVAL_SEED,
+            env=EnvSpec(EVAL_SCENARIO, args.n_robots), seed=EVAL_SEED,
             repeats=args.sweep_repeats if malfunction else args.repeats,
             effective_fov_deg=fov, malfunction=kind, malfunction_fill_m=fill, out=out,
             save_poses=False, progress=False, torch_threads=1, device=args.device))
     return {"cell": str(out)}
 
 
-def parsed(options: dict[str, str]) -> dict[str, Any]:
-    from trainers.cli import _parse_options
+def behaviour_task(args: StudyArgs, variant: str, seed: int, scene: str,
+                   mode: str | None) -> dict[str, Any]:
+    """Evaluate one behaviour cell and its scene's metrics (kept when they exist; written
+    atomically, after the cell's summary: ``metrics.json`` marks the cell done)."""
+    from trainers.env_spec import EnvSpec
+    from trainers.evaluate import EvaluateArgs, evaluate
+    from trainers.reproduce_protocol import encounter_metrics, narrow_corridor_metrics
 
-    return _parse_options(options) if options else {}
+    out = args.out / "cells" / run_name(variant, seed) / (scene + (f"-{mode}" if mode else ""))
+    if not (out / "metrics.json").is_file():
+        scenario, options = BEHAVIOURS[scene]
+        ev = evaluate(EvaluateArgs(
+            policy=str(args.out / run_name(variant, seed) / "policy.pt"), mode=mode,
+            env=EnvSpec(scenario, env_options=dict(options)), seed=EVAL_SEED,
+            repeats=args.behaviour_repeats, out=out, save_poses=False, progress=False,
+            torch_threads=1, device=args.device))
+        metrics = (encounter_metrics if scenario == "encounter" else narrow_corridor_metrics)(ev)
+        write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=1))
+    return {"cell": str(out)}
+
+
+def parsed(options: dict[str, str]) -> dict[str, Any]:
+    from trainers.env_spec import parse_env_options
+
+    return parse_env_options(options) if options else {}
 
 
 def check_args(args: StudyArgs) -> None:
     """Clear errors for bad study options, before any work starts."""
+    from uncertain_crowd.validation import check_choices, check_int, check_real
+
     check_backend(args)
-    for name, valid in (("variants", VARIANTS), ("malfunctions", MALFUNCTIONS)):
-        unknown = [v for v in getattr(args, name) if v not in valid]
-        if unknown or not getattr(args, name):
-            raise ValueError(f"{name}: unknown or none {unknown or []}; valid: {list(valid)}")
+    check_choices("variants", args.variants, list(VARIANTS), item="variant")
+    check_choices("malfunctions", args.malfunctions, list(MALFUNCTIONS), item="malfunction")
     for fov in args.fovs_deg:
-        if isinstance(fov, bool) or not isinstance(fov, (int, float)) or not 0 < fov < 180:
-            raise ValueError(f"fovs_deg must lie in (0, 180) degrees (180 is the full cell), "
-                             f"got {fov!r}")
-    for name in ("repeats", "sweep_repeats", "n_robots", "workers", "probe_episodes"):
-        value = getattr(args, name)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        check_real("fovs_deg", fov, 0.0, 180.0, low_open=True, high_open=True, unit="degrees",
+                   hint=" (180 is the full-FOV cell)")
+    if args.behaviours:
+        check_choices("behaviours", args.behaviours, list(BEHAVIOURS), item="behaviour")
+    for name in ("repeats", "sweep_repeats", "n_robots", "workers", "probe_episodes",
+                 "behaviour_repeats"):
+        check_int(name, getattr(args, name), low=1)
     if not args.seeds or len(set(args.seeds)) != len(args.seeds):
         raise ValueError(f"seeds must be distinct training seeds, got {args.seeds!r}")
     if any(VARIANTS[v]["policy"] == "uncertainty" for v in args.variants) \
@@ -222,14 +179,16 @@ def after_training(args: StudyArgs, task: Task) -> list[Task]:
     cells = [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
     probe = [(probe_task, (args, v, s))] if args.probe and \
         VARIANTS[v]["policy"] == "uncertainty" else []
-    return probe + [(eval_task, (args, v, s, m, f)) for m, f in cells]
+    modes = MODES if VARIANTS[v]["policy"] == "uncertainty" else (None,)
+    scenes = [(behaviour_task, (args, v, s, b, mode)) for b in args.behaviours for mode in modes]
+    return probe + [(eval_task, (args, v, s, m, f)) for m, f in cells] + scenes
 
 
-def study_cmd(args: StudyArgs) -> Path:
+def main(args: StudyArgs) -> Path:
+    """``uncertain-crowd study``: run or resume the study, print the report's path."""
     path = study(args)
     print(f"Report: {path.resolve()}")
     return path
 
 
-__all__ = ["MALFUNCTIONS", "VARIANTS", "StudyArgs", "cell_name", "run_graph", "run_name",
-           "study"]
+__all__ = ["StudyArgs", "main", "run_graph", "study"]

@@ -1,0 +1,106 @@
+"""The study's options and tables: variants, malfunctions, behaviour scenes, folder names
+(used by :mod:`trainers.study`, which runs the study, and :mod:`trainers.study_report`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from trainers.task_graph import BackendArgs
+
+#: variant -> training options over the preset (``policy`` says which actor)
+VARIANTS: dict[str, dict[str, Any]] = {
+    "baseline": {"policy": "baseline"},
+    "uncertainty": {"policy": "uncertainty"},
+    "uncertainty_cap1": {"policy": "uncertainty", "speed_cap_gain": 1.0},
+    "uncertainty_mono1": {"policy": "uncertainty", "speed_cap_gain": 1.0,
+                          "mean_reads_uncertainty": False},
+    "uncertainty_mono05": {"policy": "uncertainty", "speed_cap_gain": 0.5,
+                           "mean_reads_uncertainty": False},
+}
+#: malfunction -> (SensorMalfunction kind, fill value in metres or None)
+MALFUNCTIONS: dict[str, tuple[str, float | None]] = {
+    "fill0.1": ("fill", 0.1),    # the paper's 0.1 m
+    "fill0.4": ("fill", 0.4),    # the paper's other reading: 0.1 of the normalised range
+    "fill4": ("fill", 4.0),      # the maximum range: the blind sector looks free
+    "noise": ("noise", None),    # detectable: the reading jumps from step to step
+    "dropout": ("dropout", None),
+    "stuck": ("stuck", None),
+}
+#: behaviour scene -> (scenario, options): paper V-B's scenes, made harder in one respect each
+BEHAVIOURS: dict[str, tuple[str, dict[str, Any]]] = {
+    "encounter": ("encounter", {"lateral_jitter": 0.1}),            # the paper's, 0.5 m/s
+    "encounter_fast": ("encounter", {"lateral_jitter": 0.1, "obstacle_speed": 1.0}),
+    "corridor0.4": ("narrow_corridor", {"width": 0.4}),              # the paper's width
+    "corridor0.7": ("narrow_corridor", {"width": 0.7}),
+    "corridor1.0": ("narrow_corridor", {"width": 1.0}),
+}
+MODES = ("over_confident", "balanced", "over_conservative")
+EVAL_SCENARIO = "sensor_malfunction"
+EVAL_SEED = 0  # repeats 0 .. R-1 of sensor_malfunction, as results/study's evaluations
+
+
+@dataclass
+class StudyArgs(BackendArgs):
+    """Train each variant on each training seed with equal budgets (the `study` preset by
+    default), evaluate sensor_malfunction at the full field of view and under each malfunction
+    at each effective FOV, probe the uncertainty sensitivity, and write REPORT.md with per-seed
+    values, seed means and intervals over seeds. Rerunning the command resumes: finished runs,
+    probes and cells are kept."""
+
+    out: Path = Path("runs/study")
+    """Study folder (runs, cells and the report)."""
+    predictor: Path = Path("results/predictor/predictor.pt")
+    """Predictor checkpoint of the uncertainty-aware variants."""
+    seeds: tuple[int, ...] = (0, 1, 2)
+    """Training seeds."""
+    variants: tuple[str, ...] = ("baseline", "uncertainty", "uncertainty_mono1")
+    """Variants to train and compare (see trainers.study_config.VARIANTS: baseline, uncertainty =
+    the paper's forms; uncertainty_cap1 = speed cap of gain 1; uncertainty_mono1 and
+    uncertainty_mono05 = speed cap of gain 1 or 0.5 with a mean that does not read the
+    uncertainty)."""
+    preset: Literal["study", "quick", "paper"] = "study"
+    """Training preset of every run."""
+    episodes: int | None = None
+    """Training episodes of every run (None: the preset's)."""
+    malfunctions: tuple[str, ...] = tuple(MALFUNCTIONS)
+    """Malfunctions of the sweep (see trainers.study_config.MALFUNCTIONS)."""
+    fovs_deg: tuple[float, ...] = (150.0, 120.0, 90.0, 60.0)
+    """Effective fields of view of the sweep, in (0, 180) degrees (180 is the `full` cell)."""
+    repeats: int = 50
+    """Repeats of the full-FOV cell (20 robots each)."""
+    sweep_repeats: int = 20
+    """Repeats of each malfunction cell."""
+    n_robots: int = 20
+    """Robots of the evaluation scenario."""
+    behaviours: tuple[str, ...] = tuple(BEHAVIOURS)
+    """Behaviour scenes (see trainers.study_config.BEHAVIOURS), one robot, each mode of the
+    uncertainty-aware variants."""
+    behaviour_repeats: int = 20
+    """Repeats of each behaviour cell."""
+    probe: bool = True
+    """Probe the uncertainty sensitivity of the uncertainty-aware variants."""
+    probe_episodes: int = 5
+    """Rollout episodes whose states the probe uses (see `uncertain-crowd probe --help`)."""
+    workers: int = 2
+    """Processes running tasks at once (one torch thread each); with --backend ray and no
+    --ray-address, the CPUs of the Ray started here (a cluster's own CPUs decide otherwise)."""
+    device: Literal["auto", "cpu", "cuda"] = "cpu"
+    """Where each task's networks run (on Ray, `cuda` asks a GPU for each task)."""
+    report_only: bool = False
+    """Only write the report from what the folder holds."""
+    extra_train: dict[str, str] = field(default_factory=dict)
+    """Extra training options for every run, KEY VALUE (values parsed as JSON when possible)."""
+
+
+def run_name(variant: str, seed: int) -> str:
+    return f"{variant}-seed{seed}"
+
+
+def cell_name(malfunction: str | None, fov: float | None) -> str:
+    return "full" if malfunction is None else f"{malfunction}-fov{fov:g}"
+
+
+__all__ = ["BEHAVIOURS", "MALFUNCTIONS", "MODES", "VARIANTS", "StudyArgs", "cell_name",
+           "run_name"]

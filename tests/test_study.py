@@ -127,6 +127,33 @@ def test_t_table_is_the_student_t_quantile():
         assert 2 * np.trapezoid(pdf, x) == pytest.approx(0.95, abs=2e-4)
 
 
+def test_the_central_claim_is_read_from_the_seed_means():
+    from trainers.study_report import claim_line
+
+    args = StudyArgs(seeds=(0, 1, 2), fovs_deg=(120.0, 60.0))
+
+    def data(ours, base):  # per FOV, per seed success rates
+        cells = {}
+        for v, rates in (("uncertainty", ours), ("baseline", base)):
+            for f, per_seed in zip((120, 60), rates):
+                for s, r in enumerate(per_seed):
+                    cells[v, s, f"noise-fov{f}"] = {"rates": {"success": {"rate": r}}}
+        return {"cells": cells}
+
+    # ours better at 120 (+0.1 on every seed), equal on average at 60 -> holds, worst FOV 60
+    text = claim_line(args, data([[0.9, 0.8, 0.7], [0.5, 0.7, 0.6]],
+                                 [[0.8, 0.7, 0.6], [0.6, 0.6, 0.6]]), "noise", "uncertainty")
+    assert "**holds**" in text and "FOV 60 deg: +0.0 %" in text and "includes 0" in text
+    # worse by 0.1 on every seed at 60: does not hold, and the interval excludes 0
+    text = claim_line(args, data([[0.9, 0.8, 0.7], [0.5, 0.5, 0.5]],
+                                 [[0.8, 0.7, 0.6], [0.6, 0.6, 0.6]]), "noise", "uncertainty")
+    assert "**does not hold**" in text and "FOV 60 deg: -10.0 %" in text
+    assert "includes 0" not in text
+    zero = [[0.0] * 3, [0.0] * 3]
+    assert "not informative" in claim_line(args, data(zero, zero), "noise", "uncertainty")
+    assert "not measured yet" in claim_line(args, {"cells": {}}, "noise", "uncertainty")
+
+
 def test_t_interval_worked_example():
     # values 0.8, 0.9, 1.0: mean 0.9, sd 0.1, half-width 4.303 * 0.1 / sqrt(3) = 0.24844
     mean, lo, hi = t_interval([0.8, 0.9, 1.0])

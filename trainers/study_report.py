@@ -116,8 +116,10 @@ def training_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
 
 
 def full_fov_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
-    lines = [f"## Full field of view ({args.repeats} repeats x {args.n_robots} robots per seed)",
-             "", "Success: seed mean [95 % t-interval over seeds] (per seed).", "",
+    title = f"## Full field of view ({args.repeats} repeats x {args.n_robots} robots per seed)"
+    lines = [title,
+             "", "Success: seed mean [95 % t-interval over seeds, not clipped to 0-100 %] "
+             "(per seed).", "",
              "| variant | success | collision | stuck | every seed >= 95 % |",
              "|---|---|---|---|---|"]
     for v in args.variants:
@@ -161,7 +163,8 @@ def sweep_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
     aware = [v for v in args.variants if VARIANTS[v]["policy"] == "uncertainty"]
     lines = [f"## Sensor malfunction sweep ({args.sweep_repeats} repeats x {args.n_robots} "
              "robots per seed and cell)", "",
-             "Success: seed mean [95 % t-interval over seeds] (per seed). Claim (paper V-D): the "
+             "Success: seed mean [95 % t-interval over seeds, not clipped to 0-100 %] (per seed). "
+             "Claim (paper V-D): the "
              "uncertainty-aware policy's seed-mean success is at least the baseline's at every "
              "effective FOV.", ""]
     for m in args.malfunctions:
@@ -179,21 +182,28 @@ def sweep_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
 
 
 def claim_line(args: StudyArgs, data: dict[str, Any], m: str, v: str) -> str:
+    """The central claim for variant ``v`` under malfunction ``m``: holds when its seed-mean
+    success is at least the baseline's at every FOV; says when every value is 0 (the claim is
+    then empty) and whether the paired interval at the worst FOV excludes 0."""
     from trainers.study_config import cell_name
 
-    worst = None
+    worst, values = None, []
     for f in args.fovs_deg:
         a = success(data, v, args.seeds, cell_name(m, f))
         b = success(data, "baseline", args.seeds, cell_name(m, f))
         if a is None or b is None:
             return f"- {v} vs baseline: not measured yet."
+        values += a + b
         diff = [x - y for x, y in zip(a, b)]
         if worst is None or t_interval(diff)[0] < t_interval(worst[1])[0]:
             worst = (f, diff)
+    if not any(values):
+        return f"- {v} vs baseline: **not informative** (0 % success for both at every FOV)."
     f, diff = worst
-    held = t_interval(diff)[0] >= 0
-    return (f"- {v} vs baseline: **{'holds' if held else 'does not hold'}** (smallest seed-mean "
-            f"difference at FOV {f:g} deg: {over_seeds(diff, True)}).")
+    mean, lo, hi = t_interval(diff)
+    resolved = "" if lo is None or lo > 0 or hi < 0 else "; the interval includes 0"
+    return (f"- {v} vs baseline: **{'holds' if mean >= 0 else 'does not hold'}** (smallest "
+            f"seed-mean difference at FOV {f:g} deg: {over_seeds(diff, True)}{resolved}).")
 
 
 def scene_values(data: dict[str, Any], v: str, seeds: tuple[int, ...], cell: str,

@@ -122,7 +122,7 @@ def test_hit_codes_flag_noisy_obstacles(layout_env):
         obstacles=[CircleObstacle((2.0, 0.0), 0.3, noise_std=0.2),
                    CircleObstacle((0.0, 2.0), 0.3)])
     env = layout_env(layout, n_beams=181)
-    codes = hit_codes(env.last_hit_kind, env.last_hit_owner, env.layout)[0]
+    codes = hit_codes(env.world_state(scan=True))[0]
     ahead, left, right = 90, 180, 0  # beam index of 0, +90 and -90 degrees
     assert codes[ahead] == HitKind.OBSTACLE | NOISY_FLAG
     assert codes[left] == HitKind.OBSTACLE

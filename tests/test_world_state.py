@@ -84,10 +84,8 @@ def test_hit_kinds_by_opt_in():
     np.testing.assert_array_equal(std[0] > 0, hit_obstacle & noisy_owner)
     assert np.all(std[0][std[0] > 0] == 0.3) and (std[0] > 0).any()
     assert not s.scan.ranges.flags.writeable
-    # the attributes collection read before (kept for trainers/collect.py) agree
-    np.testing.assert_array_equal(env.unwrapped.last_hit_kind, s.scan.kind)
-    np.testing.assert_array_equal(env.unwrapped.last_hit_owner, s.scan.owner)
-    np.testing.assert_array_equal(env.unwrapped.last_scan_robots, s.scan.robots)
+    # the scan's rows are the robots that observed it (here all of them, in order)
+    np.testing.assert_array_equal(s.scan.robots, np.arange(len(s.agents)))
     with pytest.raises(ValueError, match=r"world_state\(scan=True\)"):
         env.world_state().beam_noise_std()
 

@@ -53,7 +53,6 @@ from trainers.scan_dataset import (
     shard_dirs,
     write_shard,
 )
-from uncertain_crowd.core.lidar import HitKind
 
 BEHAVIOUR_POLICIES = CLASSICAL_POLICIES
 # config keys that may change between runs into the same folder
@@ -107,22 +106,12 @@ def make_behaviour_policy(name: str) -> Policy:
         f"unknown behaviour policy {name!r}; valid policies: {list(BEHAVIOUR_POLICIES)}")
 
 
-def _noise_table(layout: Any) -> dict[int, np.ndarray]:
-    return {
-        int(HitKind.OBSTACLE): np.array([o.noise_std for o in layout.obstacles], float),
-        int(HitKind.DYNAMIC): np.array([d.noise_std for d in layout.dynamic_obstacles], float),
-    }
-
-
-def hit_codes(kind: np.ndarray, owner: np.ndarray, layout: Any) -> np.ndarray:
-    """Stored hit codes (``HitKind | NOISY_FLAG``) from the env's ``last_hit_kind`` / ``_owner``."""
-    codes = kind.astype(np.uint8)
-    for k, table in _noise_table(layout).items():
-        mask = kind == k
-        if mask.any() and len(table):
-            noisy = np.zeros(kind.shape, bool)
-            noisy[mask] = table[owner[mask]] > 0
-            codes[noisy] |= NOISY_FLAG
+def hit_codes(state: Any) -> np.ndarray:
+    """Stored hit codes (``HitKind | NOISY_FLAG``), ``(n, B)``, of the last observation's scan in
+    a ``world_state(scan=True)`` snapshot: what each beam hit, flagged where it has perception
+    noise."""
+    codes = state.scan.kind.astype(np.uint8)
+    codes[state.beam_noise_std() > 0] |= NOISY_FLAG
     return codes
 
 
@@ -146,10 +135,9 @@ def run_recorded_episode(env: Any, policy: Policy, seed: int, action_noise: floa
     outcome = np.zeros(n, np.int8)
 
     def observe(observations: dict[str, np.ndarray]) -> None:
-        idx = base.last_scan_robots
-        codes = hit_codes(base.last_hit_kind, base.last_hit_owner, base.layout)
-        w = base.world
-        for k, i in enumerate(idx):
+        w = base.world_state(scan=True)
+        codes = hit_codes(w)
+        for k, i in enumerate(w.scan.robots):
             o = observations[base.possible_agents[i]]
             r = record[i]
             r["scans"].append(o[layout["scan"]])

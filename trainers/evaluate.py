@@ -249,8 +249,8 @@ class _Runner:
         if generator is not None:
             generator.manual_seed(seed)
         result = run_episode(self.env, self.policy, seed, record_poses=True)
-        world = self.env.unwrapped.world
-        return RepeatResult(k, seed, result.robots, world.goals.copy(), np.stack(result.poses),
+        goals = self.env.unwrapped.world_state().goals
+        return RepeatResult(k, seed, result.robots, np.array(goals), np.stack(result.poses),
                             np.stack(result.active), np.stack(result.dynamic_positions))
 
 

@@ -60,10 +60,10 @@ def run_episode(env: Any, policy: Policy, seed: int, record_frames: bool = False
         if record_frames:
             frames.append(env.render())
         if record_poses:
-            w = base.world
-            poses.append(np.column_stack([w.positions, w.headings]).copy())
-            active.append(w.active.copy())
-            dynamic.append(w.dynamic_positions.copy())
+            w = base.world_state()  # read-only copies
+            poses.append(np.column_stack([w.positions, w.headings]))
+            active.append(np.array(w.active))
+            dynamic.append(np.array(w.dynamic_positions))
 
     snapshot()
     while base.agents:

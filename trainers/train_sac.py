@@ -196,7 +196,7 @@ class Trainer:
             "robots": self.n_robots, "reward": float(returns.mean()), **outcome_rates(outcomes),
             "alpha": self.sac.alpha, "learning_rate": lr, "sps": transitions / wall,
             "updates_per_s": updates / update_time if updates else 0.0,
-            "member": getattr(env.unwrapped.scenario, "last_member", ""),
+            "member": env.unwrapped.world_state().scenario,
             **{col: float(np.mean(stats[k])) for k, col in _STAT_COLUMNS.items() if k in stats},
         }
         self.episode += 1

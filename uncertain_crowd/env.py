@@ -442,16 +442,6 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         return WorldState.of(self.world, tuple(self.possible_agents), self.episode,
                              self.num_cycles, member, scan)
 
-    # The last scan's rows, hit kinds and owners as trainers/collect.py reads them (kept until it
-    # reads world_state(scan=True).scan: robots, kind, owner).
-    last_scan_robots = property(lambda self: self._last_scan_part("robots"))
-    last_hit_kind = property(lambda self: self._last_scan_part("kind"))
-    last_hit_owner = property(lambda self: self._last_scan_part("owner"))
-
-    def _last_scan_part(self, part: str) -> np.ndarray | None:
-        scan = None if self.world is None else self.world.last_scan
-        return None if scan is None else getattr(scan, part)
-
     # ---------------------------------------------------------------------------- observations
     def _goal_distance(self, idx: np.ndarray) -> np.ndarray:
         w = cast(World, self.world)  # after reset

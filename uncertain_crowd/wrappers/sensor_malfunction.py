@@ -93,16 +93,22 @@ class SensorMalfunction(ScanTransform):
         self._names = list(obs)  # the robots of the scans that transform_scans gets, in order
         return super()._apply(obs)
 
+    def _generator(self) -> np.random.Generator:
+        if self._rng is None:
+            raise RuntimeError("SensorMalfunction: call reset() before step()")
+        return self._rng
+
     def transform_scans(self, scans: np.ndarray) -> np.ndarray:
         out = scans.astype(np.float64)
         blind = ~self.inside
+        n_blind = int(blind.sum())
         if self.kind == "fill":
             out[:, blind] = self.fill_value
         elif self.kind == "noise":
-            noise = self._rng.standard_normal((len(out), int(blind.sum()))) * self.noise_std
+            noise = self._generator().standard_normal((len(out), n_blind)) * self.noise_std
             out[:, blind] = np.clip(out[:, blind] + noise, 0.0, self.max_range)
         elif self.kind == "dropout":
-            lost = self._rng.random((len(out), int(blind.sum()))) < self.dropout
+            lost = self._generator().random((len(out), n_blind)) < self.dropout
             sector = out[:, blind]
             sector[lost] = self.max_range
             out[:, blind] = sector

@@ -21,6 +21,7 @@ _LAZY = {
     "LongTrunk": "policies.trunk",
     "LearnedPolicy": "policies.learned",
     "UncertaintyPredictor": "policies.predictor",
+    "UncertaintyObservation": "policies.uncertainty_observation",
 }
 
 

@@ -51,3 +51,16 @@ def test_the_check_can_fail() -> None:
     result = run_python(USE_THE_ENV + stand_in + NO_HEAVY_MODULES)
     assert result.returncode != 0
     assert "AssertionError: ['torch.nn']" in result.stderr, result.stderr
+
+
+def test_every_public_policy_name_is_importable_from_policies():
+    import importlib
+
+    import policies
+
+    for name in policies.__all__:
+        value = getattr(policies, name)
+        module = policies._LAZY.get(name)
+        if module is not None:  # the lazy names are the defining module's objects
+            assert value is getattr(importlib.import_module(module), name)
+    from policies import UncertaintyObservation  # noqa: F401  (the wrapper, like the others)

@@ -60,10 +60,10 @@ def run_episode(env: Any, policy: Policy, seed: int, record_frames: bool = False
         if record_frames:
             frames.append(env.render())
         if record_poses:
-            w = base.world_state()  # read-only copies
+            w = base.world_state()  # read-only copies: kept as they are
             poses.append(np.column_stack([w.positions, w.headings]))
-            active.append(np.array(w.active))
-            dynamic.append(np.array(w.dynamic_positions))
+            active.append(w.active)
+            dynamic.append(w.dynamic_positions)
 
     snapshot()
     while base.agents:

@@ -38,18 +38,22 @@ from trainers.study_config import (
     EVAL_SCENARIO,
     EVAL_SEED,
     MALFUNCTIONS,
-    MODES,
     VARIANTS,
     StudyArgs,
     cell_name,
+    is_uncertainty_aware,
+    modes_of,
     run_name,
+    scene_cell_name,
+    sweep_cells,
 )
 from trainers.task_graph import Task, check_backend, run_graph
 
 
 # ------------------------------------------------------------------------------ the tasks
 def train_task(args: StudyArgs, variant: str, seed: int) -> dict[str, Any]:
-    """Train (or resume, or keep) one run; returns its budget."""
+    """Train (or resume, or keep) one run."""
+    from trainers.env_spec import parse_env_options
     from trainers.sac_config import resolve_config
     from trainers.train_sac import read_checkpoint, resume, train
 
@@ -60,7 +64,7 @@ def train_task(args: StudyArgs, variant: str, seed: int) -> dict[str, Any]:
             resume(run_dir, progress=False)
     else:
         options = {**VARIANTS[variant], "seed": seed, "torch_threads": 1, "device": args.device,
-                   "episodes": args.episodes, **parsed(args.extra_train)}
+                   "episodes": args.episodes, **parse_env_options(args.extra_train)}
         if options["policy"] == "uncertainty":
             options["predictor"] = str(args.predictor)
         train(resolve_config(args.preset, **options), run_dir, progress=False)
@@ -103,7 +107,7 @@ def behaviour_task(args: StudyArgs, variant: str, seed: int, scene: str,
     from trainers.evaluate import EvaluateArgs, evaluate
     from trainers.reproduce_protocol import encounter_metrics, narrow_corridor_metrics
 
-    out = args.out / "cells" / run_name(variant, seed) / (scene + (f"-{mode}" if mode else ""))
+    out = args.out / "cells" / run_name(variant, seed) / scene_cell_name(scene, mode)
     if not (out / "metrics.json").is_file():
         scenario, options = BEHAVIOURS[scene]
         ev = evaluate(EvaluateArgs(
@@ -114,12 +118,6 @@ def behaviour_task(args: StudyArgs, variant: str, seed: int, scene: str,
         metrics = (encounter_metrics if scenario == "encounter" else narrow_corridor_metrics)(ev)
         write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=1))
     return {"cell": str(out)}
-
-
-def parsed(options: dict[str, str]) -> dict[str, Any]:
-    from trainers.env_spec import parse_env_options
-
-    return parse_env_options(options) if options else {}
 
 
 def check_args(args: StudyArgs) -> None:
@@ -139,7 +137,7 @@ def check_args(args: StudyArgs) -> None:
         check_int(name, getattr(args, name), low=1)
     if not args.seeds or len(set(args.seeds)) != len(args.seeds):
         raise ValueError(f"seeds must be distinct training seeds, got {args.seeds!r}")
-    if any(VARIANTS[v]["policy"] == "uncertainty" for v in args.variants) \
+    if any(is_uncertainty_aware(v) for v in args.variants) \
             and not Path(args.predictor).is_file():
         raise ValueError(f"predictor {str(args.predictor)!r} is not a file (the uncertainty "
                          f"variants need one: `uncertain-crowd train-predictor`)")
@@ -176,12 +174,10 @@ def after_training(args: StudyArgs, task: Task) -> list[Task]:
     if task[0] is not train_task:
         return []
     _, v, s = task[1]
-    cells = [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
-    probe = [(probe_task, (args, v, s))] if args.probe and \
-        VARIANTS[v]["policy"] == "uncertainty" else []
-    modes = MODES if VARIANTS[v]["policy"] == "uncertainty" else (None,)
-    scenes = [(behaviour_task, (args, v, s, b, mode)) for b in args.behaviours for mode in modes]
-    return probe + [(eval_task, (args, v, s, m, f)) for m, f in cells] + scenes
+    probe = [(probe_task, (args, v, s))] if args.probe and is_uncertainty_aware(v) else []
+    scenes = [(behaviour_task, (args, v, s, b, mode)) for b in args.behaviours
+              for mode in modes_of(v)]
+    return probe + [(eval_task, (args, v, s, m, f)) for m, f in sweep_cells(args)] + scenes
 
 
 def main(args: StudyArgs) -> Path:

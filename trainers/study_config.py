@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from trainers.reproduce_protocol import MODES
 from trainers.task_graph import BackendArgs
 
 #: variant -> training options over the preset (``policy`` says which actor)
@@ -36,7 +37,6 @@ BEHAVIOURS: dict[str, tuple[str, dict[str, Any]]] = {
     "corridor0.7": ("narrow_corridor", {"width": 0.7}),
     "corridor1.0": ("narrow_corridor", {"width": 1.0}),
 }
-MODES = ("over_confident", "balanced", "over_conservative")
 EVAL_SCENARIO = "sensor_malfunction"
 EVAL_SEED = 0  # repeats 0 .. R-1 of sensor_malfunction, as results/study's evaluations
 
@@ -102,5 +102,23 @@ def cell_name(malfunction: str | None, fov: float | None) -> str:
     return "full" if malfunction is None else f"{malfunction}-fov{fov:g}"
 
 
+def scene_cell_name(scene: str, mode: str | None) -> str:
+    return scene + (f"-{mode}" if mode else "")
+
+
+def is_uncertainty_aware(variant: str) -> bool:
+    return VARIANTS[variant]["policy"] == "uncertainty"
+
+
+def modes_of(variant: str) -> tuple[str | None, ...]:
+    """The evaluation modes of a variant's behaviour cells (None: the baseline's one cell)."""
+    return MODES if is_uncertainty_aware(variant) else (None,)
+
+
+def sweep_cells(args: StudyArgs) -> list[tuple[str | None, float | None]]:
+    """(malfunction, FOV) of each sensor_malfunction cell: the full FOV, then the grid."""
+    return [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
+
+
 __all__ = ["BEHAVIOURS", "MALFUNCTIONS", "MODES", "VARIANTS", "StudyArgs", "cell_name",
-           "run_name"]
+           "is_uncertainty_aware", "modes_of", "run_name", "scene_cell_name", "sweep_cells"]

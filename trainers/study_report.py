@@ -15,10 +15,19 @@ import math
 import platform
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-if TYPE_CHECKING:
-    from trainers.study_config import StudyArgs
+from trainers.study_config import (
+    BEHAVIOURS,
+    MALFUNCTIONS,
+    StudyArgs,
+    cell_name,
+    is_uncertainty_aware,
+    modes_of,
+    run_name,
+    scene_cell_name,
+    sweep_cells,
+)
 
 #: t_{0.975, df} for df = 1 .. 30 (two-sided 95 %); beyond, the normal 1.96 is within 4 %
 T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
@@ -71,26 +80,20 @@ def read_json(path: Path) -> dict[str, Any] | None:
 
 def gather(args: StudyArgs) -> dict[str, Any]:
     """Everything the folder holds for ``args``'s variants, seeds and cells."""
-    from trainers.study_config import VARIANTS, cell_name, run_name
-
-    cells = [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
-    from trainers.study_config import MODES
-
     data: dict[str, Any] = {"runs": {}, "probes": {}, "cells": {}, "scenes": {}}
     for v in args.variants:
         for s in args.seeds:
             run_dir = args.out / run_name(v, s)
             data["runs"][v, s] = run_budget(run_dir)
-            if VARIANTS[v]["policy"] == "uncertainty":
+            if is_uncertainty_aware(v):
                 probe = read_json(run_dir / "probe" / "probe.json")
                 data["probes"][v, s] = probe["summary"] if probe else None
-            modes = MODES if VARIANTS[v]["policy"] == "uncertainty" else (None,)
             for b in args.behaviours:
-                for mode in modes:
-                    name = b + (f"-{mode}" if mode else "")
+                for mode in modes_of(v):
+                    name = scene_cell_name(b, mode)
                     data["scenes"][v, s, name] = read_json(
                         args.out / "cells" / run_name(v, s) / name / "metrics.json")
-            for m, f in cells:
+            for m, f in sweep_cells(args):
                 name = cell_name(m, f)
                 data["cells"][v, s, name] = read_json(args.out / "cells" / run_name(v, s) / name /
                                                       "summary.json")
@@ -158,9 +161,7 @@ def sensitivity_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
 
 def sweep_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
     """Per malfunction: success by FOV and variant, and the central claim's verdict."""
-    from trainers.study_config import MALFUNCTIONS, VARIANTS, cell_name
-
-    aware = [v for v in args.variants if VARIANTS[v]["policy"] == "uncertainty"]
+    aware = [v for v in args.variants if is_uncertainty_aware(v)]
     lines = [f"## Sensor malfunction sweep ({args.sweep_repeats} repeats x {args.n_robots} "
              "robots per seed and cell)", "",
              "Success: seed mean [95 % t-interval over seeds, not clipped to 0-100 %] (per seed). "
@@ -185,8 +186,6 @@ def claim_line(args: StudyArgs, data: dict[str, Any], m: str, v: str) -> str:
     """The central claim for variant ``v`` under malfunction ``m``: holds when its seed-mean
     success is at least the baseline's at every FOV; says when every value is 0 (the claim is
     then empty) and whether the paired interval at the worst FOV excludes 0."""
-    from trainers.study_config import cell_name
-
     worst, values = None, []
     for f in args.fovs_deg:
         a = success(data, v, args.seeds, cell_name(m, f))
@@ -227,8 +226,6 @@ def _mean_text(values: list[float] | None, unit: str) -> str:
 
 def behaviour_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
     """Per scene: rates and the scene's metric by variant and mode, and the paper's claim."""
-    from trainers.study_config import BEHAVIOURS, MODES, VARIANTS
-
     lines = [f"## Behaviours (paper V-B; one robot, {args.behaviour_repeats} repeats per seed "
              "and cell)", "", "Seed mean (per seed). Encounter: the mean over repeats of the "
              "minimum centre distance to the obstacle. Corridor: the share of repeats in which "
@@ -241,24 +238,21 @@ def behaviour_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
                   f"| policy | success | collision | stuck | time to goal | {metric} |",
                   "|---|---|---|---|---|---|"]
         for v in args.variants:
-            modes = MODES if VARIANTS[v]["policy"] == "uncertainty" else (None,)
-            for mode in modes:
-                cell = b + (f"-{mode}" if mode else "")
+            for mode in modes_of(v):
+                cell = scene_cell_name(b, mode)
                 vals = [scene_values(data, v, args.seeds, cell, k) for k in
                         ("success", "collision", "stuck", "time_to_goal_s", metric)]
                 lines.append(f"| {v}" + (f" ({mode})" if mode else "") + " | " + " | ".join(
                     _mean_text(x, u) for x, u in zip(vals, ("%", "%", "%", "s", unit))) + " |")
         lines += [""] + [scene_claim(args, data, b, v) for v in args.variants
-                         if VARIANTS[v]["policy"] == "uncertainty"] + [""]
+                         if is_uncertainty_aware(v)] + [""]
     return lines
 
 
 def scene_claim(args: StudyArgs, data: dict[str, Any], b: str, v: str) -> str:
     """The paper's claim for a scene, on seed means (the criteria of trainers.reproduce)."""
-    from trainers.study_config import BEHAVIOURS
-
     def mean(mode: str, key: str) -> float | None:
-        x = scene_values(data, v, args.seeds, f"{b}-{mode}", key)
+        x = scene_values(data, v, args.seeds, scene_cell_name(b, mode), key)
         return None if x is None else sum(x) / len(x)
 
     if BEHAVIOURS[b][0] == "encounter":
@@ -295,8 +289,6 @@ def plot_sweep(args: StudyArgs, data: dict[str, Any]) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from trainers.study_config import cell_name
 
     n = len(args.malfunctions)
     fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.2), sharey=True, squeeze=False)

@@ -6,7 +6,7 @@ import numpy as np
 from pettingzoo import ParallelEnv
 
 from uncertain_crowd.validation import MAX_LENGTH_M, check_real
-from uncertain_crowd.wrappers.scan_transform import ScanTransform, derived_rng
+from uncertain_crowd.wrappers.scan_transform import ScanTransform
 
 
 class LidarNoise(ScanTransform):
@@ -45,18 +45,12 @@ class LidarNoise(ScanTransform):
         self.std = std_
         self.dropout = p
         self.dropout_value = value
-        self._rng: np.random.Generator | None = None
 
     def on_reset(self, seed: int | None) -> None:
-        if seed is None and self._rng is None:  # the env drew its own seed: derive from that
-            seed = getattr(self.unwrapped, "np_random_seed", None)
-        if seed is not None:
-            self._rng = derived_rng(seed, "LidarNoise")
+        self.reseed(seed, "LidarNoise")
 
     def transform_scans(self, scans: np.ndarray) -> np.ndarray:
-        rng = self._rng
-        if rng is None:
-            raise RuntimeError("LidarNoise: call reset() before step()")
+        rng = self.generator()
         out = scans.astype(np.float64)
         if self.std > 0:
             noisy = out + rng.standard_normal(out.shape) * self.std

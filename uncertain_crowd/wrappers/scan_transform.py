@@ -36,10 +36,13 @@ class ScanTransform(BaseParallelWrapper):
     """Base of the wrappers that change the scan of every observation (reset and step).
 
     Subclasses implement :meth:`transform_scans` on the stacked scans ``(n, B)`` of all robots
-    in one observation dict (in the dict's order), in metres, and may override
-    :meth:`on_reset`. Over an env with ``normalize_obs=True`` the scans are converted to metres
-    for the transform and back. Spaces are the wrapped env's (the same objects every call).
+    in one observation dict (in the dict's order, named by :attr:`scan_agents`), in metres,
+    and may override :meth:`on_reset`. A subclass that draws noise seeds its generator there with
+    :meth:`reseed` and takes it with :meth:`generator`. Over an env with ``normalize_obs=True``
+    the scans are converted to metres for the transform and back. Spaces are the wrapped env's
+    (the same objects every call).
     """
+
 
     def __init__(self, env: ParallelEnv):
         super().__init__(env)
@@ -47,6 +50,9 @@ class ScanTransform(BaseParallelWrapper):
         self.max_range = float(env.unwrapped.lidar.max_range)
         # metres per unit of the observed scan
         self._scan_unit = self.max_range if getattr(env.unwrapped, "normalize_obs", False) else 1.0
+        #: the robots of the scans the current :meth:`transform_scans` call gets, in row order
+        self.scan_agents: list[str] = []
+        self._rng: np.random.Generator | None = None
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         obs, infos = self.env.reset(seed=seed, options=options)
@@ -60,6 +66,21 @@ class ScanTransform(BaseParallelWrapper):
     def on_reset(self, seed: int | None) -> None:
         """Per-episode state (a generator) goes here; called after the wrapped env's reset."""
 
+    def reseed(self, seed: int | None, salt: str) -> None:
+        """Derive the generator from ``reset``'s ``seed`` and ``salt`` (:func:`derived_rng`);
+        ``reset()`` without a seed goes on with the current generator (the first time, it
+        derives one from the seed the env drew, ``env.unwrapped.np_random_seed``)."""
+        if seed is None and self._rng is None:  # the env drew its own seed: derive from that
+            seed = getattr(self.unwrapped, "np_random_seed", None)
+        if seed is not None:
+            self._rng = derived_rng(seed, salt)
+
+    def generator(self) -> np.random.Generator:
+        """The generator :meth:`reseed` made; a RuntimeError before the first reset."""
+        if self._rng is None:
+            raise RuntimeError(f"{type(self).__name__}: call reset() before step()")
+        return self._rng
+
     def transform_scans(self, scans: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
@@ -67,6 +88,7 @@ class ScanTransform(BaseParallelWrapper):
         names = list(obs)
         if not names:
             return obs
+        self.scan_agents = names
         if self._format == "dict":
             scans = np.stack([obs[a]["scan"] for a in names])
         else:

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from pettingzoo import ParallelEnv
 
 from uncertain_crowd.validation import check_choice, check_real
-from uncertain_crowd.wrappers.scan_transform import ScanTransform, derived_rng
+from uncertain_crowd.wrappers.scan_transform import ScanTransform
 
 #: What the beams outside the effective field of view read (see :class:`SensorMalfunction`).
 MALFUNCTION_KINDS = ("fill", "noise", "dropout", "stuck")
@@ -76,27 +74,12 @@ class SensorMalfunction(ScanTransform):
         angles = np.asarray(env.unwrapped.lidar.angles)
         #: (B,) bool: the beams inside the effective field of view, which keep their readings.
         self.inside = np.abs(angles) <= np.deg2rad(fov) / 2 + 1e-9
-        self._rng: np.random.Generator | None = None
-        self._names: list[str] = []
         self._stuck: dict[str, np.ndarray] = {}  # robot -> its blind beams' reading at reset
 
     def on_reset(self, seed: int | None) -> None:
         self._stuck = {}
-        if self.kind not in ("noise", "dropout"):
-            return
-        if seed is None and self._rng is None:  # the env drew its own seed: derive from that
-            seed = getattr(self.unwrapped, "np_random_seed", None)
-        if seed is not None:
-            self._rng = derived_rng(seed, "SensorMalfunction")
-
-    def _apply(self, obs: dict[str, Any]) -> dict[str, Any]:
-        self._names = list(obs)  # the robots of the scans that transform_scans gets, in order
-        return super()._apply(obs)
-
-    def _generator(self) -> np.random.Generator:
-        if self._rng is None:
-            raise RuntimeError("SensorMalfunction: call reset() before step()")
-        return self._rng
+        if self.kind in ("noise", "dropout"):
+            self.reseed(seed, "SensorMalfunction")
 
     def transform_scans(self, scans: np.ndarray) -> np.ndarray:
         out = scans.astype(np.float64)
@@ -105,14 +88,14 @@ class SensorMalfunction(ScanTransform):
         if self.kind == "fill":
             out[:, blind] = self.fill_value
         elif self.kind == "noise":
-            noise = self._generator().standard_normal((len(out), n_blind)) * self.noise_std
+            noise = self.generator().standard_normal((len(out), n_blind)) * self.noise_std
             out[:, blind] = np.clip(out[:, blind] + noise, 0.0, self.max_range)
         elif self.kind == "dropout":
-            lost = self._generator().random((len(out), n_blind)) < self.dropout
+            lost = self.generator().random((len(out), n_blind)) < self.dropout
             sector = out[:, blind]
             sector[lost] = self.max_range
             out[:, blind] = sector
         else:  # stuck
-            for k, name in enumerate(self._names):
+            for k, name in enumerate(self.scan_agents):
                 out[k, blind] = self._stuck.setdefault(name, out[k, blind].copy())
         return out

@@ -22,15 +22,18 @@ measured (no learning run has been made with this script yet).
 
 from __future__ import annotations
 
+import json
 import time
 from collections import Counter
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import supersuit as ss
 import torch
 import tyro
 from stable_baselines3 import SAC
+from stable_baselines3.common.callbacks import BaseCallback
 
 import uncertain_crowd
 from uncertain_crowd.wrappers import BlackDeath
@@ -46,6 +49,16 @@ class Args:
     """robots per training world: rows of the vector env per copy"""
     total_timesteps: int = 300_000
     """transitions, as SB3 counts them: one per row (robot) per vector-env step"""
+    minutes: float = 0.0
+    """stop after this many minutes of training (the clock stops while snapshots are
+    evaluated); 0: no time limit, train for --total-timesteps"""
+    snapshot_every_min: float = 0.0
+    """evaluate the policy every this many minutes of training (0: only at the end)"""
+    snapshot_episodes: int = 5
+    """seeded sensor_malfunction episodes per snapshot"""
+    curve: str | None = None
+    """where to write the snapshots' success against training minutes (a .json; a .png of the
+    same name is drawn next to it)"""
     num_vec_envs: int = 1
     """copies of the env"""
     num_cpus: int = 0
@@ -82,23 +95,73 @@ def evaluate(model: SAC, episodes: int, seed: int) -> Counter:
     return counts
 
 
+def rates(counts: Counter) -> dict[str, float]:
+    n = max(sum(counts.values()), 1)
+    return {k: counts[k] / n for k in ("success", "collision", "stuck")}
+
+
+class Snapshots(BaseCallback):
+    """Evaluates the policy every ``every_min`` minutes of training and stops at ``budget_min``.
+
+    The training clock stops while a snapshot is evaluated, so the minutes are training only."""
+
+    def __init__(self, args: Args):
+        super().__init__()
+        self.args, self.curve = args, []
+
+    def _on_training_start(self) -> None:
+        self.start, self.paused = time.perf_counter(), 0.0
+        self.next = self.args.snapshot_every_min
+
+    def minutes(self) -> float:
+        return (time.perf_counter() - self.start - self.paused) / 60
+
+    def _on_step(self) -> bool:
+        if self.args.snapshot_every_min and self.minutes() >= self.next:
+            t, began = self.minutes(), time.perf_counter()
+            counts = evaluate(self.model, self.args.snapshot_episodes, seed=10_000 + self.args.seed)
+            self.paused += time.perf_counter() - began
+            self.curve.append({"minutes": round(t, 2), "timesteps": self.num_timesteps,
+                               **rates(counts)})
+            print(f"{t:5.1f} min, {self.num_timesteps} steps: success "
+                  f"{self.curve[-1]['success']:.1%}", flush=True)
+            self.next += self.args.snapshot_every_min
+        return not self.args.minutes or self.minutes() < self.args.minutes
+
+
+def save_curve(path: Path, curve: list[dict], args: Args) -> None:
+    path.write_text(json.dumps({"args": vars(args), "snapshots": curve}, indent=1))
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(5, 3.2))
+    ax.plot([c["minutes"] for c in curve], [100 * c["success"] for c in curve], "o-")
+    ax.set(xlabel="training minutes", ylabel="success in sensor_malfunction (%)", ylim=(0, 100),
+           title=f"SB3 SAC through SuperSuit, seed {args.seed}")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path.with_suffix(".png"), dpi=120)
+
+
 def main(args: Args) -> None:
     torch.set_num_threads(args.torch_threads)
     venv = make_vec_env(args)
     venv.venv.reset(seed=args.seed)  # SB3's seed= does not reach SuperSuit's vector env
     model = SAC("MlpPolicy", venv, learning_starts=min(1000, args.total_timesteps // 2),
                 device="cpu", verbose=0)
-    start = time.perf_counter()
-    model.learn(args.total_timesteps)
-    minutes = (time.perf_counter() - start) / 60
+    snapshots = Snapshots(args)
+    model.learn(args.total_timesteps, callback=snapshots)
+    minutes = snapshots.minutes()
     venv.close()
     if args.save:
         model.save(args.save)
     counts = evaluate(model, args.eval_episodes, seed=10_000 + args.seed)
     n = max(sum(counts.values()), 1)
-    print(f"trained {args.total_timesteps} steps in {minutes:.1f} min; sensor_malfunction over "
-          f"{n} robot-episodes: " + ", ".join(f"{k} {counts[k] / n:.1%}"
-                                              for k in ("success", "collision", "stuck")))
+    final = {"minutes": round(minutes, 2), "timesteps": model.num_timesteps, **rates(counts)}
+    if args.curve:
+        save_curve(Path(args.curve), [*snapshots.curve, {**final, "final": True}], args)
+    print(f"trained {model.num_timesteps} steps in {minutes:.1f} min; sensor_malfunction over "
+          f"{n} robot-episodes: " + ", ".join(f"{k} {v:.1%}" for k, v in rates(counts).items()))
 
 
 if __name__ == "__main__":

@@ -19,6 +19,12 @@ VARIANTS: dict[str, dict[str, Any]] = {
                           "mean_reads_uncertainty": False},
     "uncertainty_mono05": {"policy": "uncertainty", "speed_cap_gain": 0.5,
                            "mean_reads_uncertainty": False},
+    # issue 11 part 2: multi_scenario's "hazards" training set instead of the paper's
+    "baseline_hazards": {"policy": "baseline", "env_options": {"training_set": "hazards"}},
+    "uncertainty_hazards": {"policy": "uncertainty", "env_options": {"training_set": "hazards"}},
+    "uncertainty_mono1_hazards": {"policy": "uncertainty", "speed_cap_gain": 1.0,
+                                  "mean_reads_uncertainty": False,
+                                  "env_options": {"training_set": "hazards"}},
 }
 #: malfunction -> (SensorMalfunction kind, fill value in metres or None)
 MALFUNCTIONS: dict[str, tuple[str, float | None]] = {
@@ -59,7 +65,8 @@ class StudyArgs(BackendArgs):
     """Variants to train and compare (see trainers.study_config.VARIANTS: baseline, uncertainty =
     the paper's forms; uncertainty_cap1 = speed cap of gain 1; uncertainty_mono1 and
     uncertainty_mono05 = speed cap of gain 1 or 0.5 with a mean that does not read the
-    uncertainty)."""
+    uncertainty; *_hazards = the same trained on multi_scenario's `hazards` set: random walkers,
+    noisy obstacles, a doorway)."""
     preset: Literal["study", "quick", "paper"] = "study"
     """Training preset of every run."""
     episodes: int | None = None

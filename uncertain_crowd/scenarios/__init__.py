@@ -4,6 +4,7 @@ from uncertain_crowd.scenarios import (  # noqa: F401  (registration)
     circle,
     corridor,
     crossing,
+    doorway,
     encounter,
     multi_scenario,
     narrow_corridor,

@@ -16,9 +16,23 @@ from uncertain_crowd.scenarios.base import (
     make_scenario,
     register_scenario,
 )
-from uncertain_crowd.validation import check_real, shown
+from uncertain_crowd.validation import check_choice, check_real, shown
 
 TRAINING_SCENARIOS = ("random", "random_obstacles", "circle", "crossing", "corridor")
+#: named training sets: member -> its options (members in equal parts)
+TRAINING_SETS: dict[str, dict[str, dict[str, Any]]] = {
+    # Long et al. 2018's set, the paper's (section V-A): the ablation of "hazards"
+    "paper": {name: {} for name in TRAINING_SCENARIOS},
+    # issue 11: training in which uncertainty goes with danger
+    "hazards": {
+        "random": {"n_walkers": 4},  # non-reactive random walkers (0.25 m, 0.5 m/s, 0.3 rad)
+        "random_obstacles": {"obstacle_noise_std": 0.3},  # obstacles with perception noise
+        "circle": {},
+        "crossing": {},
+        "corridor": {},
+        "doorway": {},  # one door 0.5-1.0 m wide, crossed from both sides
+    },
+}
 
 
 @register_scenario("multi_scenario")
@@ -26,25 +40,38 @@ TRAINING_SCENARIOS = ("random", "random_obstacles", "circle", "crossing", "corri
 class MultiScenario(Scenario):
     """Each reset draws one member scenario from the env's generator and builds it.
 
-    ``weights`` maps member names to non-negative weights (a dict, or a tuple of (name, weight)
-    pairs); the default is the training set of Long et al. 2018 in equal parts: ``random``,
-    ``random_obstacles``, ``circle``, ``crossing``, ``corridor`` (none has dynamic obstacles). A
-    member of weight 0 is never drawn. Any registered scenario but ``multi_scenario`` may be a
-    member. Every member is built with the same ``n_robots`` (default 10), since the env's agent
-    list is fixed; ``member_options`` gives options to members by name, e.g.
-    ``{"circle": {"radius": 4.0}}``. The time limit is the drawn member's.
+    ``training_set`` names the members and their options (:data:`TRAINING_SETS`): ``"paper"``
+    (default) is the training set of Long et al. 2018 that the paper uses, in equal parts:
+    ``random``, ``random_obstacles``, ``circle``, ``crossing``, ``corridor`` (no dynamic obstacle,
+    no perception noise). ``"hazards"`` is a set in which uncertainty goes with danger (issue
+    11): ``random`` with 4 non-reactive random walkers, ``random_obstacles`` with perception
+    noise (std 0.3 m), ``circle``, ``crossing``, ``corridor`` and ``doorway`` (a door 0.5-1.0 m
+    wide), in equal parts. Neither holds the encounter's straight-line obstacle, so the
+    encounter stays unseen in training.
+
+    ``weights`` (default None: the set's members in equal parts) maps member names to
+    non-negative weights (a dict, or a tuple of (name, weight) pairs) and replaces the set's
+    members. A member of weight 0 is never drawn. Any registered scenario but
+    ``multi_scenario`` may be a member. Every member is built with the same ``n_robots``
+    (default 10), since the env's agent list is fixed; ``member_options`` gives options to
+    members by name, e.g. ``{"circle": {"radius": 4.0}}``, on top of the set's (an option named
+    in both takes ``member_options``'s value). The time limit is the drawn member's.
 
     After each build, ``last_member`` holds the name of the member drawn.
     """
 
     n_robots: int = 10
-    weights: Mapping[str, float] | tuple[tuple[str, float], ...] = tuple(
-        (name, 1.0) for name in TRAINING_SCENARIOS
-    )
+    training_set: str = "paper"
+    weights: Mapping[str, float] | tuple[tuple[str, float], ...] | None = None
     member_options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        self.training_set = check_choice("training_set", self.training_set, tuple(TRAINING_SETS),
+                                         error=ScenarioError, context=self.name)
+        members = TRAINING_SETS[self.training_set]
+        if self.weights is None:
+            self.weights = tuple((name, 1.0) for name in members)
         valid = [s for s in list_scenarios() if s != self.name]
         try:
             pairs = list(self.weights.items() if isinstance(self.weights, Mapping)
@@ -86,7 +113,7 @@ class MultiScenario(Scenario):
         self.probabilities = w / w.sum()
         self.members: dict[str, Scenario] = {}
         for name in names:
-            opts = dict(self.member_options.get(name, {}))
+            opts = {**members.get(name, {}), **self.member_options.get(name, {})}
             if "n_robots" in opts:
                 raise ScenarioError(
                     f"{self.name}: member_options[{name!r}] sets n_robots; every member has "

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uncertain_crowd.core.dynamic import DynamicObstacle
 from uncertain_crowd.core.geometry import (
     CircleObstacle,
     Obstacle,
@@ -15,7 +16,7 @@ from uncertain_crowd.core.geometry import (
 )
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.scenarios.base import Scenario, ScenarioError, register_scenario, sample_points
-from uncertain_crowd.scenarios.checks import counts, flags, lengths, time_limit
+from uncertain_crowd.scenarios.checks import angles, counts, flags, lengths, speeds, time_limit
 from uncertain_crowd.validation import MAX_LENGTH_M, MIN_SIZE_M, check_choices, check_interval
 
 OBSTACLE_SHAPES = ("box", "circle", "polygon")
@@ -31,6 +32,14 @@ class RandomField(Scenario):
     ``min_start_goal_distance`` from its start. ``n_obstacles`` static obstacles (shapes drawn from
     ``obstacle_shapes``, sizes in ``obstacle_size`` (min, max) half-extent metres) are placed first;
     starts and goals keep ``obstacle_clearance`` from them. ``walls`` encloses the plane.
+
+    ``n_walkers`` (default 0) adds non-reactive random walkers (issue 11's dynamic obstacles that
+    do not give way): discs of ``walker_radius`` m (0.25) at ``walker_speed`` m/s (0.5) whose
+    heading changes every step by a Gaussian of ``walker_jitter`` rad (0.3) and which bounce off
+    the plane's edges (:mod:`uncertain_crowd.core.dynamic`, motion ``random_walk``); their LiDAR
+    echoes carry ``walker_noise_std`` m of perception noise (0). They start at least
+    ``min_separation`` + both radii from every robot's start and never react to anyone. They are
+    drawn after the robots, so ``n_walkers=0`` gives the same episodes as before the option.
     """
 
     n_robots: int = 10
@@ -44,6 +53,11 @@ class RandomField(Scenario):
     obstacle_noise_std: float = 0.0
     walls: bool = True
     max_cycles: int = 400
+    n_walkers: int = 0
+    walker_radius: float = 0.25
+    walker_speed: float = 0.5
+    walker_jitter: float = 0.3
+    walker_noise_std: float = 0.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -56,7 +70,11 @@ class RandomField(Scenario):
         lengths(self, "world_size", positive=True)
         lengths(self, "min_separation", "min_start_goal_distance", "obstacle_clearance",
                 "obstacle_noise_std")
-        counts(self, "n_obstacles")
+        counts(self, "n_obstacles", "n_walkers")
+        lengths(self, "walker_radius", positive=True)
+        lengths(self, "walker_noise_std")
+        speeds(self, "walker_speed")
+        angles(self, "walker_jitter")
         flags(self, "walls")
         time_limit(self, zero_means_default=False)
         if self.min_start_goal_distance > self.world_size * np.sqrt(2):
@@ -117,14 +135,38 @@ class RandomField(Scenario):
         goals = sample_points(rng, self.n_robots, low, high, self.min_separation, avoid,
                               accept=far_from_start, what="goals")
         headings = rng.uniform(-np.pi, np.pi, self.n_robots)
+        walkers = self.walkers(rng, starts, avoid, robot_radius) if self.n_walkers else []
         return Layout(
             starts=np.column_stack([starts, headings]),
             goals=goals,
             bounds=(-half, -half, half, half),
             walls=rectangle_walls(-half, -half, half, half) if self.walls else [],
             obstacles=obstacles,
+            dynamic_obstacles=walkers,
             max_cycles=self.max_cycles,
         )
+
+    def walkers(self, rng: np.random.Generator, starts: np.ndarray,
+                avoid: list[tuple[np.ndarray, float]], robot_radius: float
+                ) -> list[DynamicObstacle]:
+        """``n_walkers`` random walkers placed clear of the starts, the obstacles and each other."""
+        half, r = self.world_size / 2, self.walker_radius
+        margin = r + 0.1
+        if half - margin <= -half + margin:
+            raise ScenarioError(
+                f"{self.name}: a {self.world_size} m world has no room for walkers of radius "
+                f"{r} m; world_size must be > {2 * margin} m"
+            )
+        clear = [(starts, robot_radius + r + self.min_separation)]
+        clear += [(c, d - robot_radius + r) for c, d in avoid]
+        points = sample_points(rng, self.n_walkers, np.array([-half + margin] * 2),
+                               np.array([half - margin] * 2), 2 * r + 0.1, clear,
+                               what="walkers")
+        return [DynamicObstacle(waypoints=((float(x), float(y)),), radius=r,
+                                speed=self.walker_speed, motion="random_walk",
+                                jitter=self.walker_jitter, bounds=(-half, -half, half, half),
+                                noise_std=self.walker_noise_std)
+                for x, y in points]
 
 
 @register_scenario("sensor_malfunction")

@@ -15,6 +15,7 @@ kind, configuration and weights, and for the uncertainty-aware actor the predict
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -86,11 +87,15 @@ class LearnedPolicy(Policy):
         mode: evaluation mode of the uncertainty-aware actor (``over_confident``, ``balanced``,
             ``over_conservative``); None keeps the actor's.
         generator: torch generator for sampled actions.
+        ensemble: more predictors whose disagreement with ``predictor`` adds to its sigma
+            (:mod:`policies.ensemble`, the epistemic option; uncertainty-aware actor only).
+        epistemic_weight: the weight of that disagreement.
     """
 
     def __init__(self, actor: SquashedGaussianActor, predictor: Any = None,
                  deterministic: bool = True, mode: str | None = None,
-                 generator: torch.Generator | None = None):
+                 generator: torch.Generator | None = None, ensemble: Sequence[Any] = (),
+                 epistemic_weight: float = 1.0):
         if isinstance(actor, UncertaintyAwareActor):
             if predictor is None:
                 raise ValueError("an uncertainty-aware actor needs its predictor")
@@ -98,6 +103,10 @@ class LearnedPolicy(Policy):
                 actor.mode = mode
         elif mode is not None:
             raise ValueError(f"mode {mode!r} applies to the uncertainty-aware actor only")
+        elif len(ensemble):
+            raise ValueError("an ensemble of predictors applies to the uncertainty-aware actor "
+                             "only")
+        self.ensemble, self.epistemic_weight = list(ensemble), epistemic_weight
         self.actor, self.predictor = actor.eval(), predictor
         self.deterministic, self.generator = deterministic, generator
         self._observer: Any = None
@@ -120,7 +129,8 @@ class LearnedPolicy(Policy):
         n = len(base.possible_agents)
         self._index = {a: i for i, a in enumerate(base.possible_agents)}
         if self.predictor is not None:
-            self._observer = PredictorObserver(self.predictor, n)
+            self._observer = PredictorObserver(self.predictor, n, self.ensemble,
+                                               self.epistemic_weight)
         else:
             self._observer = ScanStackObserver(n, n_beams, inputs.n_frames)
         self._started = False

@@ -18,6 +18,7 @@ control step.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -64,16 +65,23 @@ class PredictorObserver:
 
     Runs :class:`~policies.predictor.PredictorRunner` (recurrent mode) and clips as
     :class:`~policies.uncertainty_observation.UncertaintyObservation` does, so the two give the
-    same observations (``tests/test_sac.py`` checks it).
+    same observations (``tests/test_sac.py`` checks it). With ``ensemble`` (more predictors),
+    sigma is the predictor's combined with the members' disagreement
+    (:class:`~policies.ensemble.EnsembleRunner`, the epistemic option).
     """
 
-    def __init__(self, predictor: UncertaintyPredictor, n_robots: int):
+    def __init__(self, predictor: UncertaintyPredictor, n_robots: int,
+                 ensemble: Sequence[UncertaintyPredictor] = (), epistemic_weight: float = 1.0):
+        from policies.ensemble import EnsembleRunner
         from policies.predictor import PredictorRunner
 
         self.predictor = predictor.eval()
         self.n_beams = int(predictor.n_beams)
         self.max_range = float(predictor.max_range)
-        self.runner = PredictorRunner(predictor, n_robots, "recurrent")
+        self.runner: PredictorRunner | EnsembleRunner = (
+            EnsembleRunner(predictor, [m.eval() for m in ensemble], n_robots, "recurrent",
+                           epistemic_weight) if len(ensemble)
+            else PredictorRunner(predictor, n_robots, "recurrent"))
         lo, hi = predictor.log_var_bounds
         self.sigma_bounds = (np.float32(np.exp(0.5 * lo)), np.float32(np.exp(0.5 * hi)))
 

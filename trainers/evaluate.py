@@ -85,6 +85,12 @@ class EvaluateArgs(BackendArgs):
     stochastic: bool = False
     """Sample a policy file's actions from its squashed Gaussian (seeded by the repeat's seed)
     instead of acting with squash(mean)."""
+    ensemble: tuple[Path, ...] = ()
+    """Predictor checkpoints (predictor.pt from `uncertain-crowd train-predictor`) whose
+    disagreement with an uncertainty-aware policy's own predictor is added to its sigma before
+    eq. 6 (the epistemic option, policies.ensemble); empty: the paper's sigma alone."""
+    epistemic_weight: float = 1.0
+    """Weight of the ensemble's disagreement (the std of the members' predicted scans)."""
     env: Annotated[EnvSpec, tyro.conf.OmitArgPrefixes] = field(default_factory=EnvSpec)
     """The scenario, robots, time limit and options."""
     repeats: int = 10
@@ -237,7 +243,8 @@ class _Runner:
         self.env = make_eval_env(args)
         if policy is None:
             self.policy, self.info = make_policy(args.policy, args.mode, args.stochastic,
-                                                 args.device)
+                                                 args.device, args.ensemble,
+                                                 args.epistemic_weight)
         else:
             self.policy = policy
             self.info = {"kind": type(policy).__name__, "mode": None, "file": None}
@@ -287,6 +294,8 @@ def default_out(args: EvaluateArgs, info: dict[str, Any]) -> Path:
         fov += f"-fill{args.malfunction_fill_m:g}"
     if args.malfunction != "fill":
         fov += f"-{args.malfunction}"
+    if args.ensemble:
+        fov += f"-ensemble{len(args.ensemble)}"
     return Path("runs/eval") / (f"{args.env.scenario}-{label}{fov}-seed{args.seed}-"
                                 f"{time.strftime('%Y%m%d-%H%M%S')}")
 
@@ -384,6 +393,8 @@ def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
     summary = {
         "policy": args.policy, "policy_kind": runner.info["kind"], "mode": runner.info["mode"],
         "policy_file": runner.info["file"], "stochastic": args.stochastic,
+        "ensemble": [str(p) for p in args.ensemble],
+        "epistemic_weight": args.epistemic_weight if args.ensemble else None,
         "privileged": bool(runner.policy.privileged),
         "scenario": args.env.scenario, "n_robots": len(base.possible_agents), "dt": base.dt,
         "effective_fov_deg": check_effective_fov(args.effective_fov_deg),

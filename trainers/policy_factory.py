@@ -8,6 +8,7 @@ A name is ``orca`` or ``social_force`` (navground, privileged state, :mod:`polic
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -40,15 +41,21 @@ def check_mode(mode: str | None) -> str | None:
 
 
 def make_policy(name: str | Path, mode: str | None = None, stochastic: bool = False,
-                device: str = "cpu") -> tuple[Policy, dict[str, Any]]:
+                device: str = "cpu", ensemble: Sequence[str | Path] = (),
+                epistemic_weight: float = 1.0) -> tuple[Policy, dict[str, Any]]:
     """The policy ``name`` names (a classical one, or a policy file) and what it is:
     ``{"kind": "orca" | ... | "uncertainty" | "baseline", "mode": ..., "file": ...}``. A learned
     policy acts with ``squash(mean)``, or with ``stochastic`` samples drawn with its
     ``generator`` (seed it before each episode); its networks run on ``device``
-    (:func:`trainers.hardware.resolve_device`)."""
+    (:func:`trainers.hardware.resolve_device`). ``ensemble`` names predictor checkpoints whose
+    disagreement with an uncertainty-aware policy's predictor adds to its sigma, times
+    ``epistemic_weight`` (:mod:`policies.ensemble`)."""
     check_mode(mode)
     name = str(name)
     if name in CLASSICAL_POLICIES:
+        if len(ensemble):
+            raise ValueError(f"an ensemble of predictors applies to an uncertainty-aware policy "
+                             f"file; {name!r} is a classical policy")
         if mode is not None:
             raise ValueError(f"mode {mode!r} applies to an uncertainty-aware policy file; "
                              f"{name!r} is a classical policy")
@@ -70,8 +77,18 @@ def make_policy(name: str | Path, mode: str | None = None, stochastic: bool = Fa
     if mode is not None and actor.kind != "uncertainty":
         raise ValueError(f"mode {mode!r} applies to an uncertainty-aware policy; {path} holds a "
                          f"{actor.kind!r} policy")
+    members = []
+    if len(ensemble):
+        if actor.kind != "uncertainty":
+            raise ValueError(f"an ensemble of predictors applies to an uncertainty-aware "
+                             f"policy; {path} holds a {actor.kind!r} policy")
+        from policies.predictor import UncertaintyPredictor
+
+        members = [UncertaintyPredictor.load(p, predictor.n_beams).to(resolve_device(device))
+                   for p in ensemble]
     policy = LearnedPolicy(actor, predictor, deterministic=not stochastic, mode=mode,
-                           generator=torch.Generator() if stochastic else None)
+                           generator=torch.Generator() if stochastic else None,
+                           ensemble=members, epistemic_weight=epistemic_weight)
     return policy, {"kind": actor.kind, "mode": getattr(actor, "mode", None), "file": str(path)}
 
 

@@ -211,3 +211,22 @@ def test_hazards_env_runs_in_its_spaces() -> None:
                 break
             obs, *_ = env.step({a: env.action_space(a).sample() for a in env.agents})
             assert all(env.observation_space(a).contains(o) for a, o in obs.items())
+
+
+def test_a_run_on_the_hazards_set_evaluates_in_another_scene(tmp_path) -> None:
+    """The in-training evaluation scene gets the env's options, not the training set's."""
+    from trainers.sac_config import resolve_config
+    from trainers.train_sac import train
+
+    cfg = resolve_config(
+        "quick", policy="baseline", scenario="multi_scenario", n_robots=3, max_cycles=25,
+        episodes=2, env_options={"n_beams": 24, "training_set": "hazards"}, buffer_size=5000,
+        batch_size=16, utd=0.2, learning_starts=30, random_transitions=30, conv_channels=4,
+        fc_sizes=(16, 8), eval_every=1, eval_episodes=1, eval_scenario="circle",
+        checkpoint_every=1, torch_threads=1)
+    assert cfg.env_spec().options() == {"n_beams": 24, "training_set": "hazards"}
+    assert cfg.env_spec("circle").options() == {"n_beams": 24}
+    assert cfg.env_spec("multi_scenario").options() == cfg.env_spec().options()
+    train(cfg, tmp_path / "run", progress=False)
+    rows = (tmp_path / "run" / "eval.csv").read_text().strip().splitlines()
+    assert len(rows) == 3  # the header and the evaluations after episodes 1 and 2

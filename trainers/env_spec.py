@@ -70,6 +70,18 @@ class EnvSpec:
         return parse_env_options(self.env_options)
 
 
+def env_level(options: Mapping[str, Any]) -> dict[str, Any]:
+    """The entries of ``options`` that the env itself takes (``n_beams``, ``robot_radius``,
+    ``normalize_obs``, ...), without the scenario's own (``training_set``, ``radius``, ...)."""
+    import inspect
+
+    from uncertain_crowd.env import UncertainCrowdEnv
+
+    params = inspect.signature(UncertainCrowdEnv.__init__).parameters.values()
+    own = {p.name for p in params if p.kind is not p.VAR_KEYWORD} - {"self", "scenario"}
+    return {k: v for k, v in options.items() if k in own}
+
+
 def make_env(spec: EnvSpec, **kwargs: Any) -> Any:
     """The PettingZoo ``ParallelEnv`` of ``spec``; ``kwargs`` (e.g. ``render_mode``) go to the
     env as well."""
@@ -79,4 +91,4 @@ def make_env(spec: EnvSpec, **kwargs: Any) -> Any:
                                         max_cycles=spec.max_cycles, **spec.options(), **kwargs)
 
 
-__all__ = ["EnvOptions", "EnvSpec", "make_env", "parse_env_options"]
+__all__ = ["EnvOptions", "EnvSpec", "env_level", "make_env", "parse_env_options"]

@@ -38,7 +38,7 @@ from typing import Annotated, Any, Literal
 
 import tyro
 
-from trainers.env_spec import EnvOptions, EnvSpec
+from trainers.env_spec import EnvOptions, EnvSpec, env_level, parse_env_options
 from trainers.hardware import DEVICES, PRECISIONS
 from trainers.presets import apply_preset, preset_hints
 from uncertain_crowd.validation import check_bool
@@ -185,9 +185,13 @@ class TrainConfig:
                                               if f.name != "preset"})
 
     def env_spec(self, scenario: str | None = None) -> EnvSpec:
-        """The training env (or, with ``scenario``, the evaluation env) of this configuration."""
-        return EnvSpec(scenario or self.scenario, self.n_robots, self.max_cycles,
-                       dict(self.env_options or {}))
+        """The training env (or, with ``scenario``, the evaluation env) of this configuration.
+        Another scenario than the training one gets the env's own options only (``n_beams``,
+        ...), not the training scenario's (``training_set``, ``member_options``, ...)."""
+        options = dict(self.env_options or {})
+        if scenario is not None and scenario != self.scenario:
+            options = env_level(parse_env_options(options))
+        return EnvSpec(scenario or self.scenario, self.n_robots, self.max_cycles, options)
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad value of a resolved configuration."""

@@ -68,7 +68,10 @@ class Args:
     """seeded episodes of sensor_malfunction after training"""
     torch_threads: int = 1
     save: str | None = None
-    """where to save the SB3 model (a .zip), if anywhere"""
+    """where to save the SB3 model (a .zip), if anywhere; with --snapshot-every-min each
+    snapshot's model too (<save>-<minutes>min.zip)"""
+    load: str | None = None
+    """evaluate this saved model (a .zip from --save) instead of training one"""
 
 
 def make_vec_env(args: Args):
@@ -123,6 +126,8 @@ class Snapshots(BaseCallback):
             self.paused += time.perf_counter() - began
             self.curve.append({"minutes": round(t, 2), "timesteps": self.num_timesteps,
                                **rates(counts)})
+            if self.args.save:
+                self.model.save(str(Path(self.args.save).with_suffix("")) + f"-{t:.0f}min.zip")
             print(f"{t:5.1f} min, {self.num_timesteps} steps: success "
                   f"{self.curve[-1]['success']:.1%}", flush=True)
             self.next += self.args.snapshot_every_min
@@ -145,6 +150,12 @@ def save_curve(path: Path, curve: list[dict], args: Args) -> None:
 
 def main(args: Args) -> None:
     torch.set_num_threads(args.torch_threads)
+    if args.load:
+        counts = evaluate(SAC.load(args.load, device="cpu"), args.eval_episodes,
+                          seed=10_000 + args.seed)
+        print(f"{args.load}: sensor_malfunction over {sum(counts.values())} robot-episodes: "
+              + ", ".join(f"{k} {v:.1%}" for k, v in rates(counts).items()))
+        return
     venv = make_vec_env(args)
     venv.venv.reset(seed=args.seed)  # SB3's seed= does not reach SuperSuit's vector env
     model = SAC("MlpPolicy", venv, learning_starts=min(1000, args.total_timesteps // 2),

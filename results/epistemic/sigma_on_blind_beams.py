@@ -17,9 +17,9 @@ import torch
 import tyro
 
 from policies.base import observation_fields
+from policies.ensemble import combined_sigma
 from policies.mapping import normalised_uncertainty
-from policies.observers import PredictorObserver
-from policies.predictor import UncertaintyPredictor
+from policies.predictor import PredictorRunner, UncertaintyPredictor
 from trainers.env_spec import EnvSpec
 from trainers.evaluate import EvaluateArgs, make_eval_env
 from trainers.policy_factory import make_policy
@@ -41,6 +41,9 @@ class Args:
 
 
 def measure(args: Args, malfunction: str | None) -> dict[str, float]:
+    """Means of sigma_bar alone / with the ensemble, and medians of the members' disagreement
+    (std of the predicted scans, normalised units) and of the spread of their log-sigmas, on
+    the blind and the working beams."""
     kind, fill = MALFUNCTIONS[malfunction] if malfunction else ("fill", None)
     eval_args = EvaluateArgs(policy=str(args.policy), env=EnvSpec("sensor_malfunction", 20),
                              effective_fov_deg=args.fov_deg if malfunction else None,
@@ -48,31 +51,36 @@ def measure(args: Args, malfunction: str | None) -> dict[str, float]:
     env = make_eval_env(eval_args)
     policy, _ = make_policy(str(args.policy))
     pred = policy.predictor  # type: ignore[attr-defined]
-    members = [UncertaintyPredictor.load(p, pred.n_beams) for p in args.members]
-    inside = env.inside if malfunction else np.ones(pred.n_beams, bool)
-    sums = {k: [] for k in ("alone_blind", "alone_seen", "ens_blind", "ens_seen")}
+    members = [pred] + [UncertaintyPredictor.load(p, pred.n_beams) for p in args.members]
+    blind = ~env.inside if malfunction else np.zeros(pred.n_beams, bool)
+    logs: dict[str, list[np.ndarray]] = {k: [] for k in ("alone", "ens", "spread", "logsig")}
+    index = {a: i for i, a in enumerate(env.possible_agents)}
     for ep in range(args.episodes):
         obs, _ = env.reset(seed=ep)
         policy.reset(env, seed=ep)
-        n = len(env.possible_agents)
-        alone, ens = PredictorObserver(pred, n), PredictorObserver(pred, n, members)
-        index = {a: i for i, a in enumerate(env.possible_agents)}
-        for t in range(args.steps):
+        runners = [PredictorRunner(m, len(index)) for m in members]
+        for _ in range(args.steps):
             if not env.agents:
                 break
             live = list(env.agents)
-            idx = np.array([index[a] for a in live])
             read = observation_fields(obs, live, env)
-            raw = np.concatenate([read["scan"], read["goal"], read["velocity"]], axis=1)
-            for name, obsr in (("alone", alone), ("ens", ens)):
-                x = (obsr.step if t else obsr.reset)(idx, raw)
-                bar = normalised_uncertainty(torch.from_numpy(x[:, -pred.n_beams:]),
-                                             pred.sigma_lo, pred.sigma_hi).numpy()
-                sums[f"{name}_seen"].append(bar[:, inside].mean())
-                if not inside.all():
-                    sums[f"{name}_blind"].append(bar[:, ~inside].mean())
+            outs = [r(np.array([index[a] for a in live]), read["scan"], read["velocity"])
+                    for r in runners]
+            scans = np.stack([o[0] for o in outs]) / pred.max_range
+            sigma0 = outs[0][1]
+            for name, sigma in (("alone", sigma0), ("ens", combined_sigma(sigma0, scans))):
+                logs[name].append(normalised_uncertainty(
+                    torch.from_numpy(sigma), pred.sigma_lo, pred.sigma_hi).numpy())
+            logs["spread"].append(scans.std(axis=0, ddof=1))
+            logs["logsig"].append(np.log(np.stack([o[1] for o in outs])).std(axis=0, ddof=1))
             obs, *_ = env.step(policy.act(obs, env))
-    return {k: float(np.mean(v)) if v else float("nan") for k, v in sums.items()}
+    out = {}
+    for name, parts in logs.items():
+        a = np.concatenate(parts)
+        stat = np.mean if name in ("alone", "ens") else np.median
+        out[f"{name}_seen"] = float(stat(a[:, ~blind]))
+        out[f"{name}_blind"] = float(stat(a[:, blind])) if blind.any() else float("nan")
+    return out
 
 
 def main(args: Args) -> None:
@@ -80,12 +88,16 @@ def main(args: Args) -> None:
              f"{args.steps} steps of `sensor_malfunction` (20 robots), policy `{args.policy}`, "
              f"FOV {args.fov_deg:g} deg for the malfunctions, ensemble of the policy's "
              f"predictor + {len(args.members)}.", "",
-             "| malfunction | blind beams: alone | blind: ensemble | working beams: alone | "
-             "working: ensemble |", "|---|---|---|---|---|"]
+             "sigma_bar: mean; disagreement (std of the members' predicted scans, normalised "
+             "units, i.e. x 4 m) and log-sigma spread (std of the members' log sigma): medians. "
+             "Each cell: blind beams / working beams.", "",
+             "| malfunction | sigma_bar alone | sigma_bar ensemble | disagreement | "
+             "log-sigma spread |", "|---|---|---|---|---|"]
     for m in (None, *args.malfunctions):
         r = measure(args, m)
-        lines.append(f"| {m or 'none (full FOV)'} | {r['alone_blind']:.3f} | "
-                     f"{r['ens_blind']:.3f} | {r['alone_seen']:.3f} | {r['ens_seen']:.3f} |")
+        cells = [f"{r[k + '_blind']:.4f} / {r[k + '_seen']:.4f}"
+                 for k in ("alone", "ens", "spread", "logsig")]
+        lines.append(f"| {m or 'none (full FOV)'} | " + " | ".join(cells) + " |")
         print(lines[-1], flush=True)
     text = "\n".join(lines) + "\n"
     if args.out:

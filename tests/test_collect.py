@@ -295,3 +295,16 @@ def test_a_collection_written_with_string_options_resumes(tmp_path):
     assert len(load_all(root)) == 6
     with pytest.raises(ValueError, match="env_options"):
         collect(tiny_args(root, episodes=3, env_options={**TINY_ENV, "world_size": "7.0"}))
+
+
+def test_the_hazards_set_reaches_the_predictors_data(tmp_path):
+    """``training_set hazards`` is an option of the predictor's data too: the random walkers are
+    in the scans, as dynamic obstacles."""
+    root = tmp_path / "hz"
+    collect(tiny_args(root, episodes=1, n_robots=6, scenario="multi_scenario", max_cycles=40,
+                      env_options={"n_beams": 24, "training_set": "hazards",
+                                   "weights": {"random": 1.0}}))
+    data = TrajectoryDataset(root)
+    kinds = np.concatenate([data.trajectory(j)["hits"] & 0x7F
+                            for j in range(len(data.trajectories))])
+    assert np.any(kinds == HitKind.DYNAMIC)

@@ -1,5 +1,5 @@
-"""RLlib PPO on uncertain-crowd: the new API stack, ``ParallelPettingZooEnv``, one module shared by
-every robot.
+"""RLlib PPO or SAC on uncertain-crowd: the new API stack, ``ParallelPettingZooEnv``, one module
+shared by every robot.
 
 The env goes in unmodified (``ParallelPettingZooEnv`` from ``ray.rllib.env.wrappers``); every
 robot maps to the module ``"shared"``. Robots end at different times; when the last ones end in
@@ -7,11 +7,25 @@ one step, some terminated and some truncated, RLlib steps the env once more with
 the env accepts. Observations are normalised by the env (``normalize_obs=True``) with one
 goal-distance scale for the training and the evaluation scenes.
 
+``--algo sac`` trains RLlib's SAC instead (``SACConfig``, the same ``multi_agent`` mapping onto
+``"shared"``, the same ``--hidden`` layers for the actor and both critics). Every robot's
+transitions go into one ``MultiAgentEpisodeReplayBuffer`` (uniform replay, ``--replay-capacity``
+env steps); the buffer indexes them by module, so each gradient step draws ``--sac-batch-size``
+robot-transitions from all robots alike. RLlib's SAC samples one env step (per env runner) and makes
+one gradient step after it, once ``--learning-starts`` env steps have been sampled; an
+iteration is ``--sac-steps-per-iteration`` env steps. The learning rates are RLlib's defaults
+(actor 3e-5, critics 3e-4, alpha 3e-4). The evaluation takes SAC's deterministic action as
+tanh of the Gaussian's mean (RLlib's ``TorchSquashedGaussian.to_deterministic()`` returns the
+mean before tanh).
+
 Success in ``sensor_malfunction`` (20 robots, full FOV) after the default budget: not yet
-measured (no learning run has been made with this script yet).
+measured, for PPO or SAC (no learning run has been made with this script yet).
 
     .venv/bin/python examples/rllib_shared.py                                  # train, evaluate
     .venv/bin/python examples/rllib_shared.py --iterations 1 --batch-size 60 --eval-episodes 1
+    .venv/bin/python examples/rllib_shared.py --algo sac                       # SAC instead
+    .venv/bin/python examples/rllib_shared.py --algo sac --iterations 1 \
+        --sac-steps-per-iteration 40 --learning-starts 20 --sac-batch-size 32 --eval-episodes 1
 """
 
 from __future__ import annotations
@@ -19,12 +33,15 @@ from __future__ import annotations
 import time
 from collections import Counter
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import ray
 import torch
 import tyro
 from ray.rllib.algorithms.ppo import PPOConfig
+from ray.rllib.algorithms.sac import SACConfig
+from ray.rllib.core.distribution.torch.torch_distribution import TorchSquashedGaussian
 from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
@@ -38,16 +55,29 @@ GOAL_SCALE_M = 17.0  # one goal-distance scale for every scene (sensor_malfuncti
 
 @dataclass
 class Args:
+    algo: Literal["ppo", "sac"] = "ppo"
+    """ppo: on-policy PPO; sac: off-policy SAC, every robot's transitions in one replay buffer"""
     seed: int = 0
     scenario: str = "multi_scenario"
     n_robots: int = 10
     iterations: int = 200
-    """PPO training iterations"""
+    """training iterations (algo.train() calls; SAC: --sac-steps-per-iteration env steps each)"""
     batch_size: int = 4_000
-    """robot-transitions per iteration"""
+    """PPO: robot-transitions per iteration"""
     minibatch_size: int = 512
+    """PPO: robot-transitions per gradient step"""
     epochs: int = 4
+    """PPO: passes over each iteration's batch"""
     hidden: int = 256
+    """units in each of the two hidden layers (PPO: policy and value nets; SAC: actor, critics)"""
+    sac_batch_size: int = 256
+    """SAC: robot-transitions drawn from the replay buffer per gradient step"""
+    replay_capacity: int = 100_000
+    """SAC: replay buffer size in env steps (each holds one transition per live robot)"""
+    learning_starts: int = 1_500
+    """SAC: env steps sampled (the module's stochastic actions) before the first gradient step"""
+    sac_steps_per_iteration: int = 1_000
+    """SAC: env steps sampled per iteration (one gradient step after each)"""
     env_runners: int = 0
     """sampling processes (0: sample in this process)"""
     num_cpus: int = 2
@@ -64,7 +94,8 @@ def make_env(scenario: str, n_robots: int | None = None) -> uncertain_crowd.Unce
 
 def evaluate(module, episodes: int, seed: int) -> Counter:
     """Outcomes of every robot-episode of ``sensor_malfunction``, deterministic actions (the
-    module's mean, mapped onto the action box as RLlib's env runner does)."""
+    module's mean, through tanh for SAC's squashed Gaussian, mapped onto the action box as
+    RLlib's env runner does)."""
     env = make_env("sensor_malfunction")
     space = env.action_space("robot_0")
     dist_cls = module.get_inference_action_dist_cls()
@@ -76,7 +107,10 @@ def evaluate(module, episodes: int, seed: int) -> Counter:
             with torch.no_grad():
                 out = module.forward_inference({"obs": torch.from_numpy(
                     np.stack([obs[a] for a in names]))})
-            mean = dist_cls.from_logits(out["action_dist_inputs"]).to_deterministic().sample()
+            dist = dist_cls.from_logits(out["action_dist_inputs"])
+            mean = dist.to_deterministic().sample()
+            if isinstance(dist, TorchSquashedGaussian):  # its mode: tanh(mean), in [-1, 1]
+                mean = torch.tanh(mean)
             actions = [unsquash_action(a, space) for a in mean.numpy()]
             obs, _, _, _, infos = env.step(dict(zip(names, actions)))
             counts.update(uncertain_crowd.outcome_name(i["outcome_code"]) for i in infos.values()
@@ -89,24 +123,35 @@ def main(args: Args) -> None:
     register_env("uncertain_crowd",
                  lambda cfg: ParallelPettingZooEnv(make_env(args.scenario, args.n_robots)))
     config = (
-        PPOConfig()
+        (PPOConfig() if args.algo == "ppo" else SACConfig())
         .environment("uncertain_crowd")
         .multi_agent(policies={"shared"},
                      policy_mapping_fn=lambda agent_id, episode, **kwargs: "shared")
         .rl_module(rl_module_spec=MultiRLModuleSpec(rl_module_specs={
             "shared": RLModuleSpec(model_config={"fcnet_hiddens": [args.hidden, args.hidden]})}))
         .env_runners(num_env_runners=args.env_runners)
-        .training(train_batch_size_per_learner=args.batch_size,
-                  minibatch_size=args.minibatch_size, num_epochs=args.epochs)
         .debugging(seed=args.seed)
     )
+    if args.algo == "ppo":
+        config.training(train_batch_size_per_learner=args.batch_size,
+                        minibatch_size=args.minibatch_size, num_epochs=args.epochs)
+    else:
+        config.training(train_batch_size_per_learner=args.sac_batch_size,
+                        replay_buffer_config={"type": "MultiAgentEpisodeReplayBuffer",
+                                              "capacity": args.replay_capacity},
+                        num_steps_sampled_before_learning_starts=args.learning_starts)
+        config.reporting(min_sample_timesteps_per_iteration=args.sac_steps_per_iteration,
+                         min_time_s_per_iteration=0)
     algo = config.build_algo()
     start = time.perf_counter()
     for it in range(args.iterations):
         result = algo.train()
         runners = result["env_runners"]
+        replay = ("" if args.algo == "ppo" else  # every robot's transitions, all for "shared"
+                  f"replay buffer {algo.local_replay_buffer.get_num_agent_timesteps()} "
+                  "robot-transitions, ")
         print(f"iteration {it + 1}: {runners.get('num_env_steps_sampled_lifetime', 0)} env steps, "
-              f"episode return {runners.get('episode_return_mean', float('nan')):.1f}, "
+              f"episode return {runners.get('episode_return_mean', float('nan')):.1f}, {replay}"
               f"{time.perf_counter() - start:.0f} s")
     minutes = (time.perf_counter() - start) / 60
     counts = evaluate(algo.get_module("shared"), args.eval_episodes, seed=10_000 + args.seed)

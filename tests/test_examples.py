@@ -22,6 +22,9 @@ TINY = {
                         "--epochs", "1", "--hidden", "16", "--eval-episodes", "1",
                         "--num-cpus", "1"],
 }
+RLLIB_SAC = ["--algo", "sac", "--iterations", "1", "--sac-steps-per-iteration", "40",
+             "--learning-starts", "20", "--sac-batch-size", "32", "--hidden", "16",
+             "--eval-episodes", "1", "--num-cpus", "1"]  # rllib_shared.py's SAC path
 RESULT = re.compile(r"sensor_malfunction over 20 robot-episodes: success \d+\.\d%, "
                     r"collision \d+\.\d%, stuck \d+\.\d%")
 
@@ -40,3 +43,15 @@ def test_example_runs_on_a_tiny_budget(script: str) -> None:
                           cwd=EXAMPLES.parent)
     assert done.returncode == 0, done.stderr[-3000:]
     assert RESULT.search(done.stdout), done.stdout[-2000:]
+
+
+def test_rllib_sac_runs_on_a_tiny_budget() -> None:
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
+    done = subprocess.run([sys.executable, str(EXAMPLES / "rllib_shared.py"), *RLLIB_SAC],
+                          capture_output=True, text=True, timeout=300, env=env,
+                          cwd=EXAMPLES.parent)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert RESULT.search(done.stdout), done.stdout[-2000:]
+    # 40 env steps of 10 robots: the one buffer holds more transitions than env steps
+    stored = re.search(r"replay buffer (\d+) robot-transitions", done.stdout)
+    assert stored and int(stored[1]) > 40, done.stdout[-2000:]

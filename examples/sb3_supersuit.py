@@ -13,10 +13,16 @@ for that, and why an earlier SB3 run here learned nothing (``results/sb3_sac/``,
   truncation carries ``TimeLimit.truncated`` (SB3 bootstraps there instead of treating the time
   limit as a terminal state).
 
-Success in ``sensor_malfunction`` (20 robots, full FOV) after the default budget: not yet
-measured (no learning run has been made with this script yet).
+Measured (results/sb3_example/seed0.json): 87.6 % success in sensor_malfunction after 60 min
+of training (20 robots, full FOV, 1,000 robot-episodes; 1.6 % collision), on one thread of a
+2-core Intel Xeon shared with other jobs; snapshots of 100 robot-episodes every 5 min reached
+100 % after 10 min and stayed between 65 and 100 % (results/sb3_example/README.md, with
+the curve and the other seeds).
 
-    .venv/bin/python examples/sb3_supersuit.py                      # train, then evaluate
+    .venv/bin/python examples/sb3_supersuit.py --minutes 60 --snapshot-every-min 5 \
+        --total-timesteps 10000000 --eval-episodes 50 --curve seed0.json --save seed0.zip
+    .venv/bin/python examples/sb3_supersuit.py                      # 300,000 steps (~11 min)
+    .venv/bin/python examples/sb3_supersuit.py --load seed0.zip --eval-episodes 50  # evaluate
     .venv/bin/python examples/sb3_supersuit.py --total-timesteps 300 --eval-episodes 1  # smoke
 """
 

@@ -3,6 +3,7 @@ trains, evaluates in ``sensor_malfunction`` and prints the outcome rates."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import subprocess
@@ -33,10 +34,26 @@ def test_every_example_has_a_smoke_test() -> None:
     assert sorted(p.name for p in EXAMPLES.glob("*.py")) == sorted(TINY)
 
 
+MEASURED = re.compile(r"Measured \((results/[\w/.-]+\.json)\): ([\d.]+) % success in\s+"
+                      r"sensor_malfunction after ([\d.]+) min")
+
+
+@pytest.mark.parametrize("script", sorted(TINY))
+def test_a_stated_success_is_the_committed_measurement(script: str) -> None:
+    """An example states the success it reaches only as the committed run's final numbers;
+    otherwise it says that they are not yet measured."""
+    text = (EXAMPLES / script).read_text()
+    claims = MEASURED.findall(text)
+    if not claims:
+        assert "not yet measured" in " ".join(text.split())
+    for path, success, minutes in claims:
+        run = json.loads((EXAMPLES.parent / path).read_text())
+        (final,) = [s for s in run["snapshots"] if s.get("final")]
+        assert (success, minutes) == (f"{100 * final['success']:.1f}", f"{final['minutes']:.0f}")
+
+
 @pytest.mark.parametrize("script", sorted(TINY))
 def test_example_runs_on_a_tiny_budget(script: str) -> None:
-    text = (EXAMPLES / script).read_text()
-    assert "not yet\nmeasured" in text or "not yet measured" in text  # no unmeasured claim
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
     done = subprocess.run([sys.executable, str(EXAMPLES / script), *TINY[script]],
                           capture_output=True, text=True, timeout=300, env=env,

@@ -16,8 +16,10 @@ for that, and why an earlier SB3 run here learned nothing (``results/sb3_sac/``,
 Measured (results/sb3_example/seed0.json): 87.6 % success in sensor_malfunction after 60 min
 of training (20 robots, full FOV, 1,000 robot-episodes; 1.6 % collision), on one thread of a
 2-core Intel Xeon shared with other jobs; snapshots of 100 robot-episodes every 5 min reached
-100 % after 10 min and stayed between 65 and 100 % (results/sb3_example/README.md, with
-the curve and the other seeds).
+100 % after 10 min and stayed between 65 and 100 %. Seeds 1 and 2 with ``--minutes 20``:
+Measured (results/sb3_example/seed1.json): 90.0 % success in sensor_malfunction after 20 min;
+Measured (results/sb3_example/seed2.json): 97.5 % success in sensor_malfunction after 20 min
+(results/sb3_example/README.md has the curves).
 
     .venv/bin/python examples/sb3_supersuit.py --minutes 60 --snapshot-every-min 5 \
         --total-timesteps 10000000 --eval-episodes 50 --curve seed0.json --save seed0.zip

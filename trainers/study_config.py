@@ -22,6 +22,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     # issue 11 part 2: multi_scenario's "hazards" training set instead of the paper's
     "baseline_hazards": {"policy": "baseline", "env_options": {"training_set": "hazards"}},
     "uncertainty_hazards": {"policy": "uncertainty", "env_options": {"training_set": "hazards"}},
+    "uncertainty_cap1_hazards": {"policy": "uncertainty", "speed_cap_gain": 1.0,
+                                 "env_options": {"training_set": "hazards"}},
     "uncertainty_mono1_hazards": {"policy": "uncertainty", "speed_cap_gain": 1.0,
                                   "mean_reads_uncertainty": False,
                                   "env_options": {"training_set": "hazards"}},

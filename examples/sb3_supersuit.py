@@ -111,6 +111,11 @@ def rates(counts: Counter) -> dict[str, float]:
     return {k: counts[k] / n for k in ("success", "collision", "stuck")}
 
 
+def outcome_line(counts: Counter) -> str:
+    return (f"sensor_malfunction over {sum(counts.values())} robot-episodes: "
+            + ", ".join(f"{k} {v:.1%}" for k, v in rates(counts).items()))
+
+
 class Snapshots(BaseCallback):
     """Evaluates the policy every ``every_min`` minutes of training and stops at ``budget_min``.
 
@@ -161,8 +166,7 @@ def main(args: Args) -> None:
     if args.load:
         counts = evaluate(SAC.load(args.load, device="cpu"), args.eval_episodes,
                           seed=10_000 + args.seed)
-        print(f"{args.load}: sensor_malfunction over {sum(counts.values())} robot-episodes: "
-              + ", ".join(f"{k} {v:.1%}" for k, v in rates(counts).items()))
+        print(f"{args.load}: {outcome_line(counts)}")
         return
     venv = make_vec_env(args)
     venv.venv.reset(seed=args.seed)  # SB3's seed= does not reach SuperSuit's vector env
@@ -175,12 +179,10 @@ def main(args: Args) -> None:
     if args.save:
         model.save(args.save)
     counts = evaluate(model, args.eval_episodes, seed=10_000 + args.seed)
-    n = max(sum(counts.values()), 1)
     final = {"minutes": round(minutes, 2), "timesteps": model.num_timesteps, **rates(counts)}
     if args.curve:
         save_curve(Path(args.curve), [*snapshots.curve, {**final, "final": True}], args)
-    print(f"trained {model.num_timesteps} steps in {minutes:.1f} min; sensor_malfunction over "
-          f"{n} robot-episodes: " + ", ".join(f"{k} {v:.1%}" for k, v in rates(counts).items()))
+    print(f"trained {model.num_timesteps} steps in {minutes:.1f} min; {outcome_line(counts)}")
 
 
 if __name__ == "__main__":

@@ -1,13 +1,14 @@
 """Issue 11's training hazards: random walkers that do not give way, the doorway, and the
 ``hazards`` training set of ``multi_scenario`` (with ``paper``, the plain set, as its ablation).
 
-Geometry is checked with a point-to-segment distance written here, not with the scenario's own
-placement code."""
+Geometry is checked with the point-to-segment distance of ``tests/test_scenarios.py``, not with
+the scenario's own placement code."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_scenarios import segment_distance
 
 import uncertain_crowd
 from uncertain_crowd.core.lidar import HitKind
@@ -15,13 +16,6 @@ from uncertain_crowd.scenarios import ScenarioError, make_scenario
 from uncertain_crowd.scenarios.multi_scenario import TRAINING_SCENARIOS
 
 R = 0.12  # the env's default robot radius
-
-
-def segment_distance(p: np.ndarray, a, b) -> float:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    ab, ap = b - a, p - a
-    t = np.clip(np.dot(ap, ab) / np.dot(ab, ab), 0.0, 1.0)
-    return float(np.hypot(*(ap - t * ab)))
 
 
 def door_of(layout) -> tuple[float, float]:
@@ -49,7 +43,8 @@ def test_doorway_geometry(seed: int) -> None:
         gaps = np.hypot(*(pts[:, None] - pts[None]).transpose(2, 0, 1))
         assert np.all(gaps[~np.eye(10, dtype=bool)] >= 0.6)
         for p in pts:
-            assert min(segment_distance(p, w.start, w.end) for w in layout.walls) > R
+            assert min(segment_distance(p, np.asarray(w.start), np.asarray(w.end))
+                       for w in layout.walls) > R
 
 
 def test_doorway_draws_the_whole_width_range() -> None:

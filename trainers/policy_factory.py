@@ -73,7 +73,8 @@ def make_policy(name: str | Path, mode: str | None = None, stochastic: bool = Fa
     from policies.learned import LearnedPolicy, load_policy
     from trainers.hardware import resolve_device
 
-    actor, predictor = load_policy(path, resolve_device(device))
+    where = resolve_device(device)
+    actor, predictor = load_policy(path, where)
     if mode is not None and actor.kind != "uncertainty":
         raise ValueError(f"mode {mode!r} applies to an uncertainty-aware policy; {path} holds a "
                          f"{actor.kind!r} policy")
@@ -84,7 +85,7 @@ def make_policy(name: str | Path, mode: str | None = None, stochastic: bool = Fa
                              f"policy; {path} holds a {actor.kind!r} policy")
         from policies.predictor import UncertaintyPredictor
 
-        members = [UncertaintyPredictor.load(p, predictor.n_beams).to(resolve_device(device))
+        members = [UncertaintyPredictor.load(p, predictor.n_beams).to(where)
                    for p in ensemble]
     policy = LearnedPolicy(actor, predictor, deterministic=not stochastic, mode=mode,
                            generator=torch.Generator() if stochastic else None,

@@ -19,15 +19,11 @@ VARIANTS: dict[str, dict[str, Any]] = {
                           "mean_reads_uncertainty": False},
     "uncertainty_mono05": {"policy": "uncertainty", "speed_cap_gain": 0.5,
                            "mean_reads_uncertainty": False},
-    # issue 11 part 2: multi_scenario's "hazards" training set instead of the paper's
-    "baseline_hazards": {"policy": "baseline", "env_options": {"training_set": "hazards"}},
-    "uncertainty_hazards": {"policy": "uncertainty", "env_options": {"training_set": "hazards"}},
-    "uncertainty_cap1_hazards": {"policy": "uncertainty", "speed_cap_gain": 1.0,
-                                 "env_options": {"training_set": "hazards"}},
-    "uncertainty_mono1_hazards": {"policy": "uncertainty", "speed_cap_gain": 1.0,
-                                  "mean_reads_uncertainty": False,
-                                  "env_options": {"training_set": "hazards"}},
 }
+# issue 11 part 2: the same variants trained on multi_scenario's "hazards" set instead of the
+# paper's
+VARIANTS.update({f"{v}_hazards": {**VARIANTS[v], "env_options": {"training_set": "hazards"}}
+                 for v in ("baseline", "uncertainty", "uncertainty_cap1", "uncertainty_mono1")})
 #: malfunction -> (SensorMalfunction kind, fill value in metres or None)
 MALFUNCTIONS: dict[str, tuple[str, float | None]] = {
     "fill0.1": ("fill", 0.1),    # the paper's 0.1 m

@@ -1,6 +1,7 @@
 """What each MARL client's wrapper costs on top of the env: 300 steps of 20 robots, raw and
 through PettingZoo's AEC conversion, SuperSuit's vector env (with ``BlackDeath``), TorchRL's
-``PettingZooWrapper`` rollout and RLlib's ``ParallelPettingZooEnv``.
+``PettingZooWrapper`` rollout (with the env's full infos and with ``infos="outcome"``) and
+RLlib's ``ParallelPettingZooEnv``.
 
 Every client drives the same scene (``sensor_malfunction``, 20 robots) with the same constant
 command, a slow turn (v 0.05 m/s, w 0.5 rad/s) in which no robot meets another or its goal, so
@@ -38,9 +39,9 @@ class Args:
     torch_threads: int = 1
 
 
-def make_env(args: Args):
+def make_env(args: Args, infos: str = "full"):
     return uncertain_crowd.parallel_env(scenario="sensor_malfunction", n_robots=args.robots,
-                                        max_cycles=args.steps + 10)
+                                        max_cycles=args.steps + 10, infos=infos)
 
 
 def raw(args: Args) -> Callable[[], None]:
@@ -80,14 +81,14 @@ def supersuit_vec(args: Args) -> Callable[[], None] | None:
     return run
 
 
-def torchrl_rollout(args: Args) -> Callable[[], None] | None:
+def torchrl_rollout(args: Args, infos: str = "full") -> Callable[[], None] | None:
     try:
         import torch
         from torchrl.envs.libs.pettingzoo import PettingZooWrapper
     except ImportError:
         return None
     torch.set_num_threads(args.torch_threads)
-    env = PettingZooWrapper(make_env(args), use_mask=True, done_on_any=False)
+    env = PettingZooWrapper(make_env(args, infos), use_mask=True, done_on_any=False)
     command = torch.from_numpy(np.tile(COMMAND, (args.robots, 1)))
 
     def policy(td):
@@ -119,6 +120,8 @@ def rllib_env(args: Args) -> Callable[[], None] | None:
 CLIENTS = {"raw ParallelEnv": raw, "PettingZoo AEC (parallel_to_aec)": aec,
            "SuperSuit vector env (BlackDeath)": supersuit_vec,
            "TorchRL PettingZooWrapper.rollout": torchrl_rollout,
+           "TorchRL PettingZooWrapper.rollout, infos='outcome'":
+               lambda args: torchrl_rollout(args, infos="outcome"),
            "RLlib ParallelPettingZooEnv.step": rllib_env}
 
 

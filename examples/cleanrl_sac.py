@@ -17,10 +17,12 @@ measured (no learning run has been made with this script yet).
 
 from __future__ import annotations
 
+import json
 import random
 import time
 from collections import Counter
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -42,6 +44,15 @@ class Args:
     n_robots: int = 10
     total_steps: int = 50_000
     """env steps (each gives one transition per live robot)"""
+    minutes: float = 0.0
+    """stop after this many minutes of training (the clock stops while snapshots are
+    evaluated); 0: no time limit, train for --total-steps"""
+    snapshot_every_min: float = 0.0
+    """evaluate the policy every this many minutes of training (0: only at the end)"""
+    snapshot_episodes: int = 5
+    """seeded sensor_malfunction episodes per snapshot"""
+    curve: str | None = None
+    """where to write the snapshots' and the final success against training minutes (.json)"""
     buffer_size: int = 500_000
     gamma: float = 0.99
     tau: float = 0.005
@@ -141,6 +152,8 @@ def evaluate(actor: Actor, episodes: int, seed: int) -> Counter:
     return counts
 
 
+
+
 def make_agent(obs_dim: int, act_dim: int, space: Any, args: Args) -> tuple[tuple, Any, float]:
     """The actor, twin critics, their targets and optimisers; the temperature's (log alpha, its
     optimiser, the target entropy) with --autotune, else None; the initial temperature."""
@@ -196,6 +209,43 @@ def update(nets: tuple, batch: tuple, alpha: float, tune: tuple | None, args: Ar
     return alpha
 
 
+def rates(counts: Counter) -> dict[str, float]:
+    n = max(sum(counts.values()), 1)
+    return {k: counts[k] / n for k in ("success", "collision", "stuck")}
+
+
+def outcome_line(counts: Counter) -> str:
+    return (f"sensor_malfunction over {sum(counts.values())} robot-episodes: "
+            + ", ".join(f"{k} {v:.1%}" for k, v in rates(counts).items()))
+
+
+class Clock:
+    """Minutes of training: the clock stops while a snapshot is evaluated."""
+
+    def __init__(self) -> None:
+        self.start, self.paused = time.perf_counter(), 0.0
+
+    def minutes(self) -> float:
+        return (time.perf_counter() - self.start - self.paused) / 60
+
+
+def maybe_snapshot(policy, args: Args, clock: Clock, curve: list[dict], **where: int) -> None:
+    """Every --snapshot-every-min minutes of training: evaluates ``policy`` on
+    --snapshot-episodes and appends the result to ``curve``."""
+    if not args.snapshot_every_min or clock.minutes() < args.snapshot_every_min * (len(curve) + 1):
+        return
+    t, began = clock.minutes(), time.perf_counter()
+    counts = evaluate(policy, args.snapshot_episodes, seed=10_000 + args.seed)
+    curve.append({"minutes": round(t, 2), **where, **rates(counts)})
+    clock.paused += time.perf_counter() - began
+    print(f"{t:5.1f} min, " + ", ".join(f"{k} {v}" for k, v in where.items())
+          + f": success {curve[-1]['success']:.1%}", flush=True)
+
+
+def save_curve(path: str, args: Args, curve: list[dict]) -> None:
+    Path(path).write_text(json.dumps({"args": vars(args), "snapshots": curve}, indent=1))
+
+
 def main(args: Args) -> None:
     random.seed(args.seed)
     np.random.seed(args.seed)
@@ -211,10 +261,13 @@ def main(args: Args) -> None:
     actor = nets[0]
     rb = ReplayBuffer(args.buffer_size, obs_dim, act_dim)
 
-    start = time.perf_counter()
+    clock, curve = Clock(), []
     obs, _ = env.reset(seed=args.seed)
-    episode, episode_outcomes = 0, Counter()
+    episode, episode_outcomes, steps = 0, Counter(), 0
     for step in range(args.total_steps):
+        if args.minutes and clock.minutes() >= args.minutes:
+            break
+        maybe_snapshot(actor, args, clock, curve, env_steps=step)
         names = list(env.agents)
         x = np.stack([obs[a] for a in names])
         if step < args.learning_starts:
@@ -233,20 +286,21 @@ def main(args: Args) -> None:
             episode += 1
             n = sum(episode_outcomes.values())
             print(f"episode {episode} step {step + 1}: success {episode_outcomes['success']}/{n}, "
-                  f"SPS {int((step + 1) / (time.perf_counter() - start))}")
+                  f"SPS {int((step + 1) / (60 * clock.minutes()))}")
             episode_outcomes.clear()
             obs, _ = env.reset()
 
         if step >= args.learning_starts:
             for _ in range(args.updates_per_step):
                 alpha = update(nets, rb.sample(args.batch_size, rng), alpha, tune, args)
+        steps = step + 1
 
-    minutes = (time.perf_counter() - start) / 60
+    trained = clock.minutes()
     counts = evaluate(actor, args.eval_episodes, seed=10_000 + args.seed)
-    n = max(sum(counts.values()), 1)
-    print(f"trained {args.total_steps} env steps in {minutes:.1f} min; sensor_malfunction over "
-          f"{n} robot-episodes: " + ", ".join(f"{k} {counts[k] / n:.1%}"
-                                              for k in ("success", "collision", "stuck")))
+    if args.curve:
+        save_curve(args.curve, args, [*curve, {"minutes": round(trained, 2), "env_steps": steps,
+                                               "final": True, **rates(counts)}])
+    print(f"trained {steps} env steps in {trained:.1f} min; {outcome_line(counts)}")
 
 
 if __name__ == "__main__":

@@ -30,9 +30,11 @@ measured, for PPO or SAC (no learning run has been made with this script yet).
 
 from __future__ import annotations
 
+import json
 import time
 from collections import Counter
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -78,6 +80,15 @@ class Args:
     """SAC: env steps sampled (the module's stochastic actions) before the first gradient step"""
     sac_steps_per_iteration: int = 1_000
     """SAC: env steps sampled per iteration (one gradient step after each)"""
+    minutes: float = 0.0
+    """stop after the first iteration that ends past this many minutes of training (the clock
+    stops while snapshots are evaluated); 0: no time limit, train for --iterations"""
+    snapshot_every_min: float = 0.0
+    """evaluate the policy every this many minutes of training (0: only at the end)"""
+    snapshot_episodes: int = 5
+    """seeded sensor_malfunction episodes per snapshot"""
+    curve: str | None = None
+    """where to write the snapshots' and the final success against training minutes (.json)"""
     env_runners: int = 0
     """sampling processes (0: sample in this process)"""
     num_cpus: int = 2
@@ -118,6 +129,45 @@ def evaluate(module, episodes: int, seed: int) -> Counter:
     return counts
 
 
+
+
+def rates(counts: Counter) -> dict[str, float]:
+    n = max(sum(counts.values()), 1)
+    return {k: counts[k] / n for k in ("success", "collision", "stuck")}
+
+
+def outcome_line(counts: Counter) -> str:
+    return (f"sensor_malfunction over {sum(counts.values())} robot-episodes: "
+            + ", ".join(f"{k} {v:.1%}" for k, v in rates(counts).items()))
+
+
+class Clock:
+    """Minutes of training: the clock stops while a snapshot is evaluated."""
+
+    def __init__(self) -> None:
+        self.start, self.paused = time.perf_counter(), 0.0
+
+    def minutes(self) -> float:
+        return (time.perf_counter() - self.start - self.paused) / 60
+
+
+def maybe_snapshot(policy, args: Args, clock: Clock, curve: list[dict], **where: int) -> None:
+    """Every --snapshot-every-min minutes of training: evaluates ``policy`` on
+    --snapshot-episodes and appends the result to ``curve``."""
+    if not args.snapshot_every_min or clock.minutes() < args.snapshot_every_min * (len(curve) + 1):
+        return
+    t, began = clock.minutes(), time.perf_counter()
+    counts = evaluate(policy, args.snapshot_episodes, seed=10_000 + args.seed)
+    curve.append({"minutes": round(t, 2), **where, **rates(counts)})
+    clock.paused += time.perf_counter() - began
+    print(f"{t:5.1f} min, " + ", ".join(f"{k} {v}" for k, v in where.items())
+          + f": success {curve[-1]['success']:.1%}", flush=True)
+
+
+def save_curve(path: str, args: Args, curve: list[dict]) -> None:
+    Path(path).write_text(json.dumps({"args": vars(args), "snapshots": curve}, indent=1))
+
+
 def main(args: Args) -> None:
     ray.init(num_cpus=args.num_cpus, include_dashboard=False, log_to_driver=False)
     register_env("uncertain_crowd",
@@ -143,7 +193,7 @@ def main(args: Args) -> None:
         config.reporting(min_sample_timesteps_per_iteration=args.sac_steps_per_iteration,
                          min_time_s_per_iteration=0)
     algo = config.build_algo()
-    start = time.perf_counter()
+    clock, curve = Clock(), []
     for it in range(args.iterations):
         result = algo.train()
         runners = result["env_runners"]
@@ -152,15 +202,18 @@ def main(args: Args) -> None:
                   "robot-transitions, ")
         print(f"iteration {it + 1}: {runners.get('num_env_steps_sampled_lifetime', 0)} env steps, "
               f"episode return {runners.get('episode_return_mean', float('nan')):.1f}, {replay}"
-              f"{time.perf_counter() - start:.0f} s")
-    minutes = (time.perf_counter() - start) / 60
+              f"{60 * clock.minutes():.0f} s")
+        maybe_snapshot(algo.get_module("shared"), args, clock, curve, iterations=it + 1)
+        if args.minutes and clock.minutes() >= args.minutes:
+            break
+    trained = clock.minutes()
     counts = evaluate(algo.get_module("shared"), args.eval_episodes, seed=10_000 + args.seed)
     algo.stop()
     ray.shutdown()
-    n = max(sum(counts.values()), 1)
-    print(f"trained {args.iterations} iterations in {minutes:.1f} min; sensor_malfunction over "
-          f"{n} robot-episodes: " + ", ".join(f"{k} {counts[k] / n:.1%}"
-                                              for k in ("success", "collision", "stuck")))
+    if args.curve:
+        save_curve(args.curve, args, [*curve, {"minutes": round(trained, 2), "iterations": it + 1,
+                                               "final": True, **rates(counts)}])
+    print(f"trained {it + 1} iterations in {trained:.1f} min; {outcome_line(counts)}")
 
 
 if __name__ == "__main__":

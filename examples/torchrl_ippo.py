@@ -16,9 +16,11 @@ measured (no learning run has been made with this script yet).
 
 from __future__ import annotations
 
+import json
 import time
 from collections import Counter
 from dataclasses import dataclass
+from pathlib import Path
 
 import torch
 import tyro
@@ -47,6 +49,15 @@ class Args:
     """env steps per collected batch (each holds every robot)"""
     iterations: int = 200
     """collected batches, each followed by the PPO epochs"""
+    minutes: float = 0.0
+    """stop after the first iteration that ends past this many minutes of training (the clock
+    stops while snapshots are evaluated); 0: no time limit, train for --iterations"""
+    snapshot_every_min: float = 0.0
+    """evaluate the policy every this many minutes of training (0: only at the end)"""
+    snapshot_episodes: int = 5
+    """seeded sensor_malfunction episodes per snapshot"""
+    curve: str | None = None
+    """where to write the snapshots' and the final success against training minutes (.json)"""
     epochs: int = 4
     minibatch_size: int = 2_048
     """robot-transitions per gradient step"""
@@ -125,6 +136,45 @@ def evaluate(actor: ProbabilisticActor, episodes: int, seed: int) -> Counter:
     return counts
 
 
+
+
+def rates(counts: Counter) -> dict[str, float]:
+    n = max(sum(counts.values()), 1)
+    return {k: counts[k] / n for k in ("success", "collision", "stuck")}
+
+
+def outcome_line(counts: Counter) -> str:
+    return (f"sensor_malfunction over {sum(counts.values())} robot-episodes: "
+            + ", ".join(f"{k} {v:.1%}" for k, v in rates(counts).items()))
+
+
+class Clock:
+    """Minutes of training: the clock stops while a snapshot is evaluated."""
+
+    def __init__(self) -> None:
+        self.start, self.paused = time.perf_counter(), 0.0
+
+    def minutes(self) -> float:
+        return (time.perf_counter() - self.start - self.paused) / 60
+
+
+def maybe_snapshot(policy, args: Args, clock: Clock, curve: list[dict], **where: int) -> None:
+    """Every --snapshot-every-min minutes of training: evaluates ``policy`` on
+    --snapshot-episodes and appends the result to ``curve``."""
+    if not args.snapshot_every_min or clock.minutes() < args.snapshot_every_min * (len(curve) + 1):
+        return
+    t, began = clock.minutes(), time.perf_counter()
+    counts = evaluate(policy, args.snapshot_episodes, seed=10_000 + args.seed)
+    curve.append({"minutes": round(t, 2), **where, **rates(counts)})
+    clock.paused += time.perf_counter() - began
+    print(f"{t:5.1f} min, " + ", ".join(f"{k} {v}" for k, v in where.items())
+          + f": success {curve[-1]['success']:.1%}", flush=True)
+
+
+def save_curve(path: str, args: Args, curve: list[dict]) -> None:
+    Path(path).write_text(json.dumps({"args": vars(args), "snapshots": curve}, indent=1))
+
+
 def main(args: Args) -> None:
     torch.manual_seed(args.seed)
     torch.set_num_threads(args.torch_threads)
@@ -136,7 +186,7 @@ def main(args: Args) -> None:
     collector = Collector(env, actor, frames_per_batch=args.frames_per_batch,
                           total_frames=args.frames_per_batch * args.iterations,
                           auto_register_policy_transforms=False)
-    start = time.perf_counter()
+    clock, curve = Clock(), []
     for it, batch in enumerate(collector):
         with torch.no_grad():
             gae(batch)  # advantages per robot along time; an ended robot's done cuts its trace
@@ -154,14 +204,17 @@ def main(args: Args) -> None:
         codes = batch["next", ROBOT, "info", "outcome_code"][ends]
         success = (codes == 1).float().mean().item() if len(codes) else float("nan")
         print(f"iteration {it + 1}: {data.numel()} robot-transitions, {len(codes)} robot-episodes "
-              f"ended, success {success:.1%}, {time.perf_counter() - start:.0f} s")
+              f"ended, success {success:.1%}, {60 * clock.minutes():.0f} s")
+        maybe_snapshot(actor, args, clock, curve, iterations=it + 1)
+        if args.minutes and clock.minutes() >= args.minutes:
+            break
     collector.shutdown()
-    minutes = (time.perf_counter() - start) / 60
+    trained = clock.minutes()
     counts = evaluate(actor, args.eval_episodes, seed=10_000 + args.seed)
-    n = max(sum(counts.values()), 1)
-    print(f"trained {args.iterations} iterations in {minutes:.1f} min; sensor_malfunction over "
-          f"{n} robot-episodes: " + ", ".join(f"{k} {counts[k] / n:.1%}"
-                                              for k in ("success", "collision", "stuck")))
+    if args.curve:
+        save_curve(args.curve, args, [*curve, {"minutes": round(trained, 2), "iterations": it + 1,
+                                               "final": True, **rates(counts)}])
+    print(f"trained {it + 1} iterations in {trained:.1f} min; {outcome_line(counts)}")
 
 
 if __name__ == "__main__":

@@ -53,13 +53,20 @@ def test_a_stated_success_is_the_committed_measurement(script: str) -> None:
 
 
 @pytest.mark.parametrize("script", sorted(TINY))
-def test_example_runs_on_a_tiny_budget(script: str) -> None:
+def test_example_runs_on_a_tiny_budget(script: str, tmp_path: Path) -> None:
+    """... and writes its final result into ``--curve``, in the form the stated measurements
+    are checked against."""
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
-    done = subprocess.run([sys.executable, str(EXAMPLES / script), *TINY[script]],
+    curve = tmp_path / "curve.json"
+    done = subprocess.run([sys.executable, str(EXAMPLES / script), *TINY[script],
+                           "--curve", str(curve)],
                           capture_output=True, text=True, timeout=300, env=env,
                           cwd=EXAMPLES.parent)
     assert done.returncode == 0, done.stderr[-3000:]
-    assert RESULT.search(done.stdout), done.stdout[-2000:]
+    printed = RESULT.search(done.stdout)
+    assert printed, done.stdout[-2000:]
+    (final,) = [s for s in json.loads(curve.read_text())["snapshots"] if s.get("final")]
+    assert f"success {100 * final['success']:.1f}%" in printed[0]
 
 
 def test_rllib_sac_runs_on_a_tiny_budget() -> None:

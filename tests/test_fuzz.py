@@ -163,7 +163,7 @@ VALID_ENV_ARGUMENTS = {
     "dt": st.sampled_from([0.1, 1e-9, 1.0]),
     "goal_tolerance": st.sampled_from([0.1, 1e-9, MAX_LENGTH_M]),
     "ended_robots": st.sampled_from(["remove", "park"]), "normalize_obs": st.booleans(),
-    "obs_format": st.sampled_from(["flat", "dict"]),
+    "obs_format": st.sampled_from(["flat", "dict"]), "infos": st.sampled_from(["full", "outcome"]),
 }
 
 
@@ -204,7 +204,7 @@ ENV_ARGUMENTS = {
     "render_mode": bad_choices.filter(lambda v: v is not None), "obs_format": bad_choices,
     "ended_robots": bad_choices, "lidar_backend": bad_choices, "scenario": bad_choices,
     "rotation_penalty": bad_bools, "render_rays": bad_bools, "render_trails": bad_bools,
-    "normalize_obs": bad_bools,
+    "normalize_obs": bad_bools, "infos": bad_choices,
 }
 
 

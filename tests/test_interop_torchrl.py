@@ -92,6 +92,20 @@ def test_rollout_of_300_steps_robots_ending_one_by_one() -> None:
             np.testing.assert_array_equal(td["next", "robot", "observation"][t, i].numpy(), obs[a])
 
 
+def test_outcome_infos_rollout() -> None:
+    """``infos="outcome"`` (the leaner schema for TorchRL): the info spec holds the outcome code
+    only, and the 300-step rollout gives the same outcomes, rewards and masks as the full one."""
+    full, slim = (make_env(infos=schema) for schema in ("full", "outcome"))
+    assert set(slim.observation_spec["robot", "info"].keys()) == {"outcome_code"}
+    tds = []
+    for env in (full, slim):
+        env.set_seed(0)
+        tds.append(env.rollout(300, fixed_speeds, break_when_any_done=False))
+    for key in (("next", "robot", "info", "outcome_code"), ("next", "robot", "reward"),
+                ("next", "robot", "mask"), ("next", "robot", "observation")):
+        assert torch.equal(tds[0][key], tds[1][key]), key
+
+
 def test_collector_with_a_shared_policy() -> None:
     """A ``Collector`` over a shared MLP policy (one network for every robot) runs across the
     ends of robots and episodes."""

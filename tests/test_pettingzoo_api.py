@@ -322,6 +322,23 @@ def test_one_numeric_info_schema_from_reset_on(scenario: str) -> None:
             assert all(type(info[k]) is float for k in INFO_KEYS if k != "outcome_code")
 
 
+def test_outcome_infos_hold_the_full_schemas_outcome_codes_only() -> None:
+    """``infos="outcome"``: every robot's info is ``{"outcome_code": int}`` from reset on, with
+    the codes of the full schema, step for step; the episode itself is unchanged."""
+    envs = [make_env("random", max_cycles=60, infos=schema) for schema in ("full", "outcome")]
+    first = [env.reset(seed=3) for env in envs]
+    assert all(list(i) == ["outcome_code"] and i["outcome_code"] == 0
+               for i in first[1][1].values())
+    rng = np.random.default_rng(3)
+    while envs[0].agents:
+        actions = {a: rng.uniform([0.0, -1.0], [1.0, 1.0]) for a in envs[0].agents}
+        (o0, r0, t0, _, full), (o1, r1, t1, _, slim) = (env.step(actions) for env in envs)
+        assert r0 == r1 and t0 == t1 and all(np.array_equal(o0[a], o1[a]) for a in o0)
+        assert {a: {"outcome_code": i["outcome_code"]} for a, i in full.items()} == slim
+        assert all(type(i["outcome_code"]) is int for i in slim.values())
+    assert not envs[1].agents
+
+
 def test_outcome_name() -> None:
     assert [uncertain_crowd.outcome_name(c) for c in range(4)] == list(OUTCOME_NAMES)
     assert uncertain_crowd.outcome_name(np.int64(2)) == "collision"

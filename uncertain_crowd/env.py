@@ -40,6 +40,9 @@ Infos                  one schema from ``reset`` on, every robot in the dicts, n
                        ``reward_collision``, ``reward_progress``, ``reward_rotation``,
                        ``distance_to_goal`` (floats), ``outcome_code`` (int: 0 running, 1 success,
                        2 collision, 3 stuck; :func:`outcome_name` gives the word).
+                       ``infos="outcome"``: ``outcome_code`` only (clients that turn every
+                       info value into a tensor per robot and step, as TorchRL does, run
+                       faster with it).
 =====================  =============================================================================
 
 A robot that ends leaves ``agents`` in the step it ends; the dicts of that step still hold it.
@@ -54,7 +57,8 @@ scenario's default), ``max_cycles`` (None: the scenario's time limit), ``render_
 ``render_rays`` (False), ``render_trails`` (True), ``lidar_backend`` (``"numba"``, the compiled
 kernel; ``"box2d"`` casts every beam with Box2D's ``RayCast``, the slow reference),
 ``normalize_obs`` (False), ``max_goal_distance`` (None: the diagonal of the scenario's region;
-metres, the cap of the observed goal distance), and any option of the scenario (a misspelt
+metres, the cap of the observed goal distance), ``infos`` (``"full"`` or ``"outcome"``), and any
+option of the scenario (a misspelt
 option is an error that lists the valid ones). Every argument is checked by
 :mod:`uncertain_crowd.validation`: a bad value is a ``ValueError`` (a scenario's: a
 ``ScenarioError``) naming it and its valid range, e.g. ``dt`` in (0, 1] s, ``n_robots`` in
@@ -88,6 +92,13 @@ from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.core.lidar import LidarConfig
 from uncertain_crowd.core.state import WorldState
 from uncertain_crowd.core.world import ENDED_ROBOTS, LIDAR_BACKENDS, World
+from uncertain_crowd.outcomes import (  # noqa: F401 (OUTCOME_NAMES, INFO_KEYS: the env's names)
+    INFO_KEYS,
+    INFO_SCHEMAS,
+    OUTCOME_CODES,
+    OUTCOME_NAMES,
+    outcome_name,
+)
 from uncertain_crowd.reward import GOAL_TOLERANCE_M, navigation_reward
 from uncertain_crowd.scenarios import ScenarioError, make_scenario
 from uncertain_crowd.validation import (
@@ -107,27 +118,6 @@ OBS_FORMATS = ("flat", "dict")
 NUMERIC_KINDS = "iuf"  # numpy dtype kinds an action may have: integers and reals
 RENDER_MODES = ("human", "rgb_array")
 V_MAX, W_MAX = 1.0, 1.0
-OUTCOME_NAMES = ("running", "success", "collision", "stuck")  # index = infos[robot]["outcome_code"]
-OUTCOME_CODES = {name: code for code, name in enumerate(OUTCOME_NAMES)}
-INFO_KEYS = ("reward_arrival", "reward_collision", "reward_progress", "reward_rotation",
-             "distance_to_goal", "outcome_code")
-
-
-def outcome_name(code: int) -> str:
-    """The word for an ``outcome_code`` of the infos: "running", "success", "collision", "stuck".
-
-    >>> outcome_name(infos["robot_0"]["outcome_code"])  # doctest: +SKIP
-    'success'
-    """
-    valid = isinstance(code, (int, np.integer, float, np.floating)) and not isinstance(code, bool)
-    if not valid or code not in range(len(OUTCOME_NAMES)):
-        raise ValueError(
-            f"unknown outcome code {code!r}; valid codes: "
-            f"{', '.join(f'{c} ({n})' for c, n in enumerate(OUTCOME_NAMES))}"
-        )
-    return OUTCOME_NAMES[int(code)]
-
-
 def _wrap_angle(a: np.ndarray) -> np.ndarray:
     return np.arctan2(np.sin(a), np.cos(a))
 
@@ -176,6 +166,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         lidar_backend: str = "numba",
         normalize_obs: bool = False,
         max_goal_distance: float | None = None,
+        infos: str = "full",
         **scenario_options: Any,
     ):
         EzPickle.__init__(
@@ -185,7 +176,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             goal_tolerance=goal_tolerance, rotation_penalty=rotation_penalty,
             ended_robots=ended_robots, render_rays=render_rays, render_trails=render_trails,
             lidar_backend=lidar_backend, normalize_obs=normalize_obs,
-            max_goal_distance=max_goal_distance, **scenario_options,
+            max_goal_distance=max_goal_distance, infos=infos, **scenario_options,
         )
         if n_robots is not None:
             n_robots = check_int("n_robots", n_robots, 1, MAX_ROBOTS, hint=" or None")
@@ -205,6 +196,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self.render_rays = check_bool("render_rays", render_rays)
         self.render_trails = check_bool("render_trails", render_trails)
         self.normalize_obs = check_bool("normalize_obs", normalize_obs)
+        self.infos = check_choice("infos", infos, tuple(INFO_SCHEMAS))
         self.lidar = LidarConfig(n_beams=n_beams, fov_deg=fov_deg, max_range=max_range)
         self._make_scenario(scenario, n_robots, max_goal_distance, scenario_options)
         n = self.scenario.n_robots
@@ -212,8 +204,6 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self.agents: list[str] = []
         self._build_spaces()
-        self.observation_spaces = dict.fromkeys(self.possible_agents, self._obs_space)
-        self.action_spaces = dict.fromkeys(self.possible_agents, self._act_space)
         self._distance = np.zeros(n)
 
     # ---------------------------------------------------------------------------------- spaces
@@ -245,6 +235,8 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self._act_space = gymnasium.spaces.Box(
             np.array([0.0, -W_MAX], np.float32), np.array([V_MAX, W_MAX], np.float32),
             dtype=np.float32)
+        self.observation_spaces = dict.fromkeys(self.possible_agents, self._obs_space)
+        self.action_spaces = dict.fromkeys(self.possible_agents, self._act_space)
 
     def observation_space(self, agent: str) -> gymnasium.Space:
         self._check_agent_name(agent)
@@ -280,10 +272,8 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         idx = np.arange(len(self.agents))
         self._distance = self._goal_distance(idx)
         obs = self._observe(idx)
-        zero = {"reward_arrival": 0.0, "reward_collision": 0.0, "reward_progress": 0.0,
-                "reward_rotation": 0.0}
-        infos = {a: {**zero, "distance_to_goal": float(self._distance[i]), "outcome_code": 0}
-                 for i, a in enumerate(self.agents)}  # the keys of INFO_KEYS, as every step's
+        zero = np.zeros(len(idx))
+        infos = self._infos(self.agents, zero, zero, zero, zero, self._distance, zero.astype(int))
         if self._renderer is not None:
             self._renderer.reset()
         if self.render_mode == "human":
@@ -312,34 +302,31 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         truncated = ~terminated & (self.num_cycles >= cast(int, self.time_limit))
 
         obs = self._observe(alive)
-        rewards, terms, truncs, infos = {}, {}, {}, {}
-        survivors = []
-        for k, i in enumerate(alive):
-            a = self.possible_agents[i]
-            rewards[a] = float(reward[k])
-            terms[a] = bool(terminated[k])
-            truncs[a] = bool(truncated[k])
-            info = {
-                "reward_arrival": float(parts.arrival[k]),
-                "reward_collision": float(parts.collision[k]),
-                "reward_progress": float(parts.progress[k]),
-                "reward_rotation": float(parts.rotation[k]),
-                "distance_to_goal": float(d[k]),
-                "outcome_code": 0,
-            }
-            if terminated[k] or truncated[k]:
-                outcome = "collision" if collided[k] else "success" if arrived[k] else "stuck"
-                info["outcome_code"] = OUTCOME_CODES[outcome]
-            else:
-                survivors.append(a)
-            infos[a] = info
-        for k, i in enumerate(alive):
-            if terminated[k] or truncated[k]:
-                world.end_robot(int(i))
-        self.agents = survivors
+        names = self.agents
+        rewards = dict(zip(names, reward.tolist()))
+        terms = dict(zip(names, terminated.tolist()))
+        truncs = dict(zip(names, truncated.tolist()))
+        codes = np.select([collided, arrived, truncated],  # a collision takes precedence
+                          [OUTCOME_CODES["collision"], OUTCOME_CODES["success"],
+                           OUTCOME_CODES["stuck"]], OUTCOME_CODES["running"])
+        infos = self._infos(names, parts.arrival, parts.collision, parts.progress,
+                            parts.rotation, d, codes)
+        ended = terminated | truncated
+        for i in alive[ended]:
+            world.end_robot(int(i))
+        self.agents = [a for a, e in zip(names, ended.tolist()) if not e]
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terms, truncs, infos
+
+    def _infos(self, names: list[str], *columns: np.ndarray) -> dict[str, dict[str, Any]]:
+        """Each robot's info dict: the keys of ``INFO_SCHEMAS[self.infos]``, Python numbers
+        (``columns`` in the order of ``INFO_KEYS``, one value per robot of ``names``)."""
+        if self.infos == "outcome":
+            return {a: {"outcome_code": c} for a, c in zip(names, columns[-1].tolist())}
+        rows = zip(*(c.tolist() for c in columns[:-1]), columns[-1].tolist())
+        return {a: dict(zip(INFO_KEYS, (*map(float, row[:-1]), int(row[-1]))))
+                for a, row in zip(names, rows)}
 
     def _validate_actions(self, actions: dict[str, Any]) -> np.ndarray:
         if not isinstance(actions, dict):

@@ -154,6 +154,22 @@ def test_the_central_claim_is_read_from_the_seed_means():
     assert "not measured yet" in claim_line(args, {"cells": {}}, "noise", "uncertainty")
 
 
+def test_a_claim_pairs_a_variant_with_the_baseline_of_its_training_scenes():
+    from trainers.study_config import VARIANTS, baseline_for
+    from trainers.study_report import claim_line
+
+    assert baseline_for("uncertainty") == baseline_for("uncertainty_mono1") == "baseline"
+    assert baseline_for("uncertainty_cap1_hazards") == "baseline_hazards"
+    assert all(baseline_for(v) for v in VARIANTS)  # exactly one for each variant
+    args = StudyArgs(seeds=(0, 1), fovs_deg=(60.0,))
+    cells = {(v, s, "noise-fov60"): {"rates": {"success": {"rate": r}}}
+             for v, r in (("uncertainty_hazards", 0.5), ("baseline", 0.4),
+                          ("baseline_hazards", 0.6)) for s in (0, 1)}
+    text = claim_line(args, {"cells": cells}, "noise", "uncertainty_hazards")
+    assert text.startswith("- uncertainty_hazards vs baseline_hazards: **does not hold**")
+    assert "-10.0 %" in text
+
+
 def test_t_interval_worked_example():
     # values 0.8, 0.9, 1.0: mean 0.9, sd 0.1, half-width 4.303 * 0.1 / sqrt(3) = 0.24844
     mean, lo, hi = t_interval([0.8, 0.9, 1.0])

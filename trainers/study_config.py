@@ -115,6 +115,16 @@ def is_uncertainty_aware(variant: str) -> bool:
     return VARIANTS[variant]["policy"] == "uncertainty"
 
 
+def baseline_for(variant: str) -> str:
+    """The uncertainty-unaware variant trained on the same scenes as ``variant`` (the same
+    ``env_options``): the one its claims are paired with (``uncertainty_hazards`` ->
+    ``baseline_hazards``, ``uncertainty`` -> ``baseline``)."""
+    scenes = VARIANTS[variant].get("env_options", {})
+    (base,) = [b for b, o in VARIANTS.items()
+               if o["policy"] == "baseline" and o.get("env_options", {}) == scenes]
+    return base
+
+
 def modes_of(variant: str) -> tuple[str | None, ...]:
     """The evaluation modes of a variant's behaviour cells (None: the baseline's one cell)."""
     return MODES if is_uncertainty_aware(variant) else (None,)
@@ -125,5 +135,6 @@ def sweep_cells(args: StudyArgs) -> list[tuple[str | None, float | None]]:
     return [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
 
 
-__all__ = ["BEHAVIOURS", "MALFUNCTIONS", "MODES", "VARIANTS", "StudyArgs", "cell_name",
+__all__ = ["BEHAVIOURS", "MALFUNCTIONS", "MODES", "VARIANTS", "StudyArgs", "baseline_for",
+           "cell_name",
            "is_uncertainty_aware", "modes_of", "run_name", "scene_cell_name", "sweep_cells"]

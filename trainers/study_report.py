@@ -21,6 +21,7 @@ from trainers.study_config import (
     BEHAVIOURS,
     MALFUNCTIONS,
     StudyArgs,
+    baseline_for,
     cell_name,
     is_uncertainty_aware,
     modes_of,
@@ -166,8 +167,9 @@ def sweep_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
              "robots per seed and cell)", "",
              "Success: seed mean [95 % t-interval over seeds, not clipped to 0-100 %] (per seed). "
              "Claim (paper V-D): the "
-             "uncertainty-aware policy's seed-mean success is at least the baseline's at every "
-             "effective FOV.", ""]
+             "uncertainty-aware policy's seed-mean success is at least that of the baseline "
+             "trained on the same scenes (`baseline` for the paper set, `baseline_hazards` for "
+             "the hazards set) at every effective FOV.", ""]
     for m in args.malfunctions:
         kind, fill = MALFUNCTIONS[m]
         lines += [f"### {m}: blind beams " + (f"read {fill:g} m" if kind == "fill" else kind), "",
@@ -178,30 +180,31 @@ def sweep_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
             lines.append(f"| {f:g} | " + " | ".join("-" if r is None else over_seeds(r)
                                                      for r in row) + " |")
         lines += [""] + [claim_line(args, data, m, v) for v in aware
-                         if "baseline" in args.variants] + [""]
+                         if baseline_for(v) in args.variants] + [""]
     return lines
 
 
 def claim_line(args: StudyArgs, data: dict[str, Any], m: str, v: str) -> str:
     """The central claim for variant ``v`` under malfunction ``m``: holds when its seed-mean
-    success is at least the baseline's at every FOV; says when every value is 0 (the claim is
+    success is at least that of the baseline trained on the same scenes (:func:`baseline_for`)
+    at every FOV; says when every value is 0 (the claim is
     then empty) and whether the paired interval at the worst FOV excludes 0."""
-    worst, values = None, []
+    worst, values, base = None, [], baseline_for(v)
     for f in args.fovs_deg:
         a = success(data, v, args.seeds, cell_name(m, f))
-        b = success(data, "baseline", args.seeds, cell_name(m, f))
+        b = success(data, base, args.seeds, cell_name(m, f))
         if a is None or b is None:
-            return f"- {v} vs baseline: not measured yet."
+            return f"- {v} vs {base}: not measured yet."
         values += a + b
         diff = [x - y for x, y in zip(a, b)]
         if worst is None or t_interval(diff)[0] < t_interval(worst[1])[0]:
             worst = (f, diff)
     if not any(values):
-        return f"- {v} vs baseline: **not informative** (0 % success for both at every FOV)."
+        return f"- {v} vs {base}: **not informative** (0 % success for both at every FOV)."
     f, diff = worst
     mean, lo, hi = t_interval(diff)
     resolved = "" if lo is None or lo > 0 or hi < 0 else "; the interval includes 0"
-    return (f"- {v} vs baseline: **{'holds' if mean >= 0 else 'does not hold'}** (smallest "
+    return (f"- {v} vs {base}: **{'holds' if mean >= 0 else 'does not hold'}** (smallest "
             f"seed-mean difference at FOV {f:g} deg: {over_seeds(diff, True)}{resolved}).")
 
 

@@ -13,8 +13,8 @@ transitions go into one ``MultiAgentEpisodeReplayBuffer`` (uniform replay, ``--r
 env steps); the buffer indexes them by module, so each gradient step draws ``--sac-batch-size``
 robot-transitions from all robots alike. RLlib's SAC samples one env step (per env runner) and makes
 one gradient step after it, once ``--learning-starts`` env steps have been sampled; an
-iteration is ``--sac-steps-per-iteration`` env steps. The learning rates are RLlib's defaults
-(actor 3e-5, critics 3e-4, alpha 3e-4). The evaluation takes SAC's deterministic action as
+iteration is ``--sac-steps-per-iteration`` env steps. ``--lr`` (3e-4, SB3's and CleanRL's value)
+replaces RLlib's default learning rates for PPO (5e-5) and for SAC's actor (3e-5). The evaluation takes SAC's deterministic action as
 tanh of the Gaussian's mean (RLlib's ``TorchSquashedGaussian.to_deterministic()`` returns the
 mean before tanh).
 
@@ -72,6 +72,9 @@ class Args:
     """PPO: passes over each iteration's batch"""
     hidden: int = 256
     """units in each of the two hidden layers (PPO: policy and value nets; SAC: actor, critics)"""
+    lr: float = 3e-4
+    """learning rate (PPO: RLlib's default is 5e-5; SAC: the actor's, the critics' and the
+    temperature's, RLlib's defaults 3e-5, 3e-4, 3e-4), as in SB3 and CleanRL"""
     sac_batch_size: int = 256
     """SAC: robot-transitions drawn from the replay buffer per gradient step"""
     replay_capacity: int = 100_000
@@ -169,7 +172,7 @@ def save_curve(path: str, args: Args, curve: list[dict]) -> None:
 
 
 def main(args: Args) -> None:
-    ray.init(num_cpus=args.num_cpus, include_dashboard=False, log_to_driver=False)
+    ray.init(address="local", num_cpus=args.num_cpus, include_dashboard=False, log_to_driver=False)
     register_env("uncertain_crowd",
                  lambda cfg: ParallelPettingZooEnv(make_env(args.scenario, args.n_robots)))
     config = (
@@ -183,10 +186,11 @@ def main(args: Args) -> None:
         .debugging(seed=args.seed)
     )
     if args.algo == "ppo":
-        config.training(train_batch_size_per_learner=args.batch_size,
+        config.training(train_batch_size_per_learner=args.batch_size, lr=args.lr,
                         minibatch_size=args.minibatch_size, num_epochs=args.epochs)
     else:
-        config.training(train_batch_size_per_learner=args.sac_batch_size,
+        config.training(train_batch_size_per_learner=args.sac_batch_size, actor_lr=args.lr,
+                        critic_lr=args.lr, alpha_lr=args.lr,
                         replay_buffer_config={"type": "MultiAgentEpisodeReplayBuffer",
                                               "capacity": args.replay_capacity},
                         num_steps_sampled_before_learning_starts=args.learning_starts)

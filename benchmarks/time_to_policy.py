@@ -9,7 +9,9 @@ Sources (the run folders are read, never changed):
   made);
 - SB3: ``<sb3>/sb3-seed<S>/`` of ``benchmarks/sb3_sac.py`` evaluated with
   ``--evaluate-snapshots`` (``train.json``: the snapshots' times;
-  ``eval_<scenario>_snapshot_<M>min/`` and ``eval_<scenario>/summary.json``: their evaluations).
+  ``eval_<scenario>_snapshot_<M>min/`` and ``eval_<scenario>/summary.json``: their evaluations);
+- the SB3 example: ``--sb3-curves``, the files of ``examples/sb3_supersuit.py --curve`` (its
+  snapshots' and final evaluation's success against minutes of training).
 
 ``--run`` first trains (and evaluates) whatever of that is missing, one job at a time, with the
 commands it prints; then the figure ``time_to_policy.png``, ``table.md`` and ``curves.json`` go to
@@ -19,6 +21,8 @@ evaluations; SB3's is the time of ``model.learn``.
     python benchmarks/time_to_policy.py --study runs/study --sb3 runs/ttp \
         --out results/time_to_policy
     python benchmarks/time_to_policy.py --run --seeds 0 1 2 --sb3-minutes 20 ...
+    python benchmarks/time_to_policy.py --study results/study/v2 --sb3 None \
+        --sb3-curves results/sb3_example/seed0.json results/sb3_example/seed1.json ...
 """
 
 from __future__ import annotations
@@ -36,8 +40,10 @@ import numpy as np
 POLICIES = ("baseline", "uncertainty")
 LABELS = {"baseline": "ours: SAC baseline (3 scans)",
           "uncertainty": "ours: uncertainty-aware SAC",
-          "sb3": "SB3 SAC (MlpPolicy) via SuperSuit"}
-COLORS = {"baseline": "tab:blue", "uncertainty": "tab:orange", "sb3": "tab:gray"}
+          "sb3": "SB3 SAC (MlpPolicy) via SuperSuit",
+          "sb3_example": "SB3 SAC, examples/sb3_supersuit.py"}
+COLORS = {"baseline": "tab:blue", "uncertainty": "tab:orange", "sb3": "tab:gray",
+          "sb3_example": "tab:green"}
 
 
 @dataclass
@@ -53,6 +59,9 @@ class Args:
     sb3_runs: list[Path] = field(default_factory=list)
     """Further SB3 run folders of `benchmarks/sb3_sac.py` with evaluated snapshots (e.g.
     results/sb3_sac), by the seed in their train.json."""
+    sb3_curves: list[Path] = field(default_factory=list)
+    """Curve files of `examples/sb3_supersuit.py --curve` (e.g. results/sb3_example/seed0.json),
+    by the seed in their args."""
     out: Path = Path("results/time_to_policy")
     """Where time_to_policy.png, table.md and curves.json go."""
     seeds: tuple[int, ...] = (0, 1, 2)
@@ -130,6 +139,26 @@ def sb3_curve(run: Path, scenario: str = "sensor_malfunction") -> dict:
             "training_minutes": float(train["wall_s"]) / 60.0}
 
 
+def example_curve(path: Path) -> dict:
+    """Minutes and success rates of the SB3 example's snapshots and final evaluation (its
+    ``--curve`` file); its minutes are training only (the clock stops during snapshots)."""
+    from trainers.stats import wilson_interval
+
+    run = json.loads(Path(path).read_text())
+    snaps = [s for s in run["snapshots"] if not s.get("final")]
+    finals = [s for s in run["snapshots"] if s.get("final")]
+    if len(finals) != 1:
+        raise ValueError(f"{path}: expected one final evaluation in 'snapshots', "
+                         f"found {len(finals)}")
+    (f,) = finals
+    n = 20 * int(run["args"]["eval_episodes"])  # sensor_malfunction has 20 robots
+    return {"minutes": [0.0] + [s["minutes"] for s in snaps] + [f["minutes"]],
+            "success": [0.0] + [s["success"] for s in snaps] + [f["success"]],
+            "final": {"success": f["success"], "collision": f["collision"], "robot_episodes": n,
+                      "ci95": list(wilson_interval(round(f["success"] * n), n))},
+            "episodes": None, "updates": None, "training_minutes": f["minutes"]}
+
+
 def first_crossing(curve: dict, target: float) -> float | None:
     """Minutes of the first evaluation with success >= target (None: never)."""
     for m, s in zip(curve["minutes"], curve["success"]):
@@ -162,6 +191,10 @@ def collect(args: Args) -> dict[str, dict[int, dict]]:
             seed = int(json.loads((run / "train.json").read_text())["config"]["seed"])
             if seed in args.seeds:
                 curves.setdefault("sb3", {})[seed] = sb3_curve(run)
+    for path in args.sb3_curves:
+        seed = int(json.loads(Path(path).read_text())["args"]["seed"])
+        if seed in args.seeds:
+            curves.setdefault("sb3_example", {})[seed] = example_curve(path)
     if not curves:
         raise ValueError(f"no run folder found: expected {args.study}/<policy>-seed<S>/eval.csv "
                          f"or {args.sb3}/sb3-seed<S>/train.json for seeds {list(args.seeds)}")
@@ -212,7 +245,8 @@ def table(curves: dict[str, dict[int, dict]], target: float) -> str:
             f = c["final"]
             final = (f"{f['success']:.1%} [{f['ci95'][0]:.1%}, {f['ci95'][1]:.1%}] "
                      f"({f['robot_episodes']} robot-episodes)") if f else "-"
-            lines.append(f"| {LABELS[method]} | {seed} | {c['episodes']} | {c['updates']:,} | "
+            budget = "- | -" if c["updates"] is None else f"{c['episodes']} | {c['updates']:,}"
+            lines.append(f"| {LABELS[method]} | {seed} | {budget} | "
                          f"{c['training_minutes']:.1f} | "
                          f"{'never' if hit is None else f'{hit:.1f}'} | "
                          f"{c['success'][-1]:.1%} | {final} |")

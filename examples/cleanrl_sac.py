@@ -8,10 +8,14 @@ nothing); ``terminated`` (arrival, collision) stops bootstrapping, the time limi
 does not; observations are normalised by the env (``normalize_obs=True``) with one goal-distance
 scale for the training and the evaluation scenes.
 
-Success in ``sensor_malfunction`` (20 robots, full FOV) after the default budget: not yet
-measured (no learning run has been made with this script yet).
+Measured (results/examples/cleanrl_seed0.json): 93.8 % success in sensor_malfunction after 30 min
+of training (seed 0, the defaults, 20 robots, full FOV, 1,000 robot-episodes; 1.4 % collision),
+on one thread of a 2-core Intel Xeon shared with other jobs; snapshots of 100 robot-episodes
+every 5 min: 0, 90, 47, 98, 96 % (results/examples/README.md).
 
-    .venv/bin/python examples/cleanrl_sac.py                                   # train, evaluate
+    .venv/bin/python examples/cleanrl_sac.py --minutes 30 --total-steps 10000000 \
+        --snapshot-every-min 5 --eval-episodes 50 --curve cleanrl_seed0.json  # the run above
+    .venv/bin/python examples/cleanrl_sac.py                      # 50,000 env steps (~20 min)
     .venv/bin/python examples/cleanrl_sac.py --total-steps 60 --learning-starts 30 --eval-episodes 1
 """
 

@@ -252,6 +252,23 @@ def test_training_resumes_exactly(dataset_dir, tmp_path):
     assert any((tmp_path / "a" / "tb").iterdir())
 
 
+def test_training_leaves_the_global_torch_generator_alone(dataset_dir, tmp_path):
+    """The weights come from the seed, not from the caller's generator, and the caller's
+    generator is where it was (no global random state is changed)."""
+    from policies.predictor import UncertaintyPredictor
+    from trainers.train_predictor import train_predictor
+
+    weights = []
+    for caller_seed, out in ((1, "a"), (2, "b")):
+        torch.manual_seed(caller_seed)
+        before = torch.get_rng_state()
+        path = train_predictor(tiny_train_args(dataset_dir, tmp_path / out, epochs=1))
+        assert torch.equal(torch.get_rng_state(), before)
+        weights.append(UncertaintyPredictor.load(path).state_dict())
+    for k, v in weights[0].items():
+        assert torch.equal(v, weights[1][k]), k
+
+
 # --------------------------------------------------------------------------------- end to end
 def test_cli_collect_train_eval(tmp_path):
     env = {**os.environ, "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1"}

@@ -20,8 +20,10 @@ Outputs in ``--out``:
   ``charts/samples_per_s``.
 - ``history.json`` (one row per epoch) and ``config.json``.
 
-The only randomness is the initial weights (``torch.manual_seed(seed)``) and the window order (a
-numpy generator seeded with ``seed``): a resumed run continues exactly as an uninterrupted one.
+The only randomness is the initial weights (drawn from torch's generator seeded with ``seed``
+inside ``torch.random.fork_rng``, so the caller's global generator is left as it was) and the
+window order (a numpy generator seeded with ``seed``): a resumed run continues exactly as an
+uninterrupted one.
 """
 
 from __future__ import annotations
@@ -149,10 +151,11 @@ class PredictorTraining:
         self.eval_idx = sample_windows(len(self.held_w), hp["eval_windows"], int(sample_seed))
         self.calib_idx = sample_windows(len(self.train_w), hp["calibration_windows"],
                                         int(sample_seed) + 1)
-        torch.manual_seed(hp["seed"])
-        model = UncertaintyPredictor(self.dataset.n_beams, hp["hidden_size"], hp["num_layers"],
-                                     self.dataset.max_range, tuple(hp["log_var_bounds"]), self.T,
-                                     hp["residual"])
+        with torch.random.fork_rng(devices=[]):  # the caller's global generator stays as it was
+            torch.manual_seed(hp["seed"])
+            model = UncertaintyPredictor(self.dataset.n_beams, hp["hidden_size"],
+                                         hp["num_layers"], self.dataset.max_range,
+                                         tuple(hp["log_var_bounds"]), self.T, hp["residual"])
         if st is not None:
             model.load_state_dict(st["model"])
         self.model = model.to(self.device)  # the optimiser's state follows the parameters'
@@ -162,7 +165,6 @@ class PredictorTraining:
         if st is not None:
             self.opt.load_state_dict(st["optimizer"])
             self.rng.bit_generator.state = st["numpy_rng"]
-            torch.set_rng_state(st["torch_rng"])
             self.start_epoch, self.step, self.history = st["epoch"], st["step"], st["history"]
         self.out.mkdir(parents=True, exist_ok=True)
         (self.out / "config.json").write_text(json.dumps(hp, indent=1))
@@ -307,7 +309,7 @@ class PredictorTraining:
             "config": hp, "optimizer": self.opt.state_dict(),
             "model": {k: v.cpu() for k, v in self.model.state_dict().items()},
             "epoch": epoch + 1, "step": self.step, "numpy_rng": self.rng.bit_generator.state,
-            "torch_rng": torch.get_rng_state(), "history": self.history,
+            "history": self.history,
         })
         (self.out / "history.json").write_text(json.dumps(self.history, indent=1))
 

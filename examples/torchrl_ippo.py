@@ -6,9 +6,15 @@ The env goes in unmodified. ``use_mask=True, done_on_any=False`` keeps every rob
 step, the env ignores the actions TorchRL sends for ended robots, and the env resets when the
 last robot has ended. The PPO loss is taken over the transitions of robots that acted only.
 
-Success in ``sensor_malfunction`` (20 robots, full FOV) after the default budget: not yet
-measured (no learning run has been made with this script yet).
+Measured (results/examples/torchrl_seed0.json): 45.9 % success in sensor_malfunction after 45 min
+of training (seed 0, the defaults, 20 robots, full FOV, 1,000 robot-episodes; 8.4 % collision,
+45.7 % stuck), on one thread of a 2-core Intel Xeon shared with other jobs. PPO learns slowly
+and unsteadily here: the success of its own stochastic batches rose from 3 % to about 60 %, and
+snapshots of 100 robot-episodes every 5 min read 9, 0, 0, 2, 3, 2, 1, 93, 50 %
+(results/examples/README.md).
 
+    .venv/bin/python examples/torchrl_ippo.py --minutes 45 --iterations 100000 \
+        --snapshot-every-min 5 --eval-episodes 50 --curve torchrl_seed0.json   # the run above
     .venv/bin/python examples/torchrl_ippo.py                                  # train, evaluate
     .venv/bin/python examples/torchrl_ippo.py --frames-per-batch 100 --iterations 1 \
         --eval-episodes 1

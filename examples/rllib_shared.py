@@ -11,15 +11,20 @@ goal-distance scale for the training and the evaluation scenes.
 ``"shared"``, the same ``--hidden`` layers for the actor and both critics). Every robot's
 transitions go into one ``MultiAgentEpisodeReplayBuffer`` (uniform replay, ``--replay-capacity``
 env steps); the buffer indexes them by module, so each gradient step draws ``--sac-batch-size``
-robot-transitions from all robots alike. RLlib's SAC samples one env step (per env runner) and makes
-one gradient step after it, once ``--learning-starts`` env steps have been sampled; an
-iteration is ``--sac-steps-per-iteration`` env steps. ``--lr`` (3e-4, SB3's and CleanRL's value)
-replaces RLlib's default learning rates for PPO (5e-5) and for SAC's actor (3e-5). The evaluation takes SAC's deterministic action as
-tanh of the Gaussian's mean (RLlib's ``TorchSquashedGaussian.to_deterministic()`` returns the
-mean before tanh).
+robot-transitions from all robots alike. RLlib's SAC samples one env step (per env runner) and
+makes one gradient step after it, once ``--learning-starts`` env steps have been sampled; an
+iteration is ``--sac-steps-per-iteration`` env steps. ``--lr`` (3e-4, SB3's and CleanRL's
+value) replaces RLlib's default learning rates for PPO (5e-5) and for SAC's actor (3e-5). The
+evaluation takes SAC's deterministic action as tanh of the Gaussian's mean (RLlib's
+``TorchSquashedGaussian.to_deterministic()`` returns the mean before tanh).
 
-Success in ``sensor_malfunction`` (20 robots, full FOV) after the default budget: not yet
-measured, for PPO or SAC (no learning run has been made with this script yet).
+SAC, seed 0, the defaults, 20 robots, full FOV, 1,000 robot-episodes, one thread of a 2-core
+Intel Xeon shared with other jobs:
+Measured (results/examples/rllib_sac_seed0.json): 13.9 % success in sensor_malfunction after 42 min
+(61.1 % collision). RLlib's SAC makes the same env and gradient steps as CleanRL's
+(``examples/cleanrl_sac.py``: 93.8 % after 30 min) at about a sixth of its speed, 18,000 env
+steps in 42 min, most of it in RLlib's learner and episode replay buffer
+(results/examples/README.md). PPO: not yet measured.
 
     .venv/bin/python examples/rllib_shared.py                                  # train, evaluate
     .venv/bin/python examples/rllib_shared.py --iterations 1 --batch-size 60 --eval-episodes 1

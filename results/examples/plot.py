@@ -27,7 +27,8 @@ def main() -> None:
         snapshots = json.loads(path.read_text())["snapshots"]
         points = [s for s in snapshots if not s.get("final")]
         (final,) = [s for s in snapshots if s.get("final")]
-        line, = ax.plot([s["minutes"] for s in points], [100 * s["success"] for s in points],
+        line, = ax.plot([0.0] + [s["minutes"] for s in points],
+                        [0.0] + [100 * s["success"] for s in points],
                         "o-", ms=3, lw=1, label=label, alpha=0.9 if "sb3" not in label else 0.4)
         ax.plot(final["minutes"], 100 * final["success"], "*", ms=12, color=line.get_color())
     ax.axhline(80, color="grey", lw=0.8, ls="--")

@@ -24,7 +24,11 @@ Measured (results/examples/rllib_sac_seed0.json): 13.9 % success in sensor_malfu
 (61.1 % collision). RLlib's SAC makes the same env and gradient steps as CleanRL's
 (``examples/cleanrl_sac.py``: 93.8 % after 30 min) at about a sixth of its speed, 18,000 env
 steps in 42 min, most of it in RLlib's learner and episode replay buffer
-(results/examples/README.md). PPO: not yet measured.
+(results/examples/README.md). PPO, the same set-up:
+Measured (results/examples/rllib_ppo_seed0.json): 3.4 % success in sensor_malfunction after 40 min
+(82.8 % stuck), while the return of its stochastic training episodes (10 robots, summed) rose
+from -179 to about +100: the stochastic policy arrives, its mean (the deterministic action,
+clipped to the action box) mostly stops short.
 
     .venv/bin/python examples/rllib_shared.py                                  # train, evaluate
     .venv/bin/python examples/rllib_shared.py --iterations 1 --batch-size 60 --eval-episodes 1

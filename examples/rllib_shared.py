@@ -21,10 +21,13 @@ evaluation takes SAC's deterministic action as tanh of the Gaussian's mean (RLli
 SAC, seed 0, the defaults, 20 robots, full FOV, 1,000 robot-episodes, one thread of a 2-core
 Intel Xeon shared with other jobs:
 Measured (results/examples/rllib_sac_seed0.json): 13.9 % success in sensor_malfunction after 42 min
-(61.1 % collision). RLlib's SAC makes the same env and gradient steps as CleanRL's
-(``examples/cleanrl_sac.py``: 93.8 % after 30 min) at about a sixth of its speed, 18,000 env
-steps in 42 min, most of it in RLlib's learner and episode replay buffer
-(results/examples/README.md). PPO, the same set-up:
+(61.1 % collision), and with ``--minutes 70`` (another run of seed 0; RLlib's runs do not repeat
+exactly):
+Measured (results/examples/rllib_sac70_seed0.json): 76.7 % success in
+sensor_malfunction after 70 min (23.3 % collision). RLlib's SAC makes the same env and
+gradient steps as CleanRL's (``examples/cleanrl_sac.py``: 93.8 % after 30 min) at about a sixth
+of its speed (18,000 env steps in 42 min), most of it in RLlib's learner and episode replay
+buffer (results/examples/README.md). PPO, the same set-up:
 Measured (results/examples/rllib_ppo_seed0.json): 3.4 % success in sensor_malfunction after 40 min
 (82.8 % stuck), while the return of its stochastic training episodes (10 robots, summed) rose
 from -179 to about +100: the stochastic policy arrives, its mean (the deterministic action,

@@ -20,6 +20,12 @@ evaluation takes SAC's deterministic action as tanh of the Gaussian's mean (RLli
 
 SAC, seed 0, the defaults, 20 robots, full FOV, 1,000 robot-episodes, one thread of a 2-core
 Intel Xeon shared with other jobs:
+Repeatability: ``ParallelPettingZooEnv`` orders the robots through a ``set``, whose order
+changes with Python's hash seed, so runs of one ``--seed`` differ from the first env step unless
+``PYTHONHASHSEED`` is fixed too (e.g. ``PYTHONHASHSEED=0``); with it fixed the sampling repeats,
+and two tiny runs still drifted apart in training (not investigated). The runs below were made
+without it.
+
 Measured (results/examples/rllib_sac_seed0.json): 13.9 % success in sensor_malfunction after 42 min
 (61.1 % collision), and with ``--minutes 70`` (another run of seed 0; RLlib's runs do not repeat
 exactly):

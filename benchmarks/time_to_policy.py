@@ -139,12 +139,12 @@ def sb3_curve(run: Path, scenario: str = "sensor_malfunction") -> dict:
             "training_minutes": float(train["wall_s"]) / 60.0}
 
 
-def example_curve(path: Path) -> dict:
-    """Minutes and success rates of the SB3 example's snapshots and final evaluation (its
-    ``--curve`` file); its minutes are training only (the clock stops during snapshots)."""
+def example_curve(run: dict, path: Path) -> dict:
+    """Minutes and success rates of the SB3 example's snapshots and final evaluation (``run``:
+    its ``--curve`` file ``path``, read); its minutes are training only (the clock stops during
+    snapshots)."""
     from trainers.stats import wilson_interval
 
-    run = json.loads(Path(path).read_text())
     snaps = [s for s in run["snapshots"] if not s.get("final")]
     finals = [s for s in run["snapshots"] if s.get("final")]
     if len(finals) != 1:
@@ -192,9 +192,10 @@ def collect(args: Args) -> dict[str, dict[int, dict]]:
             if seed in args.seeds:
                 curves.setdefault("sb3", {})[seed] = sb3_curve(run)
     for path in args.sb3_curves:
-        seed = int(json.loads(Path(path).read_text())["args"]["seed"])
+        run = json.loads(Path(path).read_text())
+        seed = int(run["args"]["seed"])
         if seed in args.seeds:
-            curves.setdefault("sb3_example", {})[seed] = example_curve(path)
+            curves.setdefault("sb3_example", {})[seed] = example_curve(run, path)
     if not curves:
         raise ValueError(f"no run folder found: expected {args.study}/<policy>-seed<S>/eval.csv "
                          f"or {args.sb3}/sb3-seed<S>/train.json for seeds {list(args.seeds)}")

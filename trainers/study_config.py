@@ -136,5 +136,5 @@ def sweep_cells(args: StudyArgs) -> list[tuple[str | None, float | None]]:
 
 
 __all__ = ["BEHAVIOURS", "MALFUNCTIONS", "MODES", "VARIANTS", "StudyArgs", "baseline_for",
-           "cell_name",
-           "is_uncertainty_aware", "modes_of", "run_name", "scene_cell_name", "sweep_cells"]
+           "cell_name", "is_uncertainty_aware", "modes_of", "run_name", "scene_cell_name",
+           "sweep_cells"]

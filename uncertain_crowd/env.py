@@ -118,6 +118,8 @@ OBS_FORMATS = ("flat", "dict")
 NUMERIC_KINDS = "iuf"  # numpy dtype kinds an action may have: integers and reals
 RENDER_MODES = ("human", "rgb_array")
 V_MAX, W_MAX = 1.0, 1.0
+
+
 def _wrap_angle(a: np.ndarray) -> np.ndarray:
     return np.arctan2(np.sin(a), np.cos(a))
 
@@ -320,13 +322,12 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         return obs, rewards, terms, truncs, infos
 
     def _infos(self, names: list[str], *columns: np.ndarray) -> dict[str, dict[str, Any]]:
-        """Each robot's info dict: the keys of ``INFO_SCHEMAS[self.infos]``, Python numbers
-        (``columns`` in the order of ``INFO_KEYS``, one value per robot of ``names``)."""
-        if self.infos == "outcome":
-            return {a: {"outcome_code": c} for a, c in zip(names, columns[-1].tolist())}
-        rows = zip(*(c.tolist() for c in columns[:-1]), columns[-1].tolist())
-        return {a: dict(zip(INFO_KEYS, (*map(float, row[:-1]), int(row[-1]))))
-                for a, row in zip(names, rows)}
+        """Each robot's info dict: the keys of ``INFO_SCHEMAS[self.infos]`` as Python numbers
+        (``columns``: one array per key of ``INFO_KEYS``, in that order, a value per robot of
+        ``names``)."""
+        keys = INFO_SCHEMAS[self.infos]
+        picked = [c.tolist() for k, c in zip(INFO_KEYS, columns) if k in keys]
+        return {a: dict(zip(keys, row)) for a, row in zip(names, zip(*picked))}
 
     def _validate_actions(self, actions: dict[str, Any]) -> np.ndarray:
         if not isinstance(actions, dict):

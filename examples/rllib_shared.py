@@ -61,7 +61,11 @@ import torch
 import tyro
 from ray.rllib.algorithms.ppo import PPOConfig
 from ray.rllib.algorithms.sac import SACConfig
-from ray.rllib.core.distribution.torch.torch_distribution import TorchSquashedGaussian
+from ray.rllib.core.distribution.torch.torch_distribution import (
+    MAX_LOG_NN_OUTPUT,
+    MIN_LOG_NN_OUTPUT,
+    TorchSquashedGaussian,
+)
 from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
@@ -116,6 +120,9 @@ class Args:
     """CPUs ray may use"""
     eval_episodes: int = 10
     """seeded episodes of sensor_malfunction after training"""
+    eval_sampled: bool = False
+    """also evaluate every snapshot and the final policy with actions sampled from the policy
+    (seeded), next to the deterministic ones; written into --curve as sampled_success etc."""
 
 
 def make_env(scenario: str, n_robots: int | None = None) -> uncertain_crowd.UncertainCrowdEnv:
@@ -124,13 +131,16 @@ def make_env(scenario: str, n_robots: int | None = None) -> uncertain_crowd.Unce
                                         max_goal_distance=GOAL_SCALE_M, **kwargs)
 
 
-def evaluate(module, episodes: int, seed: int) -> Counter:
-    """Outcomes of every robot-episode of ``sensor_malfunction``, deterministic actions (the
-    module's mean, through tanh for SAC's squashed Gaussian, mapped onto the action box as
-    RLlib's env runner does)."""
+def evaluate(module, episodes: int, seed: int, sampled: bool = False) -> Counter:
+    """Outcomes of every robot-episode of ``sensor_malfunction``: deterministic actions (the
+    module's mean, through tanh for SAC's squashed Gaussian) or, with ``sampled``, actions drawn
+    from the module's Gaussian with noise seeded here; either mapped onto the action box as
+    RLlib's env runner does (clipped to [-1, 1], then rescaled)."""
     env = make_env("sensor_malfunction")
     space = env.action_space("robot_0")
     dist_cls = module.get_inference_action_dist_cls()
+    squashed = issubclass(dist_cls, TorchSquashedGaussian)
+    noise = np.random.default_rng(seed)
     counts: Counter = Counter()
     for k in range(episodes):
         obs, _ = env.reset(seed=seed + k)
@@ -139,11 +149,15 @@ def evaluate(module, episodes: int, seed: int) -> Counter:
             with torch.no_grad():
                 out = module.forward_inference({"obs": torch.from_numpy(
                     np.stack([obs[a] for a in names]))})
-            dist = dist_cls.from_logits(out["action_dist_inputs"])
-            mean = dist.to_deterministic().sample()
-            if isinstance(dist, TorchSquashedGaussian):  # its mode: tanh(mean), in [-1, 1]
-                mean = torch.tanh(mean)
-            actions = [unsquash_action(a, space) for a in mean.numpy()]
+            mean, log_std = out["action_dist_inputs"].chunk(2, dim=-1)  # as from_logits reads
+            action = mean.numpy()
+            if sampled:
+                if squashed:  # TorchSquashedGaussian.from_logits clips the log-std
+                    log_std = log_std.clamp(MIN_LOG_NN_OUTPUT, MAX_LOG_NN_OUTPUT)
+                action = action + log_std.exp().numpy() * noise.standard_normal(action.shape)
+            if squashed:  # SAC's mode (or sample): tanh of the Gaussian's, in [-1, 1]
+                action = np.tanh(action)
+            actions = [unsquash_action(a, space) for a in action.astype(np.float32)]
             obs, _, _, _, infos = env.step(dict(zip(names, actions)))
             counts.update(uncertain_crowd.outcome_name(i["outcome_code"]) for i in infos.values()
                           if i["outcome_code"])
@@ -178,11 +192,23 @@ def maybe_snapshot(policy, args: Args, clock: Clock, curve: list[dict], **where:
     if not args.snapshot_every_min or clock.minutes() < args.snapshot_every_min * (len(curve) + 1):
         return
     t, began = clock.minutes(), time.perf_counter()
-    counts = evaluate(policy, args.snapshot_episodes, seed=10_000 + args.seed)
-    curve.append({"minutes": round(t, 2), **where, **rates(counts)})
+    curve.append({"minutes": round(t, 2), **where,
+                  **evaluations(policy, args.snapshot_episodes, args)})
     clock.paused += time.perf_counter() - began
     print(f"{t:5.1f} min, " + ", ".join(f"{k} {v}" for k, v in where.items())
-          + f": success {curve[-1]['success']:.1%}", flush=True)
+          + f": success {curve[-1]['success']:.1%}"
+          + (f" (sampled {curve[-1]['sampled_success']:.1%})" if args.eval_sampled else ""),
+          flush=True)
+
+
+def evaluations(module, episodes: int, args: Args) -> dict[str, float]:
+    """Rates of the deterministic policy and, with --eval-sampled, of the sampled one
+    (``sampled_success``, ...)."""
+    found = rates(evaluate(module, episodes, seed=10_000 + args.seed))
+    if args.eval_sampled:
+        sampled = evaluate(module, episodes, seed=10_000 + args.seed, sampled=True)
+        found |= {f"sampled_{k}": v for k, v in rates(sampled).items()}
+    return found
 
 
 def save_curve(path: str, args: Args, curve: list[dict]) -> None:
@@ -229,13 +255,19 @@ def main(args: Args) -> None:
         if args.minutes and clock.minutes() >= args.minutes:
             break
     trained = clock.minutes()
-    counts = evaluate(algo.get_module("shared"), args.eval_episodes, seed=10_000 + args.seed)
+    module = algo.get_module("shared")
+    counts = evaluate(module, args.eval_episodes, seed=10_000 + args.seed)
+    final = rates(counts)
+    print(f"trained {it + 1} iterations in {trained:.1f} min; {outcome_line(counts)}")
+    if args.eval_sampled:
+        sampled = evaluate(module, args.eval_episodes, seed=10_000 + args.seed, sampled=True)
+        final |= {f"sampled_{k}": v for k, v in rates(sampled).items()}
+        print(f"sampled actions: {outcome_line(sampled)}")
     algo.stop()
     ray.shutdown()
     if args.curve:
         save_curve(args.curve, args, [*curve, {"minutes": round(trained, 2), "iterations": it + 1,
-                                               "final": True, **rates(counts)}])
-    print(f"trained {it + 1} iterations in {trained:.1f} min; {outcome_line(counts)}")
+                                               "final": True, **final}])
 
 
 if __name__ == "__main__":

@@ -204,7 +204,7 @@ ENV_ARGUMENTS = {
     "render_mode": bad_choices.filter(lambda v: v is not None), "obs_format": bad_choices,
     "ended_robots": bad_choices, "lidar_backend": bad_choices, "scenario": bad_choices,
     "rotation_penalty": bad_bools, "render_rays": bad_bools, "render_trails": bad_bools,
-    "normalize_obs": bad_bools, "infos": bad_choices,
+    "normalize_obs": bad_bools, "infos": bad_choices, "heading_shaping": bad_reals,
 }
 
 

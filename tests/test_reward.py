@@ -1,4 +1,5 @@
-"""The reward of paper eq. (3), its parts in infos, and the optional rotation penalty."""
+"""The reward of paper eq. (3), its parts in infos, the optional rotation penalty and the
+optional heading shaping."""
 
 from __future__ import annotations
 
@@ -9,7 +10,8 @@ from uncertain_crowd.core.geometry import Wall
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.env import UncertainCrowdEnv, outcome_name
 
-PARTS = ("reward_arrival", "reward_collision", "reward_progress", "reward_rotation")
+PARTS = ("reward_arrival", "reward_collision", "reward_progress", "reward_rotation",
+         "reward_heading")
 BOUNDS = (-6.0, -6.0, 6.0, 6.0)
 
 
@@ -188,4 +190,81 @@ def test_the_env_reward_is_the_pure_function():
         for k, a in enumerate(live):
             assert rewards[a] == parts.total[k]
             assert [infos[a][p] for p in PARTS] == [parts.arrival[k], parts.collision[k],
-                                                    parts.progress[k], parts.rotation[k]]
+                                                    parts.progress[k], parts.rotation[k], 0.0]
+
+
+# ------------------------------------------------------------------ heading shaping (an option)
+def _bearing(world, i: int) -> float:
+    """The goal's bearing in robot ``i``'s frame, from the world's poses (rad, in (-pi, pi])."""
+    dx, dy = world.goals[i] - world.positions[i]
+    return float(np.angle(np.exp(1j * (np.arctan2(dy, dx) - world.headings[i]))))
+
+
+def test_heading_shaping_pays_a_turn_towards_the_goal(layout_env):
+    # the goal 2 m to the left (bearing +90 deg); turning left in place for one step at 1 rad/s
+    # turns the robot by 0.1 rad: the bearing falls to pi/2 - 0.1, no progress
+    layout = Layout(starts=[(0.0, 0.0, 0.0)], goals=[(0.0, 2.0)], bounds=BOUNDS)
+    env = layout_env(layout, heading_shaping=0.5)
+    _, rewards, _, _, infos = env.step({"robot_0": _act(0.0, 1.0)})
+    b = _bearing(env.world, 0)
+    assert b == pytest.approx(np.pi / 2 - 0.1, abs=1e-3)
+    assert infos["robot_0"]["reward_heading"] == pytest.approx(0.5 * (np.pi / 2 - b), abs=1e-9)
+    assert rewards["robot_0"] == pytest.approx(0.05, abs=1e-3)
+    _assert_parts_sum(rewards, infos)
+    # turning away pays the same amount back
+    _, rewards, _, _, infos = env.step({"robot_0": _act(0.0, -1.0)})
+    assert infos["robot_0"]["reward_heading"] == pytest.approx(0.5 * (b - _bearing(env.world, 0)),
+                                                               abs=1e-9)
+    assert infos["robot_0"]["reward_heading"] < 0
+
+
+def test_heading_shaping_sums_to_the_potential_difference_and_is_off_by_default():
+    """Potential-based: over a run the heading parts add up to k (|b_0| - |b_last|) of each
+    robot (its last step before it ends, whose arrival or collision replaces the term); without
+    the option every heading part is 0 and the other parts are unchanged."""
+    def run(**kwargs):
+        env = UncertainCrowdEnv("random", n_robots=8, world_size=5.0, min_separation=0.4,
+                                min_start_goal_distance=1.0, max_cycles=120, **kwargs)
+        env.reset(seed=4)
+        rng = np.random.default_rng(4)
+        first = {a: _bearing(env.world, i) for i, a in enumerate(env.agents)}
+        before, sums, steps = dict(first), dict.fromkeys(env.agents, 0.0), []
+        while env.agents:
+            actions = {a: rng.uniform([0, -1], [1, 1]).astype(np.float32) for a in env.agents}
+            _, rewards, terms, _, infos = env.step(actions)
+            for a in rewards:
+                i = int(a.split("_")[1])
+                sums[a] += infos[a]["reward_heading"]
+                if not terms[a]:  # the last bearing that shaping paid for
+                    before[a] = _bearing(env.world, i)
+            steps.append((rewards, {a: {p: infos[a][p] for p in PARTS[:4]} for a in infos}))
+        return first, before, sums, steps
+
+    k = 0.7
+    first, last, sums, shaped = run(heading_shaping=k)
+    for a, total in sums.items():
+        assert total == pytest.approx(k * (abs(first[a]) - abs(last[a])), abs=1e-9), a
+    _, _, plain_sums, plain = run()
+    assert set(plain_sums.values()) == {0.0}
+    # the trajectories are the same (the same actions), so eq. (3)'s parts are too
+    assert [p for _, p in plain] == [p for _, p in shaped]
+
+
+def test_navigation_reward_heading_shaping_worked_example():
+    from uncertain_crowd.reward import navigation_reward
+
+    # bearings 1.0 -> 0.5 rad (+0.5 * k), -0.2 -> -0.4 (-0.2 * k), an arrival, a collision
+    parts = navigation_reward(np.ones(4), np.ones(4), np.array([False, False, True, False]),
+                              np.array([False, False, False, True]),
+                              previous_bearing=np.array([1.0, -0.2, 1.0, 1.0]),
+                              bearing=np.array([0.5, -0.4, 0.0, 0.0]), heading_shaping=2.0)
+    np.testing.assert_allclose(parts.heading, [1.0, -0.4, 0.0, 0.0], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(parts.total, [1.0, -0.4, 20.0, -20.0], rtol=0, atol=1e-15)
+    with pytest.raises(ValueError, match="needs previous_bearing and bearing"):
+        navigation_reward(np.ones(1), np.ones(1), np.zeros(1), np.zeros(1), heading_shaping=1.0)
+
+
+@pytest.mark.parametrize("bad", [-0.1, float("nan"), 1e9, "1"])
+def test_heading_shaping_rejects_bad_gains(bad):
+    with pytest.raises((ValueError, TypeError), match="heading_shaping"):
+        UncertainCrowdEnv("random", heading_shaping=bad)

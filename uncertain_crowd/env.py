@@ -32,14 +32,18 @@ Normalised             ``normalize_obs=True``: scan / ``max_range`` and distance
                        all of them, e.g. 17.0 (``sensor_malfunction``'s diagonal is 16.97 m).
 Reward (paper eq. 3)   +20 when the goal is within ``goal_tolerance`` (0.1 m), -20 on collision,
                        else ``2.5 * (d_prev - d)``; optional rotation penalty ``-0.1 |w|`` when
-                       ``|w| > 0.7`` (Long et al. 2018), off by default. A collision takes
-                       precedence over an arrival in the same step.
+                       ``|w| > 0.7`` (Long et al. 2018), off by default; optional heading
+                       shaping ``k * (|b_prev| - |b|)`` of the goal bearing b (potential-based,
+                       ``heading_shaping`` = k per rad, 0 by default: see
+                       :mod:`uncertain_crowd.reward`). A collision takes precedence over an
+                       arrival in the same step.
 Termination            arrival or collision. Time limit (``max_cycles``): truncation.
 Infos                  one schema from ``reset`` on, every robot in the dicts, numbers only (TorchRL
                        fixes the info layout at the first reset): ``reward_arrival``,
                        ``reward_collision``, ``reward_progress``, ``reward_rotation``,
-                       ``distance_to_goal`` (floats), ``outcome_code`` (int: 0 running, 1 success,
-                       2 collision, 3 stuck; :func:`outcome_name` gives the word).
+                       ``reward_heading``, ``distance_to_goal`` (floats), ``outcome_code``
+                       (int: 0 running, 1 success, 2 collision, 3 stuck; :func:`outcome_name`
+                       gives the word).
                        ``infos="outcome"``: ``outcome_code`` only (clients that turn every
                        info value into a tensor per robot and step, as TorchRL does, run
                        faster with it).
@@ -53,7 +57,8 @@ Arguments: ``scenario`` (see :func:`uncertain_crowd.list_scenarios`), ``n_robots
 scenario's default), ``max_cycles`` (None: the scenario's time limit), ``render_mode``
 (``"human"``, ``"rgb_array"`` or None), ``obs_format`` (``"flat"`` or ``"dict"``),
 ``robot_radius`` (0.12 m), ``dt`` (0.1 s), ``n_beams`` (180), ``fov_deg`` (180), ``max_range``
-(4 m), ``goal_tolerance`` (0.1 m), ``rotation_penalty`` (False), ``ended_robots``,
+(4 m), ``goal_tolerance`` (0.1 m), ``rotation_penalty`` (False), ``heading_shaping`` (0.0),
+``ended_robots``,
 ``render_rays`` (False), ``render_trails`` (True), ``lidar_backend`` (``"numba"``, the compiled
 kernel; ``"box2d"`` casts every beam with Box2D's ``RayCast``, the slow reference),
 ``normalize_obs`` (False), ``max_goal_distance`` (None: the diagonal of the scenario's region;
@@ -118,6 +123,7 @@ OBS_FORMATS = ("flat", "dict")
 NUMERIC_KINDS = "iuf"  # numpy dtype kinds an action may have: integers and reals
 RENDER_MODES = ("human", "rgb_array")
 V_MAX, W_MAX = 1.0, 1.0
+MAX_HEADING_SHAPING = 100.0  # per rad: the largest heading_shaping gain accepted
 
 
 def _wrap_angle(a: np.ndarray) -> np.ndarray:
@@ -162,6 +168,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         max_range: float = 4.0,
         goal_tolerance: float = GOAL_TOLERANCE_M,
         rotation_penalty: bool = False,
+        heading_shaping: float = 0.0,
         ended_robots: str = "remove",
         render_rays: bool = False,
         render_trails: bool = True,
@@ -176,8 +183,8 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             render_mode=render_mode, obs_format=obs_format, robot_radius=robot_radius, dt=dt,
             n_beams=n_beams, fov_deg=fov_deg, max_range=max_range,
             goal_tolerance=goal_tolerance, rotation_penalty=rotation_penalty,
-            ended_robots=ended_robots, render_rays=render_rays, render_trails=render_trails,
-            lidar_backend=lidar_backend, normalize_obs=normalize_obs,
+            heading_shaping=heading_shaping, ended_robots=ended_robots, render_rays=render_rays,
+            render_trails=render_trails, lidar_backend=lidar_backend, normalize_obs=normalize_obs,
             max_goal_distance=max_goal_distance, infos=infos, **scenario_options,
         )
         if n_robots is not None:
@@ -195,6 +202,8 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self.goal_tolerance = check_real("goal_tolerance", goal_tolerance, 0.0, MAX_LENGTH_M,
                                          low_open=True, unit="m")
         self.rotation_penalty = check_bool("rotation_penalty", rotation_penalty)
+        self.heading_shaping = check_real("heading_shaping", heading_shaping, 0.0,
+                                          MAX_HEADING_SHAPING, unit="per rad")
         self.render_rays = check_bool("render_rays", render_rays)
         self.render_trails = check_bool("render_trails", render_trails)
         self.normalize_obs = check_bool("normalize_obs", normalize_obs)
@@ -207,6 +216,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self.agents: list[str] = []
         self._build_spaces()
         self._distance = np.zeros(n)
+        self._bearing = np.zeros(n)  # of the goal, robot frame, rad (for heading_shaping)
 
     # ---------------------------------------------------------------------------------- spaces
     def _build_spaces(self) -> None:
@@ -273,9 +283,11 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self.agents = list(self.possible_agents)
         idx = np.arange(len(self.agents))
         self._distance = self._goal_distance(idx)
+        self._bearing = self._goal_bearing(idx)
         obs = self._observe(idx)
         zero = np.zeros(len(idx))
-        infos = self._infos(self.agents, zero, zero, zero, zero, self._distance, zero.astype(int))
+        infos = self._infos(self.agents, zero, zero, zero, zero, zero, self._distance,
+                            zero.astype(int))
         if self._renderer is not None:
             self._renderer.reset()
         if self.render_mode == "human":
@@ -296,9 +308,11 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         collided = world.collisions()[alive]
         d = self._goal_distance(alive)
         arrived = (d < self.goal_tolerance) & ~collided
-        parts = navigation_reward(self._distance[alive], d, arrived, collided,
-                                  commands[alive, 1], self.rotation_penalty)  # paper eq. (3)
-        self._distance[alive] = d
+        bearing = self._goal_bearing(alive)
+        parts = navigation_reward(self._distance[alive], d, arrived, collided,  # paper eq. (3)
+                                  commands[alive, 1], self.rotation_penalty,
+                                  self._bearing[alive], bearing, self.heading_shaping)
+        self._distance[alive], self._bearing[alive] = d, bearing
         reward = parts.total
         terminated = arrived | collided
         truncated = ~terminated & (self.num_cycles >= cast(int, self.time_limit))
@@ -312,7 +326,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
                           [OUTCOME_CODES["collision"], OUTCOME_CODES["success"],
                            OUTCOME_CODES["stuck"]], OUTCOME_CODES["running"])
         infos = self._infos(names, parts.arrival, parts.collision, parts.progress,
-                            parts.rotation, d, codes)
+                            parts.rotation, parts.heading, d, codes)
         ended = terminated | truncated
         for i in alive[ended]:
             world.end_robot(int(i))
@@ -436,12 +450,16 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         delta = w.goals[idx] - w.positions[idx]
         return np.hypot(delta[:, 0], delta[:, 1])
 
+    def _goal_bearing(self, idx: np.ndarray) -> np.ndarray:
+        w = cast(World, self.world)  # after reset
+        delta = w.goals[idx] - w.positions[idx]
+        return _wrap_angle(np.arctan2(delta[:, 1], delta[:, 0]) - w.headings[idx])
+
     def _observe(self, idx: np.ndarray) -> dict[str, Any]:
         w = cast(World, self.world)  # after reset
         scans, _, _ = w.scan(idx)
-        delta = w.goals[idx] - w.positions[idx]
-        bearing = _wrap_angle(np.arctan2(delta[:, 1], delta[:, 0]) - w.headings[idx])
-        distance = np.minimum(np.hypot(delta[:, 0], delta[:, 1]), self.max_goal_distance)
+        bearing = self._goal_bearing(idx)
+        distance = np.minimum(self._goal_distance(idx), self.max_goal_distance)
         goal = np.column_stack([distance / self._goal_unit[0], bearing / self._goal_unit[1]])
         goal = goal.astype(np.float32)
         if self.normalize_obs:

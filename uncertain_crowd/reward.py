@@ -6,6 +6,16 @@ Per robot and control step (Fan et al. 2020, eq. 3; Long et al. 2018)::
         COLLISION_REWARD                        if it collided (this takes precedence)
         PROGRESS_GAIN * (d_prev - d)            otherwise
       + ROTATION_GAIN * |w|  if rotation_penalty and |w| > ROTATION_THRESHOLD  (Long et al.)
+      + k * (|b_prev| - |b|)  heading shaping, gain k per rad (off in the paper: k = 0)
+
+The heading term is potential-based shaping (Ng et al. 1999) with the potential ``-k |b|`` of
+the goal bearing ``b`` in the robot's frame, undiscounted like the progress term (which is the
+difference of the potential ``-PROGRESS_GAIN * d``). Over an episode it sums to ``k`` times the
+fall of ``|b|`` from the start to the last step before the end, at most ``k * pi``, so it does not
+pay for a detour; it rewards turning towards the goal in the step it happens. That is the step a
+robot beside its goal needs: without it, learned policies circle a goal at a radius of v / w,
+just outside the tolerance, with the goal at about 90 deg (``results/quick_preset/README.md``).
+Like the progress term, it is replaced by the arrival or collision reward.
 
 :func:`navigation_reward` returns the four parts (what the env puts into ``infos``) for many
 robots at once; :class:`~uncertain_crowd.env.UncertainCrowdEnv` calls it every step.
@@ -39,16 +49,19 @@ class RewardParts(NamedTuple):
     collision: np.ndarray
     progress: np.ndarray
     rotation: np.ndarray
+    heading: np.ndarray
 
     @property
     def total(self) -> np.ndarray:
-        """arrival + collision + progress + rotation."""
-        return self.arrival + self.collision + self.progress + self.rotation
+        """arrival + collision + progress + rotation + heading."""
+        return self.arrival + self.collision + self.progress + self.rotation + self.heading
 
 
 def navigation_reward(previous_distance: np.ndarray, distance: np.ndarray, arrived: np.ndarray,
                       collided: np.ndarray, angular_speed: np.ndarray | None = None,
-                      rotation_penalty: bool = False) -> RewardParts:
+                      rotation_penalty: bool = False, previous_bearing: np.ndarray | None = None,
+                      bearing: np.ndarray | None = None,
+                      heading_shaping: float = 0.0) -> RewardParts:
     """Paper eq. (3) for each robot.
 
     Args:
@@ -59,9 +72,13 @@ def navigation_reward(previous_distance: np.ndarray, distance: np.ndarray, arriv
         collided: the robot touched something in this step.
         angular_speed: the command's w (rad/s); needed with ``rotation_penalty``.
         rotation_penalty: add Long et al.'s penalty on fast turning (off in the paper).
+        previous_bearing: the goal's bearing in the robot's frame before the step (rad);
+            needed with ``heading_shaping``.
+        bearing: the goal's bearing after the step (rad); needed with ``heading_shaping``.
+        heading_shaping: the gain ``k`` of the heading term, per rad (0: the paper's reward).
 
     Returns:
-        The parts; an arrival or a collision replaces the progress term.
+        The parts; an arrival or a collision replaces the progress and heading terms.
     """
     arrived, collided = np.asarray(arrived, bool), np.asarray(collided, bool)
     progress = PROGRESS_GAIN * (np.asarray(previous_distance) - np.asarray(distance))  # eq. (3)
@@ -74,7 +91,14 @@ def navigation_reward(previous_distance: np.ndarray, distance: np.ndarray, arriv
             raise ValueError("rotation_penalty=True needs angular_speed (w of each robot, rad/s)")
         w = np.abs(np.asarray(angular_speed, dtype=np.float64))
         r_rotation = np.where(w > ROTATION_THRESHOLD, ROTATION_GAIN * w, 0.0)
-    return RewardParts(r_arrival, r_collision, r_progress, r_rotation)
+    r_heading = np.zeros(progress.shape)
+    if heading_shaping:
+        if previous_bearing is None or bearing is None:
+            raise ValueError("heading_shaping needs previous_bearing and bearing (the goal's "
+                             "bearing of each robot before and after the step, rad)")
+        fall = np.abs(np.asarray(previous_bearing)) - np.abs(np.asarray(bearing))
+        r_heading = np.where(arrived | collided, 0.0, heading_shaping * fall)
+    return RewardParts(r_arrival, r_collision, r_progress, r_rotation, r_heading)
 
 
 __all__ = ["ARRIVAL_REWARD", "COLLISION_REWARD", "GOAL_TOLERANCE_M", "PROGRESS_GAIN",

@@ -92,6 +92,12 @@ class Args:
     """PPO: robot-transitions per gradient step"""
     epochs: int = 4
     """PPO: passes over each iteration's batch"""
+    gae_lambda: float = 0.95
+    """PPO: GAE's lambda (SB3's and CleanRL's 0.95; RLlib's default is 1.0)"""
+    vf_clip: float = float("inf")
+    """PPO: RLlib clips each value-function squared error at this (its default 10, which gives
+    no gradient to errors above 3.2 while returns here reach +-20; inf: no clipping, as SB3's
+    and CleanRL's defaults)"""
     hidden: int = 256
     """units in each of the two hidden layers (PPO: policy and value nets; SAC: actor, critics)"""
     lr: float = 3e-4
@@ -231,7 +237,8 @@ def main(args: Args) -> None:
     )
     if args.algo == "ppo":
         config.training(train_batch_size_per_learner=args.batch_size, lr=args.lr,
-                        minibatch_size=args.minibatch_size, num_epochs=args.epochs)
+                        minibatch_size=args.minibatch_size, num_epochs=args.epochs,
+                        lambda_=args.gae_lambda, vf_clip_param=args.vf_clip)
     else:
         config.training(train_batch_size_per_learner=args.sac_batch_size, actor_lr=args.lr,
                         critic_lr=args.lr, alpha_lr=args.lr,

@@ -511,3 +511,27 @@ def test_best_policy_is_the_actor_of_the_best_evaluation_so_far(tmp_path, monkey
         assert torch.equal(v, seen[4][k])
     assert not all(torch.equal(seen[2][k], seen[4][k]) for k in seen[4])   # it trained between
     assert read_checkpoint(tmp_path / "run")["best_eval"]["episode"] == 4
+
+
+def test_heading_shaping_reaches_the_envs_and_defaults_to_the_papers_reward(tmp_path):
+    import dataclasses
+
+    from trainers.train_sac import Trainer
+
+    assert resolve_config("paper", policy="baseline").heading_shaping == 0.0
+    cfg = tiny_config("baseline", heading_shaping=0.5)
+    assert cfg.env_spec().options() == {"n_beams": N_BEAMS, "radius": 1.2, "heading_shaping": 0.5}
+    assert cfg.env_spec("sensor_malfunction").options() == {"n_beams": N_BEAMS,
+                                                            "heading_shaping": 0.5}
+    trainer = Trainer(cfg, tmp_path / "run")
+    assert trainer.env.unwrapped.heading_shaping == 0.5
+    trainer.close()
+    # without it, the env gets no such option (the paper's reward)
+    assert "heading_shaping" not in tiny_config("baseline").env_spec().options()
+    # a config written before the option trained with the paper's reward
+    old = {k: v for k, v in dataclasses.asdict(cfg).items() if k != "heading_shaping"}
+    assert TrainConfig.from_json(old).heading_shaping == 0.0
+    with pytest.raises(ValueError, match="--heading-shaping, not in --env-options"):
+        tiny_config("baseline", env_options={"n_beams": N_BEAMS, "heading_shaping": 0.5})
+    with pytest.raises(ValueError, match=r"heading_shaping must be .* got -1"):
+        tiny_config("baseline", heading_shaping=-1.0)

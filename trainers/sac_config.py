@@ -41,7 +41,8 @@ import tyro
 from trainers.env_spec import EnvOptions, EnvSpec, env_level, parse_env_options
 from trainers.hardware import DEVICES, PRECISIONS
 from trainers.presets import apply_preset, preset_hints
-from uncertain_crowd.validation import check_bool
+from uncertain_crowd.reward import MAX_HEADING_SHAPING
+from uncertain_crowd.validation import check_bool, check_real
 
 POLICIES = ("uncertainty", "baseline")
 BASE_PRESET = "paper"
@@ -62,7 +63,8 @@ PRESETS: dict[str, dict[str, Any]] = {
     },
     "paper": {
         "seed": 0, "scenario": "multi_scenario", "n_robots": None, "max_cycles": None,
-        "env_options": {}, "episodes": 500, "buffer_size": 300_000, "batch_size": 256,
+        "env_options": {}, "heading_shaping": 0.0, "episodes": 500, "buffer_size": 300_000,
+        "batch_size": 256,
         "utd": 0.1, "learning_starts": 5_000, "random_transitions": 5_000, "gamma": 0.99,
         "tau": 0.005, "lr": 1e-3, "lr_after": 1e-4, "lr_drop_episode": 200, "alpha_h": 0.1,
         "alpha_l": -0.01, "v_decay": 5e-6, "target_entropy": -2.0, "alpha_init": 0.1,
@@ -102,6 +104,11 @@ class TrainConfig:
     """Time limit in control steps (unset: the scenario's)."""
     env_options: EnvOptions | None = None
     """Extra env/scenario options as KEY VALUE pairs (values parsed as JSON when possible)."""
+    heading_shaping: float | None = None
+    """Gain k (per rad) of the env's heading shaping in training (not in the paper; 0 = the
+    paper's reward): a potential-based term k (|b_prev| - |b|) of the goal bearing b that pays
+    turning towards the goal, so that policies stop circling beside their goals
+    (uncertain_crowd.reward; results/quick_preset/README.md). Success is measured as before."""
     episodes: int | None = None
     """Total training episodes; an episode is one reset of the multi-robot world."""
     buffer_size: int | None = None
@@ -191,6 +198,8 @@ class TrainConfig:
         options = dict(self.env_options or {})
         if scenario is not None and scenario != self.scenario:
             options = env_level(parse_env_options(options))
+        if self.heading_shaping:
+            options["heading_shaping"] = self.heading_shaping
         return EnvSpec(scenario or self.scenario, self.n_robots, self.max_cycles, options)
 
     def validate(self) -> None:
@@ -231,6 +240,11 @@ class TrainConfig:
                 "--policy uncertainty needs --predictor PATH (a predictor checkpoint from "
                 "`uncertain-crowd train-predictor`); the baseline (--policy baseline) needs none"
             )
+        if "heading_shaping" in (self.env_options or {}):
+            raise ValueError("give heading_shaping as --heading-shaping, not in --env-options "
+                             f"(got env_options {self.env_options!r})")
+        check_real("heading_shaping", self.heading_shaping, 0.0, MAX_HEADING_SHAPING,
+                   unit="per rad")
         if not (isinstance(self.speed_cap_gain, (int, float)) and 0 <= self.speed_cap_gain < 1e6):
             raise ValueError(f"speed_cap_gain must be a finite number >= 0, got "
                              f"{self.speed_cap_gain!r}")

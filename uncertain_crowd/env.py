@@ -104,7 +104,7 @@ from uncertain_crowd.outcomes import (  # noqa: F401 (OUTCOME_NAMES, INFO_KEYS: 
     OUTCOME_NAMES,
     outcome_name,
 )
-from uncertain_crowd.reward import GOAL_TOLERANCE_M, navigation_reward
+from uncertain_crowd.reward import GOAL_TOLERANCE_M, MAX_HEADING_SHAPING, navigation_reward
 from uncertain_crowd.scenarios import ScenarioError, make_scenario
 from uncertain_crowd.validation import (
     MAX_COORDINATE_M,
@@ -123,7 +123,6 @@ OBS_FORMATS = ("flat", "dict")
 NUMERIC_KINDS = "iuf"  # numpy dtype kinds an action may have: integers and reals
 RENDER_MODES = ("human", "rgb_array")
 V_MAX, W_MAX = 1.0, 1.0
-MAX_HEADING_SHAPING = 100.0  # per rad: the largest heading_shaping gain accepted
 
 
 def _wrap_angle(a: np.ndarray) -> np.ndarray:

@@ -219,8 +219,9 @@ def test_a_run_on_the_hazards_set_evaluates_in_another_scene(tmp_path) -> None:
         batch_size=16, utd=0.2, learning_starts=30, random_transitions=30, conv_channels=4,
         fc_sizes=(16, 8), eval_every=1, eval_episodes=1, eval_scenario="circle",
         checkpoint_every=1, torch_threads=1)
-    assert cfg.env_spec().options() == {"n_beams": 24, "training_set": "hazards"}
-    assert cfg.env_spec("circle").options() == {"n_beams": 24}
+    shaping = {"heading_shaping": 0.5}  # the quick preset's, an env option: in both scenes
+    assert cfg.env_spec().options() == {"n_beams": 24, "training_set": "hazards", **shaping}
+    assert cfg.env_spec("circle").options() == {"n_beams": 24, **shaping}
     assert cfg.env_spec("multi_scenario").options() == cfg.env_spec().options()
     train(cfg, tmp_path / "run", progress=False)
     rows = (tmp_path / "run" / "eval.csv").read_text().strip().splitlines()

@@ -251,8 +251,10 @@ def test_parameter_sharing_one_actor_every_robot_only_real_transitions(tmp_path)
     gen.set_state(gen_state)
     # 2. replay the stored actions in a fresh env: one transition per live robot per step, the
     #    reward, termination (arrival / collision only) and next scan of the env
+    #    (the quick preset's heading shaping included)
+    assert cfg.heading_shaping == 0.5
     env = uncertain_crowd.parallel_env(scenario="circle", n_robots=3, max_cycles=12,
-                                       n_beams=N_BEAMS, radius=0.5)
+                                       n_beams=N_BEAMS, radius=0.5, heading_shaping=0.5)
     row, seen_terminal, seen_truncation = 0, False, False
     for ep in range(2):
         env.reset(seed=episode_seed(cfg.seed, ep))
@@ -527,7 +529,9 @@ def test_heading_shaping_reaches_the_envs_and_defaults_to_the_papers_reward(tmp_
     assert trainer.env.unwrapped.heading_shaping == 0.5
     trainer.close()
     # without it, the env gets no such option (the paper's reward)
-    assert "heading_shaping" not in tiny_config("baseline").env_spec().options()
+    plain = tiny_config("baseline", heading_shaping=0.0)
+    assert "heading_shaping" not in plain.env_spec().options()
+    assert tiny_config("baseline").heading_shaping == 0.5  # the quick preset's
     # a config written before the option trained with the paper's reward
     old = {k: v for k, v in dataclasses.asdict(cfg).items() if k != "heading_shaping"}
     assert TrainConfig.from_json(old).heading_shaping == 0.0

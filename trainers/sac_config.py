@@ -17,9 +17,10 @@ Presets:
 - ``quick``: a small policy in minutes: the same trunk with half the filters and half the FC
   widths, fewer robots, a shorter time limit, a higher update-to-data ratio, and the schedules
   compressed to its budget (the learning rate drops earlier; alpha reaches alpha_l after fewer
-  updates). One torch thread: at these sizes a second thread waiting passively between
-  operations (``OMP_WAIT_POLICY=PASSIVE``, which ``train`` sets) costs more than it gives
-  (``BENCHMARKS.md``). Measured results: ``results/quick_preset/``.
+  updates), and heading shaping of gain 0.5 in training (not in the paper; robots circled
+  beside their goals without it). One torch thread: at these sizes a second thread waiting
+  passively between operations (``OMP_WAIT_POLICY=PASSIVE``, which ``train`` sets) costs more
+  than it gives (``BENCHMARKS.md``). Measured results: ``results/quick_preset/``.
 - ``study``: a policy for studies over training seeds on one core: the quick preset's
   half-width trunk on ``multi_scenario`` with its own robot count and time limits, a longer
   schedule, and in-training evaluations in ``sensor_malfunction``, the scene the targets are
@@ -48,7 +49,8 @@ POLICIES = ("uncertainty", "baseline")
 BASE_PRESET = "paper"
 PRESETS: dict[str, dict[str, Any]] = {
     "quick": {
-        "n_robots": 6, "max_cycles": 250, "episodes": 40, "buffer_size": 100_000,
+        "n_robots": 6, "max_cycles": 250, "heading_shaping": 0.5, "episodes": 40,
+        "buffer_size": 100_000,
         "batch_size": 128, "utd": 0.25, "learning_starts": 1_000, "random_transitions": 1_000,
         "lr_drop_episode": 30, "v_decay": 0.11 / 8_000, "conv_channels": 16,
         "fc_sizes": (128, 64), "eval_every": 10, "eval_episodes": 2, "checkpoint_every": 10,

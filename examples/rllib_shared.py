@@ -38,6 +38,11 @@ Measured (results/examples/rllib_ppo_seed0.json): 3.4 % success in sensor_malfun
 (82.8 % stuck), while the return of its stochastic training episodes (10 robots, summed) rose
 from -179 to about +100: the stochastic policy arrives, its mean (the deterministic action,
 clipped to the action box) mostly stops short.
+That run used RLlib's GAE lambda 1.0 and its clip of 10 on each squared value error (which
+leaves errors above 3.2 without gradient, with returns of +-20 here); the example's PPO now
+uses lambda 0.95 and no clipping, as SB3 and CleanRL do. A run with these (``PYTHONHASHSEED=0``,
+``--eval-sampled``) read 2 / 0 / 0 % deterministic and 1 / 0 / 0 % sampled at 5, 10 and 15 min
+and was stopped there to free the core: PPO's success here is still not shown.
 
     .venv/bin/python examples/rllib_shared.py                                  # train, evaluate
     .venv/bin/python examples/rllib_shared.py --iterations 1 --batch-size 60 --eval-episodes 1

@@ -42,7 +42,7 @@ import tyro
 from trainers.env_spec import EnvOptions, EnvSpec, env_level, parse_env_options
 from trainers.hardware import DEVICES, PRECISIONS
 from trainers.presets import apply_preset, preset_hints
-from uncertain_crowd.reward import MAX_HEADING_SHAPING
+from uncertain_crowd.reward import MAX_HEADING_GAIN
 from uncertain_crowd.validation import check_bool, check_real
 
 POLICIES = ("uncertainty", "baseline")
@@ -245,7 +245,7 @@ class TrainConfig:
         if "heading_shaping" in (self.env_options or {}):
             raise ValueError("give heading_shaping as --heading-shaping, not in --env-options "
                              f"(got env_options {self.env_options!r})")
-        check_real("heading_shaping", self.heading_shaping, 0.0, MAX_HEADING_SHAPING,
+        check_real("heading_shaping", self.heading_shaping, 0.0, MAX_HEADING_GAIN,
                    unit="per rad")
         if not (isinstance(self.speed_cap_gain, (int, float)) and 0 <= self.speed_cap_gain < 1e6):
             raise ValueError(f"speed_cap_gain must be a finite number >= 0, got "

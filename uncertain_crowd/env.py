@@ -104,7 +104,7 @@ from uncertain_crowd.outcomes import (  # noqa: F401 (OUTCOME_NAMES, INFO_KEYS: 
     OUTCOME_NAMES,
     outcome_name,
 )
-from uncertain_crowd.reward import GOAL_TOLERANCE_M, MAX_HEADING_SHAPING, navigation_reward
+from uncertain_crowd.reward import GOAL_TOLERANCE_M, MAX_HEADING_GAIN, navigation_reward
 from uncertain_crowd.scenarios import ScenarioError, make_scenario
 from uncertain_crowd.validation import (
     MAX_COORDINATE_M,
@@ -188,8 +188,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         )
         if n_robots is not None:
             n_robots = check_int("n_robots", n_robots, 1, MAX_ROBOTS, hint=" or None")
-        self.render_mode = check_choice("render_mode", render_mode, RENDER_MODES,
-                                        allow_none=True)
+        self.render_mode = check_choice("render_mode", render_mode, RENDER_MODES, allow_none=True)
         self.obs_format = check_choice("obs_format", obs_format, OBS_FORMATS)
         self.lidar_backend = check_choice("lidar_backend", lidar_backend, LIDAR_BACKENDS)
         self.ended_robots = check_choice("ended_robots", ended_robots, ENDED_ROBOTS)
@@ -201,8 +200,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self.goal_tolerance = check_real("goal_tolerance", goal_tolerance, 0.0, MAX_LENGTH_M,
                                          low_open=True, unit="m")
         self.rotation_penalty = check_bool("rotation_penalty", rotation_penalty)
-        self.heading_shaping = check_real("heading_shaping", heading_shaping, 0.0,
-                                          MAX_HEADING_SHAPING, unit="per rad")
+        self.heading_shaping = check_real("heading_shaping", heading_shaping, 0, MAX_HEADING_GAIN)
         self.render_rays = check_bool("render_rays", render_rays)
         self.render_trails = check_bool("render_trails", render_trails)
         self.normalize_obs = check_bool("normalize_obs", normalize_obs)
@@ -214,8 +212,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self.agents: list[str] = []
         self._build_spaces()
-        self._distance = np.zeros(n)
-        self._bearing = np.zeros(n)  # of the goal, robot frame, rad (for heading_shaping)
+        self._distance, self._bearing = np.zeros(n), np.zeros(n)  # to the goal: m, rad
 
     # ---------------------------------------------------------------------------------- spaces
     def _build_spaces(self) -> None:

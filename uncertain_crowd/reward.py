@@ -40,7 +40,7 @@ PROGRESS_GAIN = 2.5  # eq. (3): omega_g, per metre of progress towards the goal
 GOAL_TOLERANCE_M = 0.1  # eq. (3): the robot has arrived within this distance of its goal
 ROTATION_THRESHOLD = 0.7  # rad/s: Long et al. 2018 penalise turning faster than this
 ROTATION_GAIN = -0.1  # per rad/s of |w| above the threshold (Long et al. 2018's omega_w)
-MAX_HEADING_SHAPING = 100.0  # per rad: the largest heading-shaping gain the env accepts
+MAX_HEADING_GAIN = 100.0  # per rad: the largest heading-shaping gain the env accepts
 
 
 class RewardParts(NamedTuple):
@@ -102,6 +102,6 @@ def navigation_reward(previous_distance: np.ndarray, distance: np.ndarray, arriv
     return RewardParts(r_arrival, r_collision, r_progress, r_rotation, r_heading)
 
 
-__all__ = ["ARRIVAL_REWARD", "COLLISION_REWARD", "GOAL_TOLERANCE_M", "MAX_HEADING_SHAPING",
+__all__ = ["ARRIVAL_REWARD", "COLLISION_REWARD", "GOAL_TOLERANCE_M", "MAX_HEADING_GAIN",
            "PROGRESS_GAIN", "ROTATION_GAIN", "ROTATION_THRESHOLD", "RewardParts",
            "navigation_reward"]

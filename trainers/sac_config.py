@@ -23,8 +23,9 @@ Presets:
   than it gives (``BENCHMARKS.md``). Measured results: ``results/quick_preset/``.
 - ``study``: a policy for studies over training seeds on one core: the quick preset's
   half-width trunk on ``multi_scenario`` with its own robot count and time limits, a longer
-  schedule, and in-training evaluations in ``sensor_malfunction``, the scene the targets are
-  measured in. Measured results: ``results/study/``.
+  schedule, in-training evaluations in ``sensor_malfunction`` (held-out seeds), the scene the
+  targets are measured in, and the quick preset's heading shaping. Measured results:
+  ``results/study/``.
 
 Device and precision (``device``, ``precision``; :mod:`trainers.hardware`) default to ``auto``
 in every preset: CUDA when torch sees a GPU, and bf16 autocast on a CPU with bf16 units.
@@ -57,8 +58,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         "torch_threads": 1,
     },
     "study": {
-        "episodes": 70, "buffer_size": 200_000, "batch_size": 128, "utd": 0.25,
-        "learning_starts": 2_000, "random_transitions": 2_000, "lr_drop_episode": 50,
+        "heading_shaping": 0.5, "episodes": 70, "buffer_size": 200_000, "batch_size": 128,
+        "utd": 0.25, "learning_starts": 2_000, "random_transitions": 2_000, "lr_drop_episode": 50,
         "v_decay": 0.11 / 15_000, "conv_channels": 16, "fc_sizes": (128, 64),
         "eval_every": 10, "eval_episodes": 3, "eval_scenario": "sensor_malfunction",
         "checkpoint_every": 10, "torch_threads": 1,

@@ -1,6 +1,8 @@
-"""Tables of results/study/: per variant and training seed, the final sensor_malfunction
-evaluation, the training budget and time, and (uncertainty-aware runs) the probe's summary;
-the mean and the lowest seed per variant. Writes table.md beside this file.
+"""Tables of results/study/: per variant and training seed, the sensor_malfunction evaluation
+of each evaluated checkpoint (v1, v2: the last actor; v3: the best in-training evaluation's
+actor and the last one), the training budget and time, and (uncertainty-aware runs) the probe's
+summary; the mean and the lowest seed per variant and checkpoint. Writes table.md beside this
+file.
 
     python results/study/summarise.py
 """
@@ -12,18 +14,22 @@ import json
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-#: variant folder -> what it is
+#: variant folder -> what it is, and its evaluation folders (checkpoint -> folder)
 VARIANTS = {
-    "v2": "study preset (lr 1e-3, 1e-4 from episode 50)",
-    "v1": "study preset before: constant lr 1e-3",
+    "v3": ("study preset: v2 with heading shaping 0.5",
+           {"best_policy.pt": "eval_best_policy", "policy.pt": "eval_policy"}),
+    "v2": ("study preset before: lr 1e-3, 1e-4 from episode 50, no heading shaping",
+           {"policy.pt": "eval_sensor_malfunction"}),
+    "v1": ("study preset before that: constant lr 1e-3", {"policy.pt": "eval_sensor_malfunction"}),
 }
 
 
-def run_row(run: Path) -> dict:
+def run_row(run: Path, checkpoint: str, folder: str) -> dict:
     with open(run / "metrics.csv", newline="") as f:
         last = list(csv.DictReader(f))[-1]
-    s = json.loads((run / "eval_sensor_malfunction" / "summary.json").read_text())
-    row = {"run": run.name, "episodes": int(last["episode"]) + 1, "updates": int(last["updates"]),
+    s = json.loads((run / folder / "summary.json").read_text())
+    row = {"run": run.name, "checkpoint": checkpoint, "episodes": int(last["episode"]) + 1,
+           "updates": int(last["updates"]),
            "minutes": float(last["wall_s"]) / 60.0, "n": s["robot_episodes"],
            **{k: s["rates"][k]["rate"] for k in ("success", "collision", "stuck")},
            "ci": s["rates"]["success"]["ci95"], "speed": None, "clearance": None}
@@ -39,26 +45,27 @@ def pct(x: float | None) -> str:
 
 
 def table(variant: str) -> str:
-    runs = sorted(p for p in (HERE / variant).iterdir()
-                  if (p / "eval_sensor_malfunction" / "summary.json").is_file())
-    rows = [run_row(r) for r in runs]
-    out = [f"### {variant}: {VARIANTS[variant]}", "",
-           "| run | episodes | updates | training (min) | success [95 % CI] | collision | stuck "
-           "| probe: speed c=0->2 | probe: clearance c=0->2 |",
-           "|---|---|---|---|---|---|---|---|---|"]
+    what, folders = VARIANTS[variant]
+    rows = [run_row(r, c, f) for c, f in folders.items()
+            for r in sorted((HERE / variant).iterdir()) if (r / f / "summary.json").is_file()]
+    out = [f"### {variant}: {what}", "",
+           "| run | checkpoint | episodes | updates | training (min) | success [95 % CI] | "
+           "collision | stuck | probe: speed c=0->2 | probe: clearance c=0->2 |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        out.append(f"| {r['run']} | {r['episodes']} | {r['updates']:,} | {r['minutes']:.1f} | "
+        out.append(f"| {r['run']} | {r['checkpoint']} | {r['episodes']} | {r['updates']:,} | "
+                   f"{r['minutes']:.1f} | "
                    f"{r['success']:.1%} [{r['ci'][0]:.1%}, {r['ci'][1]:.1%}] | "
                    f"{r['collision']:.1%} | {r['stuck']:.1%} | {pct(r['speed'])} | "
                    f"{pct(r['clearance'])} |")
-    kinds = sorted({r["run"].rsplit("-seed", 1)[0] for r in rows})
-    out += ["", "| policy | seeds | mean success | lowest seed | longest training (min) |",
-            "|---|---|---|---|---|"]
-    for k in kinds:
-        rs = [r for r in rows if r["run"].rsplit("-seed", 1)[0] == k]
+    kinds = sorted({(r["run"].rsplit("-seed", 1)[0], r["checkpoint"]) for r in rows})
+    out += ["", "| policy | checkpoint | seeds | mean success | lowest seed | longest training "
+            "(min) |", "|---|---|---|---|---|---|"]
+    for k, c in kinds:
+        rs = [r for r in rows if (r["run"].rsplit("-seed", 1)[0], r["checkpoint"]) == (k, c)]
         mean = sum(r["success"] for r in rs) / len(rs)
-        out.append(f"| {k} | {len(rs)} | {mean:.1%} | {min(r['success'] for r in rs):.1%} | "
-                   f"{max(r['minutes'] for r in rs):.1f} |")
+        out.append(f"| {k} | {c} | {len(rs)} | {mean:.1%} | "
+                   f"{min(r['success'] for r in rs):.1%} | {max(r['minutes'] for r in rs):.1f} |")
     return "\n".join(out) + "\n"
 
 

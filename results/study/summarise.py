@@ -33,7 +33,7 @@ def run_row(run: Path, checkpoint: str, folder: str) -> dict:
            "minutes": float(last["wall_s"]) / 60.0, "n": s["robot_episodes"],
            **{k: s["rates"][k]["rate"] for k in ("success", "collision", "stuck")},
            "ci": s["rates"]["success"]["ci95"], "speed": None, "clearance": None}
-    probe = run / "probe" / "probe.json"
+    probe = run / ("probe_best" if checkpoint == "best_policy.pt" else "probe") / "probe.json"
     if probe.is_file():
         p = json.loads(probe.read_text())["summary"]
         row["speed"], row["clearance"] = p["speed_change"], p["clearance_change"]

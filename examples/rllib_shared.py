@@ -89,6 +89,9 @@ class Args:
     seed: int = 0
     scenario: str = "multi_scenario"
     n_robots: int = 10
+    heading_shaping: float = 0.0
+    """the env's heading shaping in training (a reward term paying turns towards the goal, not in
+    the paper; 0: the paper's reward, as in the measured runs)"""
     iterations: int = 200
     """training iterations (algo.train() calls; SAC: --sac-steps-per-iteration env steps each)"""
     batch_size: int = 4_000
@@ -136,10 +139,12 @@ class Args:
     (seeded), next to the deterministic ones; written into --curve as sampled_success etc."""
 
 
-def make_env(scenario: str, n_robots: int | None = None) -> uncertain_crowd.UncertainCrowdEnv:
+def make_env(scenario: str, n_robots: int | None = None,
+             heading_shaping: float = 0.0) -> uncertain_crowd.UncertainCrowdEnv:
     kwargs = {} if n_robots is None else {"n_robots": n_robots}
     return uncertain_crowd.parallel_env(scenario=scenario, normalize_obs=True,
-                                        max_goal_distance=GOAL_SCALE_M, **kwargs)
+                                        max_goal_distance=GOAL_SCALE_M,
+                                        heading_shaping=heading_shaping, **kwargs)
 
 
 def evaluate(module, episodes: int, seed: int, sampled: bool = False) -> Counter:
@@ -229,7 +234,8 @@ def save_curve(path: str, args: Args, curve: list[dict]) -> None:
 def main(args: Args) -> None:
     ray.init(address="local", num_cpus=args.num_cpus, include_dashboard=False, log_to_driver=False)
     register_env("uncertain_crowd",
-                 lambda cfg: ParallelPettingZooEnv(make_env(args.scenario, args.n_robots)))
+                 lambda cfg: ParallelPettingZooEnv(make_env(args.scenario, args.n_robots,
+                                                            args.heading_shaping)))
     config = (
         (PPOConfig() if args.algo == "ppo" else SACConfig())
         .environment("uncertain_crowd")

@@ -102,6 +102,29 @@ def test_a_rerun_keeps_what_is_there_and_recomputes_a_removed_cell_identically(t
     assert after["rates"] == before["rates"] and after["counts"] == before["counts"]
 
 
+def test_the_best_checkpoints_are_evaluated_beside_the_last_ones(tiny_study):
+    """--checkpoint best: the same runs, their best_policy.pt evaluated and probed into folders
+    and a report of their own; what --checkpoint last made is left as it was."""
+    from dataclasses import replace
+
+    args, report = tiny_study
+    last = report.read_text()
+    best = replace(args, checkpoint="best", malfunctions=("stuck",), behaviours=())
+    path = study(best)
+    assert path == args.out / "REPORT_best.md" and report.read_text() == last
+    for run in ("baseline-seed0", "uncertainty-seed1"):
+        for cell in ("full", "stuck-fov90"):
+            s = json.loads((args.out / "cells_best" / run / cell / "summary.json").read_text())
+            assert s["policy_file"] == str(args.out / run / "best_policy.pt")
+            assert summary(args, run, cell)["policy_file"] == str(args.out / run / "policy.pt")
+    probe = json.loads((args.out / "uncertainty-seed0" / "probe_best" / "probe.json").read_text())
+    assert probe["summary"] is not None
+    assert (args.out / "sweep_best.png").is_file() and (args.out / "cells_best.csv").is_file()
+    assert "best checkpoints (best_policy.pt)" in path.read_text()
+    with pytest.raises(ValueError, match="checkpoint"):
+        study(replace(args, checkpoint="first"))
+
+
 def test_two_workers_give_the_numbers_of_one(tiny_study, tmp_path):
     args, _ = tiny_study
     from dataclasses import replace

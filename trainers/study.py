@@ -12,6 +12,10 @@ Layout of ``--out`` (every step skips what is already there, so a rerun resumes)
                                        ``<scene>[-<mode>]`` (with ``metrics.json``)
     REPORT.md, sweep.png, cells.csv    trainers.study_report
 
+With ``--checkpoint best`` the runs' ``best_policy.pt`` is evaluated instead of ``policy.pt``,
+into ``cells_best/``, ``<variant>-seed<s>/probe_best/``, ``REPORT_best.md``, ``sweep_best.png``
+and ``cells_best.csv``; the training runs are the same.
+
 Budgets: every variant gets the preset's episodes (``--episodes`` overrides them for all);
 the number of updates follows from the transitions collected and is reported per run.
 
@@ -35,6 +39,7 @@ from typing import Any
 from trainers.atomic_io import write_text_atomic
 from trainers.study_config import (
     BEHAVIOURS,
+    CHECKPOINTS,
     EVAL_SCENARIO,
     EVAL_SEED,
     MALFUNCTIONS,
@@ -42,7 +47,9 @@ from trainers.study_config import (
     StudyArgs,
     cell_name,
     is_uncertainty_aware,
+    made_from,
     modes_of,
+    policy_file,
     run_name,
     scene_cell_name,
     sweep_cells,
@@ -75,9 +82,10 @@ def probe_task(args: StudyArgs, variant: str, seed: int) -> dict[str, Any]:
     from trainers.probe import ProbeArgs, probe
 
     run_dir = args.out / run_name(variant, seed)
-    if not (run_dir / "probe" / "probe.json").is_file():
-        probe(ProbeArgs(policy=run_dir, episodes=args.probe_episodes, out=run_dir / "probe",
-                        device=args.device))
+    out = run_dir / made_from(args, "probe")
+    if not (out / "probe.json").is_file():
+        probe(ProbeArgs(policy=policy_file(args, variant, seed), episodes=args.probe_episodes,
+                        out=out, device=args.device))
     return {"run": run_dir.name}
 
 
@@ -87,11 +95,12 @@ def eval_task(args: StudyArgs, variant: str, seed: int, malfunction: str | None,
     from trainers.env_spec import EnvSpec
     from trainers.evaluate import EvaluateArgs, evaluate
 
-    out = args.out / "cells" / run_name(variant, seed) / cell_name(malfunction, fov)
+    out = args.out / made_from(args, "cells") / run_name(variant, seed) / cell_name(malfunction,
+                                                                                   fov)
     if not (out / "summary.json").is_file():
         kind, fill = MALFUNCTIONS[malfunction] if malfunction else ("fill", None)
         evaluate(EvaluateArgs(
-            policy=str(args.out / run_name(variant, seed) / "policy.pt"),
+            policy=str(policy_file(args, variant, seed)),
             env=EnvSpec(EVAL_SCENARIO, args.n_robots), seed=EVAL_SEED,
             repeats=args.sweep_repeats if malfunction else args.repeats,
             effective_fov_deg=fov, malfunction=kind, malfunction_fill_m=fill, out=out,
@@ -107,11 +116,12 @@ def behaviour_task(args: StudyArgs, variant: str, seed: int, scene: str,
     from trainers.evaluate import EvaluateArgs, evaluate
     from trainers.reproduce_protocol import encounter_metrics, narrow_corridor_metrics
 
-    out = args.out / "cells" / run_name(variant, seed) / scene_cell_name(scene, mode)
+    out = args.out / made_from(args, "cells") / run_name(variant, seed) / scene_cell_name(scene,
+                                                                                         mode)
     if not (out / "metrics.json").is_file():
         scenario, options = BEHAVIOURS[scene]
         ev = evaluate(EvaluateArgs(
-            policy=str(args.out / run_name(variant, seed) / "policy.pt"), mode=mode,
+            policy=str(policy_file(args, variant, seed)), mode=mode,
             env=EnvSpec(scenario, env_options=dict(options)), seed=EVAL_SEED,
             repeats=args.behaviour_repeats, out=out, save_poses=False, progress=False,
             torch_threads=1, device=args.device))
@@ -122,10 +132,11 @@ def behaviour_task(args: StudyArgs, variant: str, seed: int, scene: str,
 
 def check_args(args: StudyArgs) -> None:
     """Clear errors for bad study options, before any work starts."""
-    from uncertain_crowd.validation import check_choices, check_int, check_real
+    from uncertain_crowd.validation import check_choice, check_choices, check_int, check_real
 
     check_backend(args)
     check_choices("variants", args.variants, list(VARIANTS), item="variant")
+    check_choice("checkpoint", args.checkpoint, tuple(CHECKPOINTS))
     check_choices("malfunctions", args.malfunctions, list(MALFUNCTIONS), item="malfunction")
     for fov in args.fovs_deg:
         check_real("fovs_deg", fov, 0.0, 180.0, low_open=True, high_open=True, unit="degrees",

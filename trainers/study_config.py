@@ -95,12 +95,33 @@ class StudyArgs(BackendArgs):
     """Where each task's networks run (on Ray, `cuda` asks a GPU for each task)."""
     report_only: bool = False
     """Only write the report from what the folder holds."""
+    checkpoint: Literal["last", "best"] = "last"
+    """Which actor of each run is evaluated and probed: `last` (policy.pt) or `best`
+    (best_policy.pt, the actor at the run's best in-training evaluation); `best` writes its
+    cells to cells_best/, its probes to <run>/probe_best/ and its report to REPORT_best.md
+    (cells_best.csv, sweep_best.png), beside those of `last`."""
     extra_train: dict[str, str] = field(default_factory=dict)
     """Extra training options for every run, KEY VALUE (values parsed as JSON when possible)."""
 
 
 def run_name(variant: str, seed: int) -> str:
     return f"{variant}-seed{seed}"
+
+
+#: --checkpoint -> (the policy file in a run folder, the suffix of what is made from it)
+CHECKPOINTS = {"last": ("policy.pt", ""), "best": ("best_policy.pt", "_best")}
+
+
+def policy_file(args: StudyArgs, variant: str, seed: int) -> Path:
+    """The policy file of ``--checkpoint`` in the run folder of ``variant`` and ``seed``."""
+    return args.out / run_name(variant, seed) / CHECKPOINTS[args.checkpoint][0]
+
+
+def made_from(args: StudyArgs, name: str) -> str:
+    """``name`` (a folder or file the study writes: "cells", "probe", "REPORT.md") for
+    ``--checkpoint``: itself for `last`, with `_best` before its extension for `best`."""
+    stem, dot, ext = name.partition(".")
+    return stem + CHECKPOINTS[args.checkpoint][1] + dot + ext
 
 
 def cell_name(malfunction: str | None, fov: float | None) -> str:
@@ -135,6 +156,6 @@ def sweep_cells(args: StudyArgs) -> list[tuple[str | None, float | None]]:
     return [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
 
 
-__all__ = ["BEHAVIOURS", "MALFUNCTIONS", "MODES", "VARIANTS", "StudyArgs", "baseline_for",
-           "cell_name", "is_uncertainty_aware", "modes_of", "run_name", "scene_cell_name",
-           "sweep_cells"]
+__all__ = ["BEHAVIOURS", "CHECKPOINTS", "MALFUNCTIONS", "MODES", "VARIANTS", "StudyArgs",
+           "baseline_for", "cell_name", "is_uncertainty_aware", "made_from", "modes_of",
+           "policy_file", "run_name", "scene_cell_name", "sweep_cells"]

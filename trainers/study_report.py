@@ -19,11 +19,13 @@ from typing import Any
 
 from trainers.study_config import (
     BEHAVIOURS,
+    CHECKPOINTS,
     MALFUNCTIONS,
     StudyArgs,
     baseline_for,
     cell_name,
     is_uncertainty_aware,
+    made_from,
     modes_of,
     run_name,
     scene_cell_name,
@@ -82,21 +84,22 @@ def read_json(path: Path) -> dict[str, Any] | None:
 def gather(args: StudyArgs) -> dict[str, Any]:
     """Everything the folder holds for ``args``'s variants, seeds and cells."""
     data: dict[str, Any] = {"runs": {}, "probes": {}, "cells": {}, "scenes": {}}
+    cells = args.out / made_from(args, "cells")
     for v in args.variants:
         for s in args.seeds:
             run_dir = args.out / run_name(v, s)
             data["runs"][v, s] = run_budget(run_dir)
             if is_uncertainty_aware(v):
-                probe = read_json(run_dir / "probe" / "probe.json")
+                probe = read_json(run_dir / made_from(args, "probe") / "probe.json")
                 data["probes"][v, s] = probe["summary"] if probe else None
             for b in args.behaviours:
                 for mode in modes_of(v):
                     name = scene_cell_name(b, mode)
                     data["scenes"][v, s, name] = read_json(
-                        args.out / "cells" / run_name(v, s) / name / "metrics.json")
+                        cells / run_name(v, s) / name / "metrics.json")
             for m, f in sweep_cells(args):
                 name = cell_name(m, f)
-                data["cells"][v, s, name] = read_json(args.out / "cells" / run_name(v, s) / name /
+                data["cells"][v, s, name] = read_json(cells / run_name(v, s) / name /
                                                       "summary.json")
     return data
 
@@ -276,7 +279,7 @@ def scene_claim(args: StudyArgs, data: dict[str, Any], b: str, v: str) -> str:
 
 
 def write_cells_csv(args: StudyArgs, data: dict[str, Any]) -> None:
-    with open(args.out / "cells.csv", "w", newline="") as fh:
+    with open(args.out / made_from(args, "cells.csv"), "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["variant", "seed", "cell", "robot_episodes", "success", "success_lo",
                     "success_hi", "collision", "stuck"])
@@ -313,7 +316,7 @@ def plot_sweep(args: StudyArgs, data: dict[str, Any]) -> Path:
     axes[0][0].set_ylabel("success (seed mean; dots: seeds)")
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
-    path = args.out / "sweep.png"
+    path = args.out / made_from(args, "sweep.png")
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
@@ -330,12 +333,14 @@ def write_report(args: StudyArgs, wall_s: float) -> Path:
         "invocations' work that it kept is not counted).", "",
         f"Variants {', '.join(args.variants)}; training seeds {', '.join(map(str, args.seeds))}; "
         f"preset `{args.preset}`" + (f", {args.episodes} episodes" if args.episodes else "") +
-        "; evaluation `sensor_malfunction`, deterministic actions, final policies (policy.pt).",
-        "", "![sweep](sweep.png)", ""]
+        f"; evaluation `sensor_malfunction`, deterministic actions, "
+        f"{'final policies' if args.checkpoint == 'last' else 'best checkpoints'} "
+        f"({CHECKPOINTS[args.checkpoint][0]}).",
+        "", f"![sweep]({made_from(args, 'sweep.png')})", ""]
     text = header + training_section(args, data) + full_fov_section(args, data) + \
         sensitivity_section(args, data) + sweep_section(args, data) + \
         behaviour_section(args, data)
-    path = args.out / "REPORT.md"
+    path = args.out / made_from(args, "REPORT.md")
     path.write_text("\n".join(text) + "\n")
     return path
 

@@ -42,9 +42,16 @@ That run used RLlib's GAE lambda 1.0 and its clip of 10 on each squared value er
 leaves errors above 3.2 without gradient, with returns of +-20 here); the example's PPO now
 uses lambda 0.95 and no clipping, as SB3 and CleanRL do. A run with these (``PYTHONHASHSEED=0``,
 ``--eval-sampled``) read 2 / 0 / 0 % deterministic and 1 / 0 / 0 % sampled at 5, 10 and 15 min
-and was stopped there to free the core: PPO's success here is still not shown.
+and was stopped there to free the core. What stopped PPO is the robots circling beside their
+goals (results/quick_preset/README.md); with the env's heading shaping (``--heading-shaping
+0.5``, a reward term that pays turns towards the goal; ``PYTHONHASHSEED=0 ... --minutes 30
+--eval-episodes 20 --eval-sampled``, 400 robot-episodes):
+Measured (results/examples/rllib_ppo_hs05_seed0.json): 93.5 % success in
+sensor_malfunction after 30 min (6.5 % collision, 0 % stuck; 90.5 % with sampled actions;
+snapshots 65, 82, 5, 90, 96 %).
 
-    .venv/bin/python examples/rllib_shared.py                                  # train, evaluate
+    .venv/bin/python examples/rllib_shared.py --heading-shaping 0.5            # PPO that learns
+    .venv/bin/python examples/rllib_shared.py                                  # the paper's reward
     .venv/bin/python examples/rllib_shared.py --iterations 1 --batch-size 60 --eval-episodes 1
     .venv/bin/python examples/rllib_shared.py --algo sac                       # SAC instead
     .venv/bin/python examples/rllib_shared.py --algo sac --iterations 1 \

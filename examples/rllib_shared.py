@@ -216,7 +216,7 @@ def maybe_snapshot(policy, args: Args, clock: Clock, curve: list[dict], **where:
         return
     t, began = clock.minutes(), time.perf_counter()
     curve.append({"minutes": round(t, 2), **where,
-                  **evaluations(policy, args.snapshot_episodes, args)})
+                  **evaluations(policy, args.snapshot_episodes, args)[0]})
     clock.paused += time.perf_counter() - began
     print(f"{t:5.1f} min, " + ", ".join(f"{k} {v}" for k, v in where.items())
           + f": success {curve[-1]['success']:.1%}"
@@ -224,14 +224,16 @@ def maybe_snapshot(policy, args: Args, clock: Clock, curve: list[dict], **where:
           flush=True)
 
 
-def evaluations(module, episodes: int, args: Args) -> dict[str, float]:
+def evaluations(module, episodes: int, args: Args) -> tuple[dict[str, float], list[str]]:
     """Rates of the deterministic policy and, with --eval-sampled, of the sampled one
-    (``sampled_success``, ...)."""
-    found = rates(evaluate(module, episodes, seed=10_000 + args.seed))
+    (``sampled_success``, ...), with their outcome lines."""
+    counts = evaluate(module, episodes, seed=10_000 + args.seed)
+    found, lines = rates(counts), [outcome_line(counts)]
     if args.eval_sampled:
         sampled = evaluate(module, episodes, seed=10_000 + args.seed, sampled=True)
         found |= {f"sampled_{k}": v for k, v in rates(sampled).items()}
-    return found
+        lines.append(f"sampled actions: {outcome_line(sampled)}")
+    return found, lines
 
 
 def save_curve(path: str, args: Args, curve: list[dict]) -> None:
@@ -280,14 +282,8 @@ def main(args: Args) -> None:
         if args.minutes and clock.minutes() >= args.minutes:
             break
     trained = clock.minutes()
-    module = algo.get_module("shared")
-    counts = evaluate(module, args.eval_episodes, seed=10_000 + args.seed)
-    final = rates(counts)
-    print(f"trained {it + 1} iterations in {trained:.1f} min; {outcome_line(counts)}")
-    if args.eval_sampled:
-        sampled = evaluate(module, args.eval_episodes, seed=10_000 + args.seed, sampled=True)
-        final |= {f"sampled_{k}": v for k, v in rates(sampled).items()}
-        print(f"sampled actions: {outcome_line(sampled)}")
+    final, lines = evaluations(algo.get_module("shared"), args.eval_episodes, args)
+    print(f"trained {it + 1} iterations in {trained:.1f} min; " + "\n".join(lines))
     algo.stop()
     ray.shutdown()
     if args.curve:

@@ -51,9 +51,9 @@ BASE_PRESET = "paper"
 PRESETS: dict[str, dict[str, Any]] = {
     "quick": {
         "n_robots": 6, "max_cycles": 250, "heading_shaping": 0.5, "episodes": 40,
-        "buffer_size": 100_000,
-        "batch_size": 128, "utd": 0.25, "learning_starts": 1_000, "random_transitions": 1_000,
-        "lr_drop_episode": 30, "v_decay": 0.11 / 8_000, "conv_channels": 16,
+        "buffer_size": 100_000, "batch_size": 128, "utd": 0.25, "learning_starts": 1_000,
+        "random_transitions": 1_000, "lr_drop_episode": 30, "v_decay": 0.11 / 8_000,
+        "conv_channels": 16,
         "fc_sizes": (128, 64), "eval_every": 10, "eval_episodes": 2, "checkpoint_every": 10,
         "torch_threads": 1,
     },
@@ -67,8 +67,8 @@ PRESETS: dict[str, dict[str, Any]] = {
     "paper": {
         "seed": 0, "scenario": "multi_scenario", "n_robots": None, "max_cycles": None,
         "env_options": {}, "heading_shaping": 0.0, "episodes": 500, "buffer_size": 300_000,
-        "batch_size": 256,
-        "utd": 0.1, "learning_starts": 5_000, "random_transitions": 5_000, "gamma": 0.99,
+        "batch_size": 256, "utd": 0.1, "learning_starts": 5_000, "random_transitions": 5_000,
+        "gamma": 0.99,
         "tau": 0.005, "lr": 1e-3, "lr_after": 1e-4, "lr_drop_episode": 200, "alpha_h": 0.1,
         "alpha_l": -0.01, "v_decay": 5e-6, "target_entropy": -2.0, "alpha_init": 0.1,
         "negative_alpha": "gaussian", "speed_cap_gain": 0.0, "mean_reads_uncertainty": True,

@@ -278,9 +278,8 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self.episode += 1
         self.agents = list(self.possible_agents)
         idx = np.arange(len(self.agents))
-        self._distance = self._goal_distance(idx)
-        self._bearing = self._goal_bearing(idx)
-        obs = self._observe(idx)
+        self._distance, self._bearing = self._goal_polar(idx)
+        obs = self._observe(idx, (self._distance, self._bearing))
         zero = np.zeros(len(idx))
         infos = self._infos(self.agents, zero, zero, zero, zero, zero, self._distance,
                             zero.astype(int))
@@ -302,9 +301,8 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self.num_cycles += 1
 
         collided = world.collisions()[alive]
-        d = self._goal_distance(alive)
+        d, bearing = self._goal_polar(alive)
         arrived = (d < self.goal_tolerance) & ~collided
-        bearing = self._goal_bearing(alive)
         parts = navigation_reward(self._distance[alive], d, arrived, collided,  # paper eq. (3)
                                   commands[alive, 1], self.rotation_penalty,
                                   self._bearing[alive], bearing, self.heading_shaping)
@@ -313,7 +311,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         terminated = arrived | collided
         truncated = ~terminated & (self.num_cycles >= cast(int, self.time_limit))
 
-        obs = self._observe(alive)
+        obs = self._observe(alive, (d, bearing))
         names = self.agents
         rewards = dict(zip(names, reward.tolist()))
         terms = dict(zip(names, terminated.tolist()))
@@ -441,21 +439,21 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
                              self.num_cycles, member, scan)
 
     # ---------------------------------------------------------------------------- observations
-    def _goal_distance(self, idx: np.ndarray) -> np.ndarray:
+    def _goal_polar(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each robot's goal: distance (m) and bearing in the robot's frame (rad)."""
         w = cast(World, self.world)  # after reset
         delta = w.goals[idx] - w.positions[idx]
-        return np.hypot(delta[:, 0], delta[:, 1])
+        return (np.hypot(delta[:, 0], delta[:, 1]),
+                _wrap_angle(np.arctan2(delta[:, 1], delta[:, 0]) - w.headings[idx]))
 
-    def _goal_bearing(self, idx: np.ndarray) -> np.ndarray:
-        w = cast(World, self.world)  # after reset
-        delta = w.goals[idx] - w.positions[idx]
-        return _wrap_angle(np.arctan2(delta[:, 1], delta[:, 0]) - w.headings[idx])
-
-    def _observe(self, idx: np.ndarray) -> dict[str, Any]:
+    def _observe(self, idx: np.ndarray,
+                 polar: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, Any]:
+        """The robots' observations; ``polar``: their goals' (distance, bearing), when the
+        caller has them for the current poses (else computed here)."""
         w = cast(World, self.world)  # after reset
         scans, _, _ = w.scan(idx)
-        bearing = self._goal_bearing(idx)
-        distance = np.minimum(self._goal_distance(idx), self.max_goal_distance)
+        distance, bearing = self._goal_polar(idx) if polar is None else polar
+        distance = np.minimum(distance, self.max_goal_distance)
         goal = np.column_stack([distance / self._goal_unit[0], bearing / self._goal_unit[1]])
         goal = goal.astype(np.float32)
         if self.normalize_obs:

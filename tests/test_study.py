@@ -8,6 +8,7 @@ a removed cell comes back with the same numbers (the evaluation depends on its s
 from __future__ import annotations
 
 import csv
+from dataclasses import replace
 import json
 import math
 
@@ -38,7 +39,8 @@ def tiny_study(tmp_path_factory):
     args = StudyArgs(out=root / "s", predictor=tiny_predictor(root / "predictor.pt"),
                      seeds=(0, 1), variants=("baseline", "uncertainty"), preset="quick",
                      episodes=1, malfunctions=("fill0.1", "stuck"), fovs_deg=(90.0,),
-                     behaviours=("encounter", "corridor0.7"), behaviour_repeats=1,
+                     behaviours=("encounter", "corridor0.7", "uncertain_corridor"),
+                     behaviour_repeats=1,
                      repeats=1, sweep_repeats=1, n_robots=3, probe_episodes=1, workers=1,
                      extra_train=TINY_TRAIN)
     return args, study(args)
@@ -85,6 +87,15 @@ def test_the_study_trains_probes_evaluates_and_reports_every_cell(tiny_study):
     assert c["config"]["env"]["env_options"] == {"width": 0.7}
     assert "### corridor0.7: `narrow_corridor`" in text and "| uncertainty (over_confident) |" \
         in text
+    # the uncertain corridor's clearance is the reproduce protocol's metric of the cell's poses
+    u = json.loads((cells / "uncertain_corridor-balanced" / "metrics.json").read_text())
+    assert set(u) >= {"clearance_noisy_m", "clearance_plain_m", "signed_mean_x_m", "route"}
+    assert "### uncertain_corridor: `uncertain_corridor`" in text
+    # the claims table: one row per malfunction and scene, a verdict for the aware variant
+    table = text.split("## The paper's four claims")[1].split("\n## ")[0]
+    assert "| claim | case | uncertainty |" in table
+    for case in ("fill0.1", "stuck", "encounter", "corridor0.7", "uncertain_corridor"):
+        assert f"| {case} | " in table
 
 
 def test_a_rerun_keeps_what_is_there_and_recomputes_a_removed_cell_identically(tiny_study):
@@ -105,8 +116,6 @@ def test_a_rerun_keeps_what_is_there_and_recomputes_a_removed_cell_identically(t
 def test_the_best_checkpoints_are_evaluated_beside_the_last_ones(tiny_study):
     """--checkpoint best: the same runs, their best_policy.pt evaluated and probed into folders
     and a report of their own; what --checkpoint last made is left as it was."""
-    from dataclasses import replace
-
     args, report = tiny_study
     last = report.read_text()
     best = replace(args, checkpoint="best", malfunctions=("stuck",), behaviours=())
@@ -127,7 +136,6 @@ def test_the_best_checkpoints_are_evaluated_beside_the_last_ones(tiny_study):
 
 def test_two_workers_give_the_numbers_of_one(tiny_study, tmp_path):
     args, _ = tiny_study
-    from dataclasses import replace
 
     pooled = replace(args, out=tmp_path / "pooled", workers=2, variants=("uncertainty",),
                      seeds=(1,), malfunctions=("stuck",))
@@ -191,6 +199,62 @@ def test_a_claim_pairs_a_variant_with_the_baseline_of_its_training_scenes():
     text = claim_line(args, {"cells": cells}, "noise", "uncertainty_hazards")
     assert text.startswith("- uncertainty_hazards vs baseline_hazards: **does not hold**")
     assert "-10.0 %" in text
+
+
+def scene_data(v, seeds, b, by_mode):
+    """Behaviour-cell metrics for the report's functions: ``by_mode[mode][key]`` per seed."""
+    return {"scenes": {(v, s, f"{b}-{mode}"): {k: vals[i] for k, vals in metrics.items()}
+                       for mode, metrics in by_mode.items() for i, s in enumerate(seeds)}}
+
+
+def test_the_scene_claims_follow_the_reproduce_criteria_on_seed_means():
+    from trainers.study_report import scene_claim
+
+    args = StudyArgs(seeds=(0, 1), variants=("uncertainty",))
+    # uncertain corridor: balanced 0.5 m from the noisy pillars on average, over-confident 0.4 m
+    d = scene_data("uncertainty", (0, 1), "uncertain_corridor", {
+        "balanced": {"clearance_noisy_m": [0.6, 0.4], "signed_mean_x_m": [0.3, -0.1]},
+        "over_confident": {"clearance_noisy_m": [0.2, 0.6], "signed_mean_x_m": [0.0, 0.1]}})
+    verdict, numbers = scene_claim(args, d, "uncertain_corridor", "uncertainty")
+    assert verdict == "holds" and "balanced 0.50 m vs over-confident 0.40 m" in numbers
+    d["scenes"]["uncertainty", 1, "uncertain_corridor-balanced"]["clearance_noisy_m"] = 0.1
+    assert scene_claim(args, d, "uncertain_corridor", "uncertainty")[0] == "does not hold"
+    # a mode that never reached the corridor on a seed (its mean x is NaN): not measured
+    d["scenes"]["uncertainty", 0, "uncertain_corridor-over_confident"]["signed_mean_x_m"] = \
+        float("nan")
+    assert scene_claim(args, d, "uncertain_corridor", "uncertainty")[0] == "not measured"
+    # encounter: over-conservative 1.2 > balanced 1.0 m and over-confident hit on one seed
+    d = scene_data("uncertainty", (0, 1), "encounter", {
+        "over_conservative": {"min_distance_m": [1.2, 1.2]},
+        "balanced": {"min_distance_m": [1.0, 1.0]},
+        "over_confident": {"collision": [0.0, 0.5]}})
+    assert scene_claim(args, d, "encounter", "uncertainty")[0] == "holds"
+    d["scenes"]["uncertainty", 1, "encounter-over_confident"]["collision"] = 0.0
+    assert scene_claim(args, d, "encounter", "uncertainty")[0] == "does not hold"
+    # narrow corridor: over-confident sooner, over-conservative enters in 25 % of the repeats
+    d = scene_data("uncertainty", (0, 1), "corridor0.7", {
+        "over_confident": {"time_to_goal_s": [10.0, 12.0]},
+        "balanced": {"time_to_goal_s": [12.0, 12.0]},
+        "over_conservative": {"entered_rate": [0.5, 0.0]}})
+    assert scene_claim(args, d, "corridor0.7", "uncertainty")[0] == "holds"
+    d["scenes"]["uncertainty", 0, "corridor0.7-over_conservative"]["entered_rate"] = 1.0
+    assert scene_claim(args, d, "corridor0.7", "uncertainty")[0] == "does not hold"
+
+
+def test_the_claims_table_gives_each_aware_variant_a_verdict_per_case():
+    from trainers.study_report import claims_section
+
+    args = StudyArgs(seeds=(0,), fovs_deg=(60.0,), malfunctions=("noise",),
+                     behaviours=("encounter",),
+                     variants=("baseline", "uncertainty", "uncertainty_hazards"))
+    cells = {(v, 0, "noise-fov60"): {"rates": {"success": {"rate": r}}}
+             for v, r in (("uncertainty", 0.7), ("baseline", 0.6),
+                          ("uncertainty_hazards", 0.9))}
+    table = claims_section(args, {"cells": cells, "scenes": {}})
+    assert "| claim | case | uncertainty | uncertainty_hazards |" in table
+    assert "| sensor malfunction (V-D) | noise | holds | no baseline in the study |" in table
+    assert "| encounter (V-B) | encounter | not measured | not measured |" in table
+    assert claims_section(replace(args, variants=("baseline",)), {"cells": cells}) == []
 
 
 def test_t_interval_worked_example():

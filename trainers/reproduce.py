@@ -60,6 +60,7 @@ from trainers.reproduce_protocol import (
     evaluation_rates,
     layout_of,
     narrow_corridor_metrics,
+    robot_radius,
     uncertain_corridor_metrics,
 )
 from trainers.reproduce_report import claims, plot_sweep, plot_trajectories, write_report
@@ -243,14 +244,6 @@ def _evaluate(commands: list[str], **kw: Any) -> Evaluation:
     return evaluate(e)
 
 
-def _robot_radius() -> float:
-    import inspect
-
-    from uncertain_crowd.env import UncertainCrowdEnv
-
-    return float(inspect.signature(UncertainCrowdEnv).parameters["robot_radius"].default)
-
-
 def _sweep(args: ReproduceArgs, budget: Budget, files: dict[str, Path], ev_root: Path,
            commands: list[str]) -> dict[str, dict[float, dict[str, Any]]]:
     """The sensor-malfunction sweep: every policy at every effective FOV (paper V-D)."""
@@ -276,7 +269,7 @@ def _behaviours(args: ReproduceArgs, budget: Budget, policy: Path, out: Path,
                 commands: list[str]) -> dict[str, dict[str, dict[str, Any]]]:
     """The three resilient behaviours, each in the three modes (paper V-B), with their
     trajectory figures."""
-    radius = _robot_radius()
+    radius = robot_radius()
     behaviours: dict[str, dict[str, dict[str, Any]]] = {}
     for scenario in BEHAVIOURS:
         opts = env_options(budget, BEHAVIOUR_OPTIONS[scenario])

@@ -84,6 +84,15 @@ def layout_of(scenario: str, env_options: dict[str, Any], seed: int) -> Any:
     return layout
 
 
+def robot_radius() -> float:
+    """The env's default robot radius (m), which the behaviour metrics' clearances subtract."""
+    import inspect
+
+    from uncertain_crowd.env import UncertainCrowdEnv
+
+    return float(inspect.signature(UncertainCrowdEnv).parameters["robot_radius"].default)
+
+
 def _point_polygon_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     """Distance from each point (K, 2) to a convex polygon's boundary (0 inside)."""
     a, b = vertices, np.roll(vertices, -1, axis=0)
@@ -170,4 +179,4 @@ def evaluation_rates(ev: Evaluation) -> dict[str, Any]:
 __all__ = ["BEHAVIOURS", "BEHAVIOUR_OPTIONS", "BUDGETS", "CLAIMS", "EVAL_SEED", "FOVS_DEG",
            "MODES", "MODE_COLOURS", "PRESET_NAMES", "SECTIONS", "SWEEP_POLICIES", "Budget",
            "encounter_metrics", "env_options", "evaluation_rates", "layout_of",
-           "narrow_corridor_metrics", "path_of", "uncertain_corridor_metrics"]
+           "narrow_corridor_metrics", "path_of", "robot_radius", "uncertain_corridor_metrics"]

@@ -114,7 +114,13 @@ def behaviour_task(args: StudyArgs, variant: str, seed: int, scene: str,
     atomically, after the cell's summary: ``metrics.json`` marks the cell done)."""
     from trainers.env_spec import EnvSpec
     from trainers.evaluate import EvaluateArgs, evaluate
-    from trainers.reproduce_protocol import encounter_metrics, narrow_corridor_metrics
+    from trainers.reproduce_protocol import (
+        encounter_metrics,
+        layout_of,
+        narrow_corridor_metrics,
+        robot_radius,
+        uncertain_corridor_metrics,
+    )
 
     out = args.out / made_from(args, "cells") / run_name(variant, seed) / scene_cell_name(scene,
                                                                                          mode)
@@ -125,7 +131,13 @@ def behaviour_task(args: StudyArgs, variant: str, seed: int, scene: str,
             env=EnvSpec(scenario, env_options=dict(options)), seed=EVAL_SEED,
             repeats=args.behaviour_repeats, out=out, save_poses=False, progress=False,
             torch_threads=1, device=args.device))
-        metrics = (encounter_metrics if scenario == "encounter" else narrow_corridor_metrics)(ev)
+        if scenario == "encounter":
+            metrics = encounter_metrics(ev)
+        elif scenario == "narrow_corridor":
+            metrics = narrow_corridor_metrics(ev)
+        else:
+            metrics = uncertain_corridor_metrics(ev, layout_of(scenario, options, EVAL_SEED),
+                                                 robot_radius())
         write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=1))
     return {"cell": str(out)}
 

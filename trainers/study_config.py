@@ -40,7 +40,11 @@ BEHAVIOURS: dict[str, tuple[str, dict[str, Any]]] = {
     "corridor0.4": ("narrow_corridor", {"width": 0.4}),              # the paper's width
     "corridor0.7": ("narrow_corridor", {"width": 0.7}),
     "corridor1.0": ("narrow_corridor", {"width": 1.0}),
+    "uncertain_corridor": ("uncertain_corridor", {"noisy_side": "left"}),  # the paper's
 }
+#: behaviour scenario -> (the metric its table shows, its unit)
+SCENE_METRICS = {"encounter": ("min_distance_m", "m"), "narrow_corridor": ("entered_rate", "%"),
+                 "uncertain_corridor": ("clearance_noisy_m", "m")}
 EVAL_SCENARIO = "sensor_malfunction"
 EVAL_SEED = 0  # repeats 0 .. R-1 of sensor_malfunction, as results/study's evaluations
 
@@ -156,6 +160,7 @@ def sweep_cells(args: StudyArgs) -> list[tuple[str | None, float | None]]:
     return [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
 
 
-__all__ = ["BEHAVIOURS", "CHECKPOINTS", "MALFUNCTIONS", "MODES", "VARIANTS", "StudyArgs",
+__all__ = ["BEHAVIOURS", "CHECKPOINTS", "MALFUNCTIONS", "MODES", "SCENE_METRICS", "VARIANTS",
+           "StudyArgs",
            "baseline_for", "cell_name", "is_uncertainty_aware", "made_from", "modes_of",
            "policy_file", "run_name", "scene_cell_name", "sweep_cells"]

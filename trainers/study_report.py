@@ -21,6 +21,7 @@ from trainers.study_config import (
     BEHAVIOURS,
     CHECKPOINTS,
     MALFUNCTIONS,
+    SCENE_METRICS,
     StudyArgs,
     baseline_for,
     cell_name,
@@ -187,28 +188,36 @@ def sweep_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
     return lines
 
 
-def claim_line(args: StudyArgs, data: dict[str, Any], m: str, v: str) -> str:
-    """The central claim for variant ``v`` under malfunction ``m``: holds when its seed-mean
-    success is at least that of the baseline trained on the same scenes (:func:`baseline_for`)
-    at every FOV; says when every value is 0 (the claim is
-    then empty) and whether the paired interval at the worst FOV excludes 0."""
+def central_claim(args: StudyArgs, data: dict[str, Any], m: str,
+                  v: str) -> tuple[str, str]:
+    """The central claim for variant ``v`` under malfunction ``m``, ``(verdict, the numbers)``:
+    holds when its seed-mean success is at least that of the baseline trained on the same scenes
+    (:func:`baseline_for`) at every FOV; "not informative" when every value is 0 (the claim is
+    then empty); the numbers say whether the paired interval at the worst FOV excludes 0."""
     worst, values, base = None, [], baseline_for(v)
     for f in args.fovs_deg:
         a = success(data, v, args.seeds, cell_name(m, f))
         b = success(data, base, args.seeds, cell_name(m, f))
         if a is None or b is None:
-            return f"- {v} vs {base}: not measured yet."
+            return "not measured yet", ""
         values += a + b
         diff = [x - y for x, y in zip(a, b)]
         if worst is None or t_interval(diff)[0] < t_interval(worst[1])[0]:
             worst = (f, diff)
     if not any(values):
-        return f"- {v} vs {base}: **not informative** (0 % success for both at every FOV)."
+        return "not informative", "0 % success for both at every FOV"
     f, diff = worst
     mean, lo, hi = t_interval(diff)
     resolved = "" if lo is None or lo > 0 or hi < 0 else "; the interval includes 0"
-    return (f"- {v} vs {base}: **{'holds' if mean >= 0 else 'does not hold'}** (smallest "
-            f"seed-mean difference at FOV {f:g} deg: {over_seeds(diff, True)}{resolved}).")
+    return ("holds" if mean >= 0 else "does not hold",
+            f"smallest seed-mean difference at FOV {f:g} deg: {over_seeds(diff, True)}{resolved}")
+
+
+def claim_line(args: StudyArgs, data: dict[str, Any], m: str, v: str) -> str:
+    """:func:`central_claim` as a line of the report."""
+    verdict, numbers = central_claim(args, data, m, v)
+    return f"- {v} vs {baseline_for(v)}: " + (f"**{verdict}** ({numbers})." if numbers else
+                                               f"{verdict}.")
 
 
 def scene_values(data: dict[str, Any], v: str, seeds: tuple[int, ...], cell: str,
@@ -234,12 +243,13 @@ def behaviour_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
     """Per scene: rates and the scene's metric by variant and mode, and the paper's claim."""
     lines = [f"## Behaviours (paper V-B; one robot, {args.behaviour_repeats} repeats per seed "
              "and cell)", "", "Seed mean (per seed). Encounter: the mean over repeats of the "
-             "minimum centre distance to the obstacle. Corridor: the share of repeats in which "
-             "the robot entered the corridor.", ""]
+             "minimum centre distance to the obstacle. Narrow corridor: the share of repeats in "
+             "which the robot entered the corridor. Uncertain corridor: the mean over repeats "
+             "of the minimum clearance from the noisy pillars (distance minus the robot's "
+             "radius).", ""]
     for b in args.behaviours:
         scenario, options = BEHAVIOURS[b]
-        metric, unit = ("min_distance_m", "m") if scenario == "encounter" else \
-            ("entered_rate", "%")
+        metric, unit = SCENE_METRICS[scenario]
         lines += [f"### {b}: `{scenario}` {options}", "",
                   f"| policy | success | collision | stuck | time to goal | {metric} |",
                   "|---|---|---|---|---|---|"]
@@ -250,32 +260,80 @@ def behaviour_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
                         ("success", "collision", "stuck", "time_to_goal_s", metric)]
                 lines.append(f"| {v}" + (f" ({mode})" if mode else "") + " | " + " | ".join(
                     _mean_text(x, u) for x, u in zip(vals, ("%", "%", "%", "s", unit))) + " |")
-        lines += [""] + [scene_claim(args, data, b, v) for v in args.variants
+        lines += [""] + [scene_claim_line(args, data, b, v) for v in args.variants
                          if is_uncertainty_aware(v)] + [""]
     return lines
 
 
-def scene_claim(args: StudyArgs, data: dict[str, Any], b: str, v: str) -> str:
-    """The paper's claim for a scene, on seed means (the criteria of trainers.reproduce)."""
+def scene_claim(args: StudyArgs, data: dict[str, Any], b: str, v: str) -> tuple[str, str]:
+    """The paper's claim for a scene on seed means, ``(verdict, the numbers)``, by the criteria
+    of trainers.reproduce: encounter, the over-conservative mode keeps more distance than the
+    balanced one and the over-confident one is hit; narrow corridor, the over-confident mode
+    arrives sooner than the balanced one and the over-conservative one mostly stays out;
+    uncertain corridor, the balanced mode keeps more clearance from the noisy pillars than the
+    over-confident one."""
     def mean(mode: str, key: str) -> float | None:
         x = scene_values(data, v, args.seeds, scene_cell_name(b, mode), key)
         return None if x is None else sum(x) / len(x)
 
-    if BEHAVIOURS[b][0] == "encounter":
+    scenario = BEHAVIOURS[b][0]
+    if scenario == "encounter":
         d_c, d_b = mean("over_conservative", "min_distance_m"), mean("balanced", "min_distance_m")
         hit = mean("over_confident", "collision")
         if None in (d_c, d_b, hit):
-            return f"- {v}: not measured."
-        ok = d_c > d_b and hit > 0
-        return (f"- {v}: **{'holds' if ok else 'does not hold'}** (over-conservative keeps "
-                f"{d_c:.2f} m vs balanced {d_b:.2f} m; over-confident collision {pct(hit)}).")
+            return "not measured", ""
+        return ("holds" if d_c > d_b and hit > 0 else "does not hold",
+                f"over-conservative keeps {d_c:.2f} m vs balanced {d_b:.2f} m; over-confident "
+                f"collision {pct(hit)}")
+    if scenario == "uncertain_corridor":
+        c_b = mean("balanced", "clearance_noisy_m")
+        c_oc = mean("over_confident", "clearance_noisy_m")
+        reached = [mean(mode, "signed_mean_x_m") for mode in ("balanced", "over_confident")]
+        if None in (c_b, c_oc) or None in reached:
+            return "not measured", "a mode never reached the corridor on some seed"
+        return ("holds" if c_b > c_oc else "does not hold",
+                f"clearance from the noisy pillars balanced {c_b:.2f} m vs over-confident "
+                f"{c_oc:.2f} m; mean x in the corridor, > 0 away from the noisy row: balanced "
+                f"{reached[0]:+.2f} m, over-confident {reached[1]:+.2f} m")
     t_oc, t_b = mean("over_confident", "time_to_goal_s"), mean("balanced", "time_to_goal_s")
     entered = mean("over_conservative", "entered_rate")
     if None in (t_oc, t_b, entered):
-        return f"- {v}: not measured (a mode never arrived on some seed)."
-    ok = t_oc < t_b and entered < 0.5
-    return (f"- {v}: **{'holds' if ok else 'does not hold'}** (time to goal over-confident "
-            f"{t_oc:.2f} s vs balanced {t_b:.2f} s; over-conservative entered {pct(entered)}).")
+        return "not measured", "a mode never arrived on some seed"
+    return ("holds" if t_oc < t_b and entered < 0.5 else "does not hold",
+            f"time to goal over-confident {t_oc:.2f} s vs balanced {t_b:.2f} s; "
+            f"over-conservative entered {pct(entered)}")
+
+
+def scene_claim_line(args: StudyArgs, data: dict[str, Any], b: str, v: str) -> str:
+    """:func:`scene_claim` as a line of the report."""
+    verdict, numbers = scene_claim(args, data, b, v)
+    return f"- {v}: **{verdict}**" + (f" ({numbers})." if numbers else ".")
+
+
+def claims_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
+    """The paper's four claims, a verdict per uncertainty-aware variant and case, computed over
+    the training seeds by :func:`central_claim` and :func:`scene_claim` (the numbers are in
+    the sections below)."""
+    aware = [v for v in args.variants if is_uncertainty_aware(v)]
+    if not aware:
+        return []
+    rows = [("sensor malfunction (V-D)", m,
+             [central_claim(args, data, m, v)[0] if baseline_for(v) in args.variants
+              else "no baseline in the study" for v in aware]) for m in args.malfunctions]
+    rows += [(f"{BEHAVIOURS[b][0].replace('_', ' ')} (V-B)", b,
+              [scene_claim(args, data, b, v)[0] for v in aware]) for b in args.behaviours]
+    return ["## The paper's four claims", "",
+            "Verdicts over the training seeds (seed means; the numbers and intervals are in the "
+            "sections below). Sensor malfunction: the uncertainty-aware policy's success is at "
+            "least its baseline's at every FOV of the sweep. Encounter: the over-conservative "
+            "mode keeps more distance than the balanced one, and the over-confident one is "
+            "hit. Narrow corridor: the over-confident mode arrives sooner than the balanced "
+            "one, and the over-conservative one enters in fewer than half the repeats. "
+            "Uncertain corridor: the balanced mode keeps more clearance from the noisy pillars "
+            "than the over-confident one.", "",
+            "| claim | case | " + " | ".join(aware) + " |", "|---|---|" + "---|" * len(aware)] + \
+        [f"| {claim} | {case} | " + " | ".join(verdicts) + " |" for claim, case, verdicts in rows] \
+        + [""]
 
 
 def write_cells_csv(args: StudyArgs, data: dict[str, Any]) -> None:
@@ -338,8 +396,8 @@ def write_report(args: StudyArgs, wall_s: float) -> Path:
         f"({CHECKPOINTS[args.checkpoint][0]}).",
         "", f"![sweep]({made_from(args, 'sweep.png')})", ""]
     text = header + training_section(args, data) + full_fov_section(args, data) + \
-        sensitivity_section(args, data) + sweep_section(args, data) + \
-        behaviour_section(args, data)
+        sensitivity_section(args, data) + claims_section(args, data) + \
+        sweep_section(args, data) + behaviour_section(args, data)
     path = args.out / made_from(args, "REPORT.md")
     path.write_text("\n".join(text) + "\n")
     return path
@@ -355,4 +413,5 @@ def _cpu_model() -> str:
     return "CPU model unknown"
 
 
-__all__ = ["T975", "gather", "over_seeds", "t_interval", "write_report"]
+__all__ = ["T975", "central_claim", "claims_section", "gather", "over_seeds", "scene_claim",
+           "t_interval", "write_report"]

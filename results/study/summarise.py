@@ -14,20 +14,25 @@ import json
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-#: variant folder -> what it is, and its evaluation folders (checkpoint -> folder)
+#: version folder -> what it is, and where a run's full-FOV evaluation of each checkpoint is
+#: (checkpoint -> a folder relative to the run's; v3 is a study folder: its cells)
 VARIANTS = {
     "v3": ("study preset: v2 with heading shaping 0.5",
-           {"best_policy.pt": "eval_best_policy", "policy.pt": "eval_policy"}),
+           {"best_policy.pt": "../cells_best/{run}/full", "policy.pt": "../cells/{run}/full"}),
     "v2": ("study preset before: lr 1e-3, 1e-4 from episode 50, no heading shaping",
            {"policy.pt": "eval_sensor_malfunction"}),
     "v1": ("study preset before that: constant lr 1e-3", {"policy.pt": "eval_sensor_malfunction"}),
 }
 
 
+def evaluation(run: Path, folder: str) -> Path:
+    return run / folder.format(run=run.name) / "summary.json"
+
+
 def run_row(run: Path, checkpoint: str, folder: str) -> dict:
     with open(run / "metrics.csv", newline="") as f:
         last = list(csv.DictReader(f))[-1]
-    s = json.loads((run / folder / "summary.json").read_text())
+    s = json.loads(evaluation(run, folder).read_text())
     row = {"run": run.name, "checkpoint": checkpoint, "episodes": int(last["episode"]) + 1,
            "updates": int(last["updates"]),
            "minutes": float(last["wall_s"]) / 60.0, "n": s["robot_episodes"],
@@ -47,7 +52,8 @@ def pct(x: float | None) -> str:
 def table(variant: str) -> str:
     what, folders = VARIANTS[variant]
     rows = [run_row(r, c, f) for c, f in folders.items()
-            for r in sorted((HERE / variant).iterdir()) if (r / f / "summary.json").is_file()]
+            for r in sorted((HERE / variant).iterdir())
+            if (r / "metrics.csv").is_file() and evaluation(r, f).is_file()]
     out = [f"### {variant}: {what}", "",
            "| run | checkpoint | episodes | updates | training (min) | success [95 % CI] | "
            "collision | stuck | probe: speed c=0->2 | probe: clearance c=0->2 |",

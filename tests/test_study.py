@@ -234,11 +234,24 @@ def test_the_scene_claims_follow_the_reproduce_criteria_on_seed_means():
     # narrow corridor: over-confident sooner, over-conservative enters in 25 % of the repeats
     d = scene_data("uncertainty", (0, 1), "corridor0.7", {
         "over_confident": {"time_to_goal_s": [10.0, 12.0]},
-        "balanced": {"time_to_goal_s": [12.0, 12.0]},
+        "balanced": {"time_to_goal_s": [12.0, 12.0], "success": [1.0, 0.5]},
         "over_conservative": {"entered_rate": [0.5, 0.0]}})
     assert scene_claim(args, d, "corridor0.7", "uncertainty")[0] == "holds"
-    d["scenes"]["uncertainty", 0, "corridor0.7-over_conservative"]["entered_rate"] = 1.0
+    scenes = d["scenes"]
+    scenes["uncertainty", 0, "corridor0.7-over_conservative"]["entered_rate"] = 1.0
     assert scene_claim(args, d, "corridor0.7", "uncertainty")[0] == "does not hold"
+    # the balanced mode never arrives (no time to goal): the claim fails, it is not unmeasured
+    scenes["uncertainty", 0, "corridor0.7-over_conservative"]["entered_rate"] = 0.0
+    for s in (0, 1):
+        scenes["uncertainty", s, "corridor0.7-balanced"].update(success=0.0,
+                                                                time_to_goal_s=float("nan"))
+    verdict, numbers = scene_claim(args, d, "corridor0.7", "uncertainty")
+    assert verdict == "does not hold" and "never arrives" in numbers
+    # it arrives on one seed, the over-confident mode on none: no times to compare
+    scenes["uncertainty", 1, "corridor0.7-balanced"].update(success=0.5, time_to_goal_s=14.0)
+    for s in (0, 1):
+        scenes["uncertainty", s, "corridor0.7-over_confident"]["time_to_goal_s"] = float("nan")
+    assert scene_claim(args, d, "corridor0.7", "uncertainty")[0] == "not measured"
 
 
 def test_the_claims_table_gives_each_aware_variant_a_verdict_per_case():

@@ -269,7 +269,8 @@ def scene_claim(args: StudyArgs, data: dict[str, Any], b: str, v: str) -> tuple[
     """The paper's claim for a scene on seed means, ``(verdict, the numbers)``, by the criteria
     of trainers.reproduce: encounter, the over-conservative mode keeps more distance than the
     balanced one and the over-confident one is hit; narrow corridor, the over-confident mode
-    arrives sooner than the balanced one and the over-conservative one mostly stays out;
+    arrives sooner than the balanced one, the balanced one arrives (seed-mean success above 0;
+    if not, the claim does not hold) and the over-conservative one mostly stays out;
     uncertain corridor, the balanced mode keeps more clearance from the noisy pillars than the
     over-confident one."""
     def mean(mode: str, key: str) -> float | None:
@@ -295,13 +296,20 @@ def scene_claim(args: StudyArgs, data: dict[str, Any], b: str, v: str) -> tuple[
                 f"clearance from the noisy pillars balanced {c_b:.2f} m vs over-confident "
                 f"{c_oc:.2f} m; mean x in the corridor, > 0 away from the noisy row: balanced "
                 f"{reached[0]:+.2f} m, over-confident {reached[1]:+.2f} m")
+    arrived, entered = mean("balanced", "success"), mean("over_conservative", "entered_rate")
+    if None in (arrived, entered):
+        return "not measured", ""
+    if arrived == 0:  # the balanced mode does not get through: the claim fails, whatever else
+        return "does not hold", (f"the balanced mode never arrives; over-conservative entered "
+                                 f"{pct(entered)}")
     t_oc, t_b = mean("over_confident", "time_to_goal_s"), mean("balanced", "time_to_goal_s")
-    entered = mean("over_conservative", "entered_rate")
-    if None in (t_oc, t_b, entered):
-        return "not measured", "a mode never arrived on some seed"
+    if None in (t_oc, t_b):
+        return "not measured", ("balanced success " + pct(arrived) + ", but the over-confident "
+                                "or the balanced mode never arrived on some seed: no time to "
+                                "compare")
     return ("holds" if t_oc < t_b and entered < 0.5 else "does not hold",
-            f"time to goal over-confident {t_oc:.2f} s vs balanced {t_b:.2f} s; "
-            f"over-conservative entered {pct(entered)}")
+            f"time to goal over-confident {t_oc:.2f} s vs balanced {t_b:.2f} s; balanced success "
+            f"{pct(arrived)}; over-conservative entered {pct(entered)}")
 
 
 def scene_claim_line(args: StudyArgs, data: dict[str, Any], b: str, v: str) -> str:
@@ -328,7 +336,8 @@ def claims_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
             "least its baseline's at every FOV of the sweep. Encounter: the over-conservative "
             "mode keeps more distance than the balanced one, and the over-confident one is "
             "hit. Narrow corridor: the over-confident mode arrives sooner than the balanced "
-            "one, and the over-conservative one enters in fewer than half the repeats. "
+            "one, the balanced one arrives, and the over-conservative one enters in fewer than "
+            "half the repeats. "
             "Uncertain corridor: the balanced mode keeps more clearance from the noisy pillars "
             "than the over-confident one.", "",
             "| claim | case | " + " | ".join(aware) + " |", "|---|---|" + "---|" * len(aware)] + \

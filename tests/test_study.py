@@ -91,6 +91,11 @@ def test_the_study_trains_probes_evaluates_and_reports_every_cell(tiny_study):
     u = json.loads((cells / "uncertain_corridor-balanced" / "metrics.json").read_text())
     assert set(u) >= {"clearance_noisy_m", "clearance_plain_m", "signed_mean_x_m", "route"}
     assert "### uncertain_corridor: `uncertain_corridor`" in text
+    # the folder records the invocation that ran the tasks, and the report states its time
+    with open(args.out / "invocations.csv", newline="") as f:
+        (row,) = list(csv.DictReader(f))  # the fixture's one invocation (the module's first test)
+    assert row["checkpoint"] == "last" and row["workers"] == "1" and float(row["wall_s"]) > 0
+    assert f"took {float(row['wall_s']) / 60:.1f} min in all" in text
     # the claims table: one row per malfunction and scene, a verdict for the aware variant
     table = text.split("## The paper's four claims")[1].split("\n## ")[0]
     assert "| claim | case | uncertainty |" in table
@@ -132,6 +137,16 @@ def test_the_best_checkpoints_are_evaluated_beside_the_last_ones(tiny_study):
     assert "best checkpoints (best_policy.pt)" in path.read_text()
     with pytest.raises(ValueError, match="checkpoint"):
         study(replace(args, checkpoint="first"))
+
+
+def test_a_report_only_rewrite_adds_no_invocation_and_says_so(tiny_study):
+    args, report = tiny_study
+    rows = (args.out / "invocations.csv").read_text()
+    text = study(replace(args, report_only=True)).read_text()
+    assert (args.out / "invocations.csv").read_text() == rows
+    assert "this report was rewritten from the folder (`--report-only`)" in text
+    n = len(rows.splitlines()) - 1
+    assert f"the {n} invocation{'s' * (n != 1)} recorded in `invocations.csv`" in text
 
 
 def test_two_workers_give_the_numbers_of_one(tiny_study, tmp_path):

@@ -11,6 +11,8 @@ Layout of ``--out`` (every step skips what is already there, so a rerun resumes)
                                        of view), ``<malfunction>-fov<F>``, or a behaviour scene
                                        ``<scene>[-<mode>]`` (with ``metrics.json``)
     REPORT.md, sweep.png, cells.csv    trainers.study_report
+    invocations.csv                    one row per invocation that ran tasks: when, which
+                                       checkpoint, backend, workers, wall-clock s, CPU
 
 With ``--checkpoint best`` the runs' ``best_policy.pt`` is evaluated instead of ``policy.pt``,
 into ``cells_best/``, ``<variant>-seed<s>/probe_best/``, ``REPORT_best.md``, ``sweep_best.png``
@@ -42,6 +44,8 @@ from trainers.study_config import (
     CHECKPOINTS,
     EVAL_SCENARIO,
     EVAL_SEED,
+    INVOCATION_COLUMNS,
+    INVOCATIONS,
     MALFUNCTIONS,
     VARIANTS,
     StudyArgs,
@@ -177,6 +181,7 @@ def study(args: StudyArgs) -> Path:
         require_ray()  # the error naming the extra, before any work
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # inherited by the spawned workers
     start = time.perf_counter()
+    started = time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())
     # absolute paths: a task may run in another working directory (a Ray worker, another node)
     args = replace(args, out=Path(args.out).resolve(), predictor=Path(args.predictor).resolve())
     args.out.mkdir(parents=True, exist_ok=True)
@@ -189,7 +194,25 @@ def study(args: StudyArgs) -> Path:
                        args.device, args.workers)
         else:
             run_graph(roots, lambda task: after_training(args, task), args.workers)
-    return write_report(args, time.perf_counter() - start)
+        record_invocation(args, started, time.perf_counter() - start)
+    return write_report(args, None if args.report_only else time.perf_counter() - start)
+
+
+def record_invocation(args: StudyArgs, started: str, wall_s: float) -> None:
+    """Append this invocation to the folder's ``invocations.csv`` (the report sums them: a
+    resumed study's wall-clock time is that of all its invocations)."""
+    import csv
+
+    from trainers.study_report import cpu_model
+
+    path = args.out / INVOCATIONS
+    new = not path.is_file()
+    with open(path, "a", newline="") as f:
+        w = csv.writer(f)
+        if new:
+            w.writerow(INVOCATION_COLUMNS)
+        w.writerow([started, args.checkpoint, args.backend, args.workers, f"{wall_s:.1f}",
+                    cpu_model()])
 
 
 def after_training(args: StudyArgs, task: Task) -> list[Task]:

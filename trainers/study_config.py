@@ -45,6 +45,9 @@ BEHAVIOURS: dict[str, tuple[str, dict[str, Any]]] = {
 #: behaviour scenario -> (the metric its table shows, its unit)
 SCENE_METRICS = {"encounter": ("min_distance_m", "m"), "narrow_corridor": ("entered_rate", "%"),
                  "uncertain_corridor": ("clearance_noisy_m", "m")}
+#: the study folder's record of its invocations (trainers.study.record_invocation)
+INVOCATIONS = "invocations.csv"
+INVOCATION_COLUMNS = ("started_utc", "checkpoint", "backend", "workers", "wall_s", "cpu")
 EVAL_SCENARIO = "sensor_malfunction"
 EVAL_SEED = 0  # repeats 0 .. R-1 of sensor_malfunction, as results/study's evaluations
 
@@ -160,7 +163,7 @@ def sweep_cells(args: StudyArgs) -> list[tuple[str | None, float | None]]:
     return [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
 
 
-__all__ = ["BEHAVIOURS", "CHECKPOINTS", "MALFUNCTIONS", "MODES", "SCENE_METRICS", "VARIANTS",
+__all__ = ["BEHAVIOURS", "CHECKPOINTS", "INVOCATIONS", "INVOCATION_COLUMNS", "MALFUNCTIONS", "MODES", "SCENE_METRICS", "VARIANTS",
            "StudyArgs",
            "baseline_for", "cell_name", "is_uncertainty_aware", "made_from", "modes_of",
            "policy_file", "run_name", "scene_cell_name", "sweep_cells"]

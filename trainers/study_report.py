@@ -20,6 +20,7 @@ from typing import Any
 from trainers.study_config import (
     BEHAVIOURS,
     CHECKPOINTS,
+    INVOCATIONS,
     MALFUNCTIONS,
     SCENE_METRICS,
     StudyArgs,
@@ -389,15 +390,35 @@ def plot_sweep(args: StudyArgs, data: dict[str, Any]) -> Path:
     return path
 
 
-def write_report(args: StudyArgs, wall_s: float) -> Path:
+def invocations_text(args: StudyArgs, wall_s: float | None) -> str:
+    """The header's line on time: this invocation's, and all recorded ones' (a resumed study's
+    wall-clock time is the sum of its invocations')."""
+    rows = []
+    if (args.out / INVOCATIONS).is_file():
+        with open(args.out / INVOCATIONS, newline="") as f:
+            rows = list(csv.DictReader(f))
+    this = ("this report was rewritten from the folder (`--report-only`)" if wall_s is None else
+            f"this command's wall-clock time: {wall_s / 60:.1f} min")
+    if not rows:
+        return this + " (no invocation recorded in invocations.csv)."
+    total = sum(float(r["wall_s"]) for r in rows) / 60.0
+    by = {c: sum(float(r["wall_s"]) for r in rows if r["checkpoint"] == c) / 60.0
+          for c in dict.fromkeys(r["checkpoint"] for r in rows)}
+    return (this + f"; the {len(rows)} invocation{'s' * (len(rows) != 1)} recorded in "
+            f"`{INVOCATIONS}` (training and evaluation) took {total:.1f} min in all (" +
+            ", ".join(f"{m:.1f} min with --checkpoint {c}" for c, m in by.items()) + ").")
+
+
+def write_report(args: StudyArgs, wall_s: float | None) -> Path:
+    """Write the report of ``args``'s folder; ``wall_s`` is this invocation's time (None: the
+    report only)."""
     data = gather(args)
     write_cells_csv(args, data)
     plot_sweep(args, data)
     header = [
         "# Study over training seeds", "",
-        f"Written {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on {_cpu_model()} "
-        f"({platform.machine()}); this command's wall-clock time: {wall_s / 60:.1f} min (earlier "
-        "invocations' work that it kept is not counted).", "",
+        f"Written {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on {cpu_model()} "
+        f"({platform.machine()}); " + invocations_text(args, wall_s), "",
         f"Variants {', '.join(args.variants)}; training seeds {', '.join(map(str, args.seeds))}; "
         f"preset `{args.preset}`" + (f", {args.episodes} episodes" if args.episodes else "") +
         f"; evaluation `sensor_malfunction`, deterministic actions, "
@@ -412,7 +433,7 @@ def write_report(args: StudyArgs, wall_s: float) -> Path:
     return path
 
 
-def _cpu_model() -> str:
+def cpu_model() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
@@ -422,5 +443,5 @@ def _cpu_model() -> str:
     return "CPU model unknown"
 
 
-__all__ = ["T975", "central_claim", "claims_section", "gather", "over_seeds", "scene_claim",
+__all__ = ["T975", "central_claim", "claims_section", "cpu_model", "gather", "over_seeds", "scene_claim",
            "t_interval", "write_report"]

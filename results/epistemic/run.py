@@ -1,9 +1,11 @@
 """The epistemic option on the malfunction sweep (issue 11 part 4): the study's
 uncertainty-aware policies evaluated with an ensemble of predictors (`evaluate --ensemble`),
 cell for cell as `uncertain-crowd study` evaluates them without it, and the table against the
-study's committed cells (`results/study/seeds/cells.csv`).
+study's committed cells (`--study-cells`, by default `results/study/seeds/cells.csv`).
 
     python results/epistemic/run.py --runs runs/study --members M1 M2 --out runs/epistemic
+    python results/epistemic/run.py --runs runs/v3study --checkpoint best --members M1 M2 \
+        --study-cells results/study/v3/cells_best.csv --table-dir results/epistemic/v3 ...
     python results/epistemic/run.py --runs runs/study --members M1 M2 --out runs/epistemic \
         --table-only   # only (re)write table.md and cells.csv here from what exists
 
@@ -21,7 +23,7 @@ import tyro
 
 from trainers.env_spec import EnvSpec
 from trainers.evaluate import EvaluateArgs, evaluate
-from trainers.study_config import EVAL_SCENARIO, EVAL_SEED, MALFUNCTIONS, cell_name
+from trainers.study_config import CHECKPOINTS, EVAL_SCENARIO, EVAL_SEED, MALFUNCTIONS, cell_name
 from trainers.study_report import over_seeds
 
 HERE = Path(__file__).resolve().parent
@@ -30,7 +32,14 @@ HERE = Path(__file__).resolve().parent
 @dataclass
 class Args:
     runs: Path = Path("runs/study")
-    """The study's run folder (its <variant>-seed<s>/policy.pt)."""
+    """The study's run folder (its <variant>-seed<s>/policy.pt or best_policy.pt)."""
+    checkpoint: str = "last"
+    """Which actor of each run: `last` (policy.pt) or `best` (best_policy.pt)."""
+    study_cells: Path = HERE.parent / "study" / "seeds" / "cells.csv"
+    """The study's cells without the ensemble, to compare with (its cells.csv or
+    cells_best.csv)."""
+    table_dir: Path = HERE
+    """Where table.md and cells.csv are written."""
     members: tuple[Path, ...] = ()
     """Extra predictor checkpoints of the ensemble."""
     out: Path = Path("runs/epistemic")
@@ -60,7 +69,7 @@ def run_cells(args: Args) -> None:
                     continue
                 kind, fill = MALFUNCTIONS[m] if m else ("fill", None)
                 ev = evaluate(EvaluateArgs(
-                    policy=str(args.runs / f"{v}-seed{s}" / "policy.pt"),
+                    policy=str(args.runs / f"{v}-seed{s}" / CHECKPOINTS[args.checkpoint][0]),
                     env=EnvSpec(EVAL_SCENARIO, 20), seed=EVAL_SEED,
                     repeats=args.repeats if m else args.full_repeats, effective_fov_deg=f,
                     malfunction=kind, malfunction_fill_m=fill, out=out, save_poses=False,
@@ -70,14 +79,14 @@ def run_cells(args: Args) -> None:
                       f"({ev.summary['wall_s']:.0f} s)", flush=True)
 
 
-def study_cells() -> dict[tuple[str, int, str], float]:
-    with open(HERE.parent / "study" / "seeds" / "cells.csv") as f:
+def study_cells(args: Args) -> dict[tuple[str, int, str], float]:
+    with open(args.study_cells) as f:
         return {(r["variant"], int(r["seed"]), r["cell"]): float(r["success"])
                 for r in csv.DictReader(f)}
 
 
 def table(args: Args) -> str:
-    study = study_cells()
+    study = study_cells(args)
     rows, lines = [], [
         "| cell | baseline | " + " | ".join(f"{v} | {v} + ensemble" for v in args.variants)
         + " |", "|---|---|" + "---|---|" * len(args.variants)]
@@ -101,7 +110,7 @@ def table(args: Args) -> str:
             parts.append(over_seeds(plain) if None not in plain else "-")  # type: ignore[arg-type]
             parts.append(over_seeds(ens) if len(ens) == len(args.seeds) else "-")
         lines.append(f"| {name} | " + " | ".join(parts) + " |")
-    with open(HERE / "cells.csv", "w", newline="") as fh:
+    with open(args.table_dir / "cells.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, ["variant", "seed", "cell", "ensemble_members", "robot_episodes",
                                 "success", "collision", "stuck"])
         w.writeheader()
@@ -110,12 +119,15 @@ def table(args: Args) -> str:
 
 
 def main(args: Args) -> None:
+    if args.checkpoint not in CHECKPOINTS:
+        raise SystemExit(f"--checkpoint {args.checkpoint!r}: choose one of {sorted(CHECKPOINTS)}")
     if not args.table_only:
         if not args.members:
             raise SystemExit("--members: at least one predictor checkpoint for the ensemble")
         run_cells(args)
+    args.table_dir.mkdir(parents=True, exist_ok=True)
     text = table(args)
-    (HERE / "table.md").write_text(text)
+    (args.table_dir / "table.md").write_text(text)
     print(text)
 
 

@@ -8,9 +8,9 @@ a removed cell comes back with the same numbers (the evaluation depends on its s
 from __future__ import annotations
 
 import csv
-from dataclasses import replace
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest

@@ -163,7 +163,7 @@ def sweep_cells(args: StudyArgs) -> list[tuple[str | None, float | None]]:
     return [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
 
 
-__all__ = ["BEHAVIOURS", "CHECKPOINTS", "INVOCATIONS", "INVOCATION_COLUMNS", "MALFUNCTIONS", "MODES", "SCENE_METRICS", "VARIANTS",
-           "StudyArgs",
-           "baseline_for", "cell_name", "is_uncertainty_aware", "made_from", "modes_of",
-           "policy_file", "run_name", "scene_cell_name", "sweep_cells"]
+__all__ = ["BEHAVIOURS", "CHECKPOINTS", "INVOCATIONS", "INVOCATION_COLUMNS", "MALFUNCTIONS",
+           "MODES", "SCENE_METRICS", "VARIANTS", "StudyArgs", "baseline_for", "cell_name",
+           "is_uncertainty_aware", "made_from", "modes_of", "policy_file", "run_name",
+           "scene_cell_name", "sweep_cells"]

@@ -443,5 +443,5 @@ def cpu_model() -> str:
     return "CPU model unknown"
 
 
-__all__ = ["T975", "central_claim", "claims_section", "cpu_model", "gather", "over_seeds", "scene_claim",
-           "t_interval", "write_report"]
+__all__ = ["T975", "central_claim", "claims_section", "cpu_model", "gather", "over_seeds",
+           "scene_claim", "t_interval", "write_report"]

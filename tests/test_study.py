@@ -149,6 +149,21 @@ def test_a_report_only_rewrite_adds_no_invocation_and_says_so(tiny_study):
     assert f"the {n} invocation{'s' * (n != 1)} recorded in `invocations.csv`" in text
 
 
+def test_an_interrupted_invocation_is_recorded(tiny_study, tmp_path, monkeypatch):
+    import trainers.study
+
+    def interrupted(*_args, **_kwargs):
+        raise KeyboardInterrupt
+
+    args, _ = tiny_study
+    monkeypatch.setattr(trainers.study, "run_graph", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        study(replace(args, out=tmp_path / "interrupted"))
+    with open(tmp_path / "interrupted" / "invocations.csv", newline="") as f:
+        (row,) = list(csv.DictReader(f))
+    assert row["checkpoint"] == "last" and float(row["wall_s"]) >= 0
+
+
 def test_two_workers_give_the_numbers_of_one(tiny_study, tmp_path):
     args, _ = tiny_study
 

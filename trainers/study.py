@@ -187,14 +187,16 @@ def study(args: StudyArgs) -> Path:
     args.out.mkdir(parents=True, exist_ok=True)
     if not args.report_only:
         roots = [(train_task, (args, v, s)) for s in args.seeds for v in args.variants]
-        if args.backend == "ray":
-            from trainers.ray_backend import run_graph as run_on_ray
+        try:
+            if args.backend == "ray":
+                from trainers.ray_backend import run_graph as run_on_ray
 
-            run_on_ray(roots, lambda task: after_training(args, task), args.ray_address,
-                       args.device, args.workers)
-        else:
-            run_graph(roots, lambda task: after_training(args, task), args.workers)
-        record_invocation(args, started, time.perf_counter() - start)
+                run_on_ray(roots, lambda task: after_training(args, task), args.ray_address,
+                           args.device, args.workers)
+            else:
+                run_graph(roots, lambda task: after_training(args, task), args.workers)
+        finally:  # an interrupted invocation's time counts too (a kill -9 is not recorded)
+            record_invocation(args, started, time.perf_counter() - start)
     return write_report(args, None if args.report_only else time.perf_counter() - start)
 
 

@@ -264,7 +264,7 @@ def test_goal_distance_reads_the_cap_outside_an_open_region() -> None:
     cap = env.max_goal_distance
     assert cap == pytest.approx(np.hypot(14.0, 4.0))
     env.world.positions[0] = env.world.goals[0] - [cap + 2.0, 0.0]  # put it past the cap
-    obs = env._observe(np.array([0]))
+    obs = env._observe(np.array([0]), env._goal_polar(np.array([0])))
     assert obs["robot_0"][env.obs_layout["goal"]][0] == np.float32(cap)
     assert env.observation_space("robot_0").contains(obs["robot_0"])
 

@@ -55,12 +55,12 @@ from trainers.reproduce_protocol import (
     SECTIONS,
     SWEEP_POLICIES,
     Budget,
+    behaviour_metrics,
     encounter_metrics,
     env_options,
     evaluation_rates,
     layout_of,
     narrow_corridor_metrics,
-    robot_radius,
     uncertain_corridor_metrics,
 )
 from trainers.reproduce_report import claims, plot_sweep, plot_trajectories, write_report
@@ -269,7 +269,6 @@ def _behaviours(args: ReproduceArgs, budget: Budget, policy: Path, out: Path,
                 commands: list[str]) -> dict[str, dict[str, dict[str, Any]]]:
     """The three resilient behaviours, each in the three modes (paper V-B), with their
     trajectory figures."""
-    radius = robot_radius()
     behaviours: dict[str, dict[str, dict[str, Any]]] = {}
     for scenario in BEHAVIOURS:
         opts = env_options(budget, BEHAVIOUR_OPTIONS[scenario])
@@ -280,13 +279,8 @@ def _behaviours(args: ReproduceArgs, budget: Budget, policy: Path, out: Path,
                                  out=out / "eval" / scenario / mode, workers=args.workers,
                                  device=args.device, progress=args.progress)
                  for mode in MODES}
-        if scenario == "encounter":
-            behaviours[scenario] = {m: encounter_metrics(e) for m, e in evals.items()}
-        elif scenario == "narrow_corridor":
-            behaviours[scenario] = {m: narrow_corridor_metrics(e) for m, e in evals.items()}
-        else:
-            behaviours[scenario] = {m: uncertain_corridor_metrics(e, layout, radius)
-                                    for m, e in evals.items()}
+        behaviours[scenario] = {m: behaviour_metrics(scenario, e, layout)
+                                for m, e in evals.items()}
         plot_trajectories(evals, layout, f"{scenario}, {budget.behaviour_repeats} repeats",
                           out / "figures" / f"{scenario}.png")
     return behaviours

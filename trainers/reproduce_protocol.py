@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -157,6 +157,45 @@ def uncertain_corridor_metrics(ev: Evaluation, layout: Any, radius: float) -> di
             "clearance_plain_m": float(np.mean(d_plain)), **evaluation_rates(ev)}
 
 
+def behaviour_metrics(scenario: str, ev: Evaluation, layout: Any) -> dict[str, Any]:
+    """The metrics of a behaviour scene's evaluation (``layout``: the scene's, from
+    :func:`layout_of`): :func:`encounter_metrics`, :func:`narrow_corridor_metrics` or
+    :func:`uncertain_corridor_metrics`."""
+    if scenario == "encounter":
+        return encounter_metrics(ev)
+    if scenario == "narrow_corridor":
+        return narrow_corridor_metrics(ev)
+    if scenario == "uncertain_corridor":
+        return uncertain_corridor_metrics(ev, layout, robot_radius())
+    raise ValueError(f"scenario {scenario!r} is not a behaviour scene: choose one of "
+                     f"{list(BEHAVIOURS)}")
+
+
+# the paper's behaviour claims (V-B) on a scene's metrics, one run's or seed means; the reports
+# (trainers.reproduce_report, trainers.study_report) say each verdict in their own words
+def encounter_holds(conservative_m: float, balanced_m: float, confident_collision: float) -> bool:
+    """The over-conservative mode keeps more distance than the balanced one, and the
+    over-confident one is hit."""
+    return conservative_m > balanced_m and confident_collision > 0
+
+
+def narrow_corridor_holds(confident_s: float | None, balanced_s: float | None,
+                          balanced_success: float, conservative_entered: float) -> bool | None:
+    """The balanced mode arrives (else the claim fails), the over-confident one sooner (None:
+    not measured, a time to goal missing) and the over-conservative one mostly stays out."""
+    if not balanced_success > 0:
+        return False
+    if not all(t is not None and math.isfinite(t) for t in (confident_s, balanced_s)):
+        return None
+    return cast(float, confident_s) < cast(float, balanced_s) and conservative_entered < 0.5
+
+
+def uncertain_corridor_holds(balanced_noisy_m: float, confident_noisy_m: float) -> bool:
+    """The balanced mode keeps more clearance from the noisy pillars than the over-confident
+    one."""
+    return balanced_noisy_m > confident_noisy_m
+
+
 def _nanmean(values: list[float]) -> float:
     a = np.asarray(values, np.float64)
     return float(np.nanmean(a)) if np.isfinite(a).any() else math.nan
@@ -176,7 +215,8 @@ def evaluation_rates(ev: Evaluation) -> dict[str, Any]:
             "robot_episodes": s["robot_episodes"]}
 
 
-__all__ = ["BEHAVIOURS", "BEHAVIOUR_OPTIONS", "BUDGETS", "CLAIMS", "EVAL_SEED", "FOVS_DEG",
-           "MODES", "MODE_COLOURS", "PRESET_NAMES", "SECTIONS", "SWEEP_POLICIES", "Budget",
-           "encounter_metrics", "env_options", "evaluation_rates", "layout_of",
-           "narrow_corridor_metrics", "path_of", "robot_radius", "uncertain_corridor_metrics"]
+__all__ = ["BEHAVIOURS", "BEHAVIOUR_OPTIONS", "BUDGETS", "Budget", "CLAIMS", "EVAL_SEED",
+           "FOVS_DEG", "MODES", "MODE_COLOURS", "PRESET_NAMES", "SECTIONS", "SWEEP_POLICIES",
+           "behaviour_metrics", "encounter_holds", "encounter_metrics", "env_options",
+           "evaluation_rates", "layout_of", "narrow_corridor_holds", "narrow_corridor_metrics",
+           "path_of", "robot_radius", "uncertain_corridor_holds", "uncertain_corridor_metrics"]

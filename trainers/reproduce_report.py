@@ -21,7 +21,10 @@ from trainers.reproduce_protocol import (
     MODES,
     SECTIONS,
     Budget,
+    encounter_holds,
+    narrow_corridor_holds,
     path_of,
+    uncertain_corridor_holds,
 )
 
 if TYPE_CHECKING:
@@ -31,10 +34,6 @@ if TYPE_CHECKING:
 # ------------------------------------------------------------------------------ claims
 def _verdict(ok: bool | None) -> str:
     return "not measured" if ok is None else ("held" if ok else "did not hold")
-
-
-def _finite(*values: Any) -> bool:
-    return all(v is not None and isinstance(v, (int, float)) and math.isfinite(v) for v in values)
 
 
 def _sensor_malfunction_claim(sweep: dict[str, dict[float, dict[str, Any]]]
@@ -61,7 +60,9 @@ def _encounter_claim(e: dict[str, dict[str, Any]]) -> tuple[str, str]:
         return _verdict(None), "encounter not evaluated"
     more = e["over_conservative"]["min_distance_m"] > e["balanced"]["min_distance_m"]
     hit = e["over_confident"]["collision"] > 0
-    return _verdict(more and hit), (
+    return _verdict(encounter_holds(e["over_conservative"]["min_distance_m"],
+                                    e["balanced"]["min_distance_m"],
+                                    e["over_confident"]["collision"])), (
         f"min distance over-conservative {e['over_conservative']['min_distance_m']:.2f} m vs "
         f"balanced {e['balanced']['min_distance_m']:.2f} m: {more}; over-confident "
         f"collision rate {e['over_confident']['collision']:.0%}: hit {hit}")
@@ -71,17 +72,15 @@ def _narrow_corridor_claim(n: dict[str, dict[str, Any]]) -> tuple[str, str]:
     if not all(m in n for m in MODES):
         return _verdict(None), "narrow corridor not evaluated"
     t_oc, t_b = n["over_confident"]["time_to_goal_s"], n["balanced"]["time_to_goal_s"]
-    arrives = n["balanced"]["success"] > 0
-    stays_out = n["over_conservative"]["entered_rate"] < 0.5
     text = (f"time to goal over-confident {t_oc if t_oc is None else round(t_oc, 2)} s vs "
             f"balanced {t_b if t_b is None else round(t_b, 2)} s; balanced success "
             f"{n['balanced']['success']:.0%}; over-conservative entered "
             f"{n['over_conservative']['entered_rate']:.0%} of repeats")
-    if not arrives:
-        return _verdict(False), text
-    if not _finite(t_oc, t_b):
+    ok = narrow_corridor_holds(t_oc, t_b, n["balanced"]["success"],
+                               n["over_conservative"]["entered_rate"])
+    if ok is None:
         return _verdict(None), text + " (over-confident never arrived: its time is not measured)"
-    return _verdict(t_oc < t_b and stays_out), text
+    return _verdict(ok), text
 
 
 def _uncertain_corridor_claim(u: dict[str, dict[str, Any]]) -> tuple[str, str]:
@@ -89,7 +88,7 @@ def _uncertain_corridor_claim(u: dict[str, dict[str, Any]]) -> tuple[str, str]:
         return _verdict(None), "uncertain corridor not evaluated"
     c_b, c_oc = u["balanced"]["clearance_noisy_m"], u["over_confident"]["clearance_noisy_m"]
     reached = all(math.isfinite(u[m]["signed_mean_x_m"]) for m in ("over_confident", "balanced"))
-    return _verdict(c_b > c_oc if reached else None), (
+    return _verdict(uncertain_corridor_holds(c_b, c_oc) if reached else None), (
         f"clearance from the noisy pillars balanced {c_b:.2f} m vs over-confident "
         f"{c_oc:.2f} m; routes: balanced {u['balanced']['route']}, over-confident "
         f"{u['over_confident']['route']}")

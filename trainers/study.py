@@ -31,6 +31,7 @@ worker is retried, and it resumes (a training from its last checkpoint) or finds
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import time
@@ -118,13 +119,7 @@ def behaviour_task(args: StudyArgs, variant: str, seed: int, scene: str,
     atomically, after the cell's summary: ``metrics.json`` marks the cell done)."""
     from trainers.env_spec import EnvSpec
     from trainers.evaluate import EvaluateArgs, evaluate
-    from trainers.reproduce_protocol import (
-        encounter_metrics,
-        layout_of,
-        narrow_corridor_metrics,
-        robot_radius,
-        uncertain_corridor_metrics,
-    )
+    from trainers.reproduce_protocol import behaviour_metrics, layout_of
 
     out = args.out / made_from(args, "cells") / run_name(variant, seed) / scene_cell_name(scene,
                                                                                          mode)
@@ -135,13 +130,7 @@ def behaviour_task(args: StudyArgs, variant: str, seed: int, scene: str,
             env=EnvSpec(scenario, env_options=dict(options)), seed=EVAL_SEED,
             repeats=args.behaviour_repeats, out=out, save_poses=False, progress=False,
             torch_threads=1, device=args.device))
-        if scenario == "encounter":
-            metrics = encounter_metrics(ev)
-        elif scenario == "narrow_corridor":
-            metrics = narrow_corridor_metrics(ev)
-        else:
-            metrics = uncertain_corridor_metrics(ev, layout_of(scenario, options, EVAL_SEED),
-                                                 robot_radius())
+        metrics = behaviour_metrics(scenario, ev, layout_of(scenario, options, EVAL_SEED))
         write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=1))
     return {"cell": str(out)}
 
@@ -203,8 +192,6 @@ def study(args: StudyArgs) -> Path:
 def record_invocation(args: StudyArgs, started: str, wall_s: float) -> None:
     """Append this invocation to the folder's ``invocations.csv`` (the report sums them: a
     resumed study's wall-clock time is that of all its invocations)."""
-    import csv
-
     from trainers.study_report import cpu_model
 
     path = args.out / INVOCATIONS

@@ -17,6 +17,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+from trainers.reproduce_protocol import (
+    encounter_holds,
+    narrow_corridor_holds,
+    uncertain_corridor_holds,
+)
 from trainers.study_config import (
     BEHAVIOURS,
     CHECKPOINTS,
@@ -284,7 +289,7 @@ def scene_claim(args: StudyArgs, data: dict[str, Any], b: str, v: str) -> tuple[
         hit = mean("over_confident", "collision")
         if None in (d_c, d_b, hit):
             return "not measured", ""
-        return ("holds" if d_c > d_b and hit > 0 else "does not hold",
+        return ("holds" if encounter_holds(d_c, d_b, hit) else "does not hold",
                 f"over-conservative keeps {d_c:.2f} m vs balanced {d_b:.2f} m; over-confident "
                 f"collision {pct(hit)}")
     if scenario == "uncertain_corridor":
@@ -293,22 +298,23 @@ def scene_claim(args: StudyArgs, data: dict[str, Any], b: str, v: str) -> tuple[
         reached = [mean(mode, "signed_mean_x_m") for mode in ("balanced", "over_confident")]
         if None in (c_b, c_oc) or None in reached:
             return "not measured", "a mode never reached the corridor on some seed"
-        return ("holds" if c_b > c_oc else "does not hold",
+        return ("holds" if uncertain_corridor_holds(c_b, c_oc) else "does not hold",
                 f"clearance from the noisy pillars balanced {c_b:.2f} m vs over-confident "
                 f"{c_oc:.2f} m; mean x in the corridor, > 0 away from the noisy row: balanced "
                 f"{reached[0]:+.2f} m, over-confident {reached[1]:+.2f} m")
     arrived, entered = mean("balanced", "success"), mean("over_conservative", "entered_rate")
     if None in (arrived, entered):
         return "not measured", ""
+    t_oc, t_b = mean("over_confident", "time_to_goal_s"), mean("balanced", "time_to_goal_s")
+    ok = narrow_corridor_holds(t_oc, t_b, arrived, entered)
     if arrived == 0:  # the balanced mode does not get through: the claim fails, whatever else
         return "does not hold", (f"the balanced mode never arrives; over-conservative entered "
                                  f"{pct(entered)}")
-    t_oc, t_b = mean("over_confident", "time_to_goal_s"), mean("balanced", "time_to_goal_s")
-    if None in (t_oc, t_b):
+    if ok is None:
         return "not measured", ("balanced success " + pct(arrived) + ", but the over-confident "
                                 "or the balanced mode never arrived on some seed: no time to "
                                 "compare")
-    return ("holds" if t_oc < t_b and entered < 0.5 else "does not hold",
+    return ("holds" if ok else "does not hold",
             f"time to goal over-confident {t_oc:.2f} s vs balanced {t_b:.2f} s; balanced success "
             f"{pct(arrived)}; over-conservative entered {pct(entered)}")
 

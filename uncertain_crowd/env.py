@@ -446,13 +446,12 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         return (np.hypot(delta[:, 0], delta[:, 1]),
                 _wrap_angle(np.arctan2(delta[:, 1], delta[:, 0]) - w.headings[idx]))
 
-    def _observe(self, idx: np.ndarray,
-                 polar: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, Any]:
-        """The robots' observations; ``polar``: their goals' (distance, bearing), when the
-        caller has them for the current poses (else computed here)."""
+    def _observe(self, idx: np.ndarray, polar: tuple[np.ndarray, np.ndarray]) -> dict[str, Any]:
+        """The robots' observations; ``polar``: their goals' (distance, bearing) at the current
+        poses (:meth:`_goal_polar`, which the step needs for the reward too)."""
         w = cast(World, self.world)  # after reset
         scans, _, _ = w.scan(idx)
-        distance, bearing = self._goal_polar(idx) if polar is None else polar
+        distance, bearing = polar
         distance = np.minimum(distance, self.max_goal_distance)
         goal = np.column_stack([distance / self._goal_unit[0], bearing / self._goal_unit[1]])
         goal = goal.astype(np.float32)

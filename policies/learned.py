@@ -76,6 +76,13 @@ def load_policy(path: str | Path, device: torch.device | str = "cpu"
     return actor.to(device).eval(), predictor
 
 
+def policy_info(path: str | Path) -> dict[str, Any]:
+    """The ``info`` a policy file was saved with (``episode``, ``updates``, ``last_eval``, ...;
+    empty when none was given). Raises ValueError as :func:`load_policy` does."""
+    ckpt = load_checked(Path(path), "policy file", POLICY_FORMAT, "a SAC policy file")
+    return dict(ckpt.get("info") or {})
+
+
 class LearnedPolicy(Policy):
     """A SAC actor acting for every live robot.
 
@@ -152,4 +159,4 @@ class LearnedPolicy(Policy):
         return dict(zip(live, a))
 
 
-__all__ = ["LearnedPolicy", "load_policy", "policy_checkpoint", "save_policy"]
+__all__ = ["LearnedPolicy", "load_policy", "policy_checkpoint", "policy_info", "save_policy"]

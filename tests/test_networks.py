@@ -147,7 +147,7 @@ def test_scan_stack_observer_repeats_the_first_scan_and_shifts_per_robot():
 
 
 def test_policy_file_round_trip_and_clear_errors(tmp_path):
-    from policies.learned import LearnedPolicy, save_policy
+    from policies.learned import LearnedPolicy, policy_info, save_policy
     from policies.predictor import UncertaintyPredictor
 
     g = torch.Generator().manual_seed(3)
@@ -155,7 +155,8 @@ def test_policy_file_round_trip_and_clear_errors(tmp_path):
     pred.set_calibration(0.02, 0.3)
     actor = UncertaintyAwareActor.from_predictor(pred, conv_channels=4, fc_sizes=(8, 8),
                                                  generator=g)
-    save_policy(tmp_path / "policy.pt", actor, pred)
+    save_policy(tmp_path / "policy.pt", actor, pred, {"episode": 30, "last_eval": {"x": 1.0}})
+    assert policy_info(tmp_path / "policy.pt") == {"episode": 30, "last_eval": {"x": 1.0}}
     policy = LearnedPolicy.load(tmp_path / "policy.pt", mode="over_conservative")
     assert policy.actor.mode == "over_conservative"
     assert float(policy.actor.inputs.sigma_hi) == pytest.approx(0.3)
@@ -173,6 +174,8 @@ def test_policy_file_round_trip_and_clear_errors(tmp_path):
     (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(ValueError, match="corrupt"):
         LearnedPolicy.load(tmp_path / "bad.pt")
+    with pytest.raises(ValueError, match="corrupt"):
+        policy_info(tmp_path / "bad.pt")
     with pytest.raises(ValueError, match="needs its predictor"):
         save_policy(tmp_path / "x.pt", actor)
 

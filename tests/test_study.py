@@ -73,6 +73,11 @@ def test_the_study_trains_probes_evaluates_and_reports_every_cell(tiny_study):
              for s in (0, 1)]
     assert f"| baseline | {over_seeds(rates)} |" in text
     assert "uncertainty vs baseline: **" in text
+    # the budgets say how best_policy.pt is selected and which actor the cells evaluate
+    cfg = json.loads((args.out / "baseline-seed0" / "config.json").read_text())
+    assert (f"{cfg['eval_episodes']} episodes of {cfg['scenario']} every {cfg['eval_every']} "
+            "episodes.") in text
+    assert "| baseline | 1 | 1 | " in text and "| last (after episode 1) |" in text
     assert (args.out / "sweep.png").stat().st_size > 0
     # behaviour scenes: each mode of the uncertainty-aware policy, the baseline once
     cells = args.out / "cells" / "uncertainty-seed0"
@@ -134,7 +139,14 @@ def test_the_best_checkpoints_are_evaluated_beside_the_last_ones(tiny_study):
     probe = json.loads((args.out / "uncertainty-seed0" / "probe_best" / "probe.json").read_text())
     assert probe["summary"] is not None
     assert (args.out / "sweep_best.png").is_file() and (args.out / "cells_best.csv").is_file()
-    assert "best checkpoints (best_policy.pt)" in path.read_text()
+    text = path.read_text()
+    assert "best checkpoints (best_policy.pt)" in text
+    # the evaluated actor is the one best_policy.pt records, with its in-training success
+    info = torch.load(args.out / "uncertainty-seed1" / "best_policy.pt", weights_only=True)["info"]
+    e = info["last_eval"]
+    assert (f"| uncertainty | 1 | 1 | {info['updates']:,} | ") in text
+    assert (f"best: after episode {info['episode']}, in-training success "
+            f"{100 * e['success_rate']:.1f} % of {e['robot_episodes']} robot-episodes |") in text
     with pytest.raises(ValueError, match="checkpoint"):
         study(replace(args, checkpoint="first"))
 

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from policies.learned import policy_info
 from trainers.reproduce_protocol import (
     encounter_holds,
     narrow_corridor_holds,
@@ -34,6 +35,7 @@ from trainers.study_config import (
     is_uncertainty_aware,
     made_from,
     modes_of,
+    policy_file,
     run_name,
     scene_cell_name,
     sweep_cells,
@@ -84,18 +86,44 @@ def run_budget(run_dir: Path) -> dict[str, Any] | None:
             "minutes": float(last["wall_s"]) / 60.0}
 
 
+def selection(run_dir: Path) -> str | None:
+    """How the run's in-training evaluations (which pick best_policy.pt) were made, from its
+    config.json (None without one)."""
+    cfg = read_json(run_dir / "config.json")
+    if cfg is None:
+        return None
+    if not cfg.get("eval_episodes"):
+        return "no in-training evaluation"
+    return (f"{cfg['eval_episodes']} episodes of {cfg.get('eval_scenario') or cfg['scenario']} "
+            f"every {cfg['eval_every']} episodes")
+
+
+def selected_actor(path: Path) -> dict[str, Any] | None:
+    """Episode and in-training success of a best_policy.pt (None while it is missing)."""
+    if not path.is_file():
+        return None
+    info = policy_info(path)
+    e = info.get("last_eval") or {}
+    return {"episode": info.get("episode"), "success": e.get("success_rate"),
+            "robot_episodes": e.get("robot_episodes")}
+
+
 def read_json(path: Path) -> dict[str, Any] | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
 def gather(args: StudyArgs) -> dict[str, Any]:
     """Everything the folder holds for ``args``'s variants, seeds and cells."""
-    data: dict[str, Any] = {"runs": {}, "probes": {}, "cells": {}, "scenes": {}}
+    data: dict[str, Any] = {"runs": {}, "selection": {}, "actors": {}, "probes": {},
+                            "cells": {}, "scenes": {}}
     cells = args.out / made_from(args, "cells")
     for v in args.variants:
         for s in args.seeds:
             run_dir = args.out / run_name(v, s)
             data["runs"][v, s] = run_budget(run_dir)
+            data["selection"][v, s] = selection(run_dir)
+            if args.checkpoint == "best":
+                data["actors"][v, s] = selected_actor(policy_file(args, v, s))
             if is_uncertainty_aware(v):
                 probe = read_json(run_dir / made_from(args, "probe") / "probe.json")
                 data["probes"][v, s] = probe["summary"] if probe else None
@@ -119,14 +147,38 @@ def success(data: dict[str, Any], v: str, seeds: tuple[int, ...], cell: str) -> 
 
 # ------------------------------------------------------------------------------ sections
 def training_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
-    lines = ["## Training budgets", "", "| variant | seed | episodes | updates | training (min) |",
-             "|---|---|---|---|---|"]
+    ways = {data["selection"][v, s] for v in args.variants for s in args.seeds} - {None}
+    lines = ["## Training budgets", ""]
+    if len(ways) == 1:
+        lines += [f"In-training evaluations (held-out seeds; they select best_policy.pt): "
+                  f"{ways.pop()}.", ""]
+    lines += ["| variant | seed | episodes | updates | training (min) | evaluated actor |",
+              "|---|---|---|---|---|---|"]
     for v in args.variants:
         for s in args.seeds:
             b = data["runs"][v, s]
-            lines.append(f"| {v} | {s} | " + ("- | - | - |" if b is None else
-                         f"{b['episodes']} | {b['updates']:,} | {b['minutes']:.1f} |"))
+            cols = ("- | - | -" if b is None else
+                    f"{b['episodes']} | {b['updates']:,} | {b['minutes']:.1f}")
+            lines.append(f"| {v} | {s} | {cols} | {evaluated_actor(args, data, v, s)} |")
+    if len(ways) > 1:
+        lines += ["", "In-training evaluations (they select best_policy.pt): " + "; ".join(
+            f"{v} seed {s}: {data['selection'][v, s]}" for v in args.variants
+            for s in args.seeds if data["selection"][v, s] is not None) + "."]
     return lines + [""]
+
+
+def evaluated_actor(args: StudyArgs, data: dict[str, Any], v: str, s: int) -> str:
+    """Which actor of the run the cells evaluate: the last, or the selected one with its
+    in-training success."""
+    b = data["runs"][v, s]
+    if args.checkpoint == "last":
+        return "-" if b is None else f"last (after episode {b['episodes']})"
+    a = data["actors"][v, s]
+    if a is None or a["episode"] is None:
+        return "-"
+    rate = "" if a["success"] is None else (f", in-training success {pct(a['success'])}"
+                                            f" of {a['robot_episodes']} robot-episodes")
+    return f"best: after episode {a['episode']}{rate}"
 
 
 def full_fov_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:

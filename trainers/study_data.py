@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from policies.learned import policy_info
+from trainers.sac_config import TrainConfig
 from trainers.study_config import (
     StudyArgs,
     cell_name,
@@ -39,13 +40,14 @@ def run_budget(run_dir: Path) -> dict[str, Any] | None:
 def selection(run_dir: Path) -> str | None:
     """How the run's in-training evaluations (which pick best_policy.pt) were made, from its
     config.json (None without one)."""
-    cfg = read_json(run_dir / "config.json")
-    if cfg is None:
+    saved = read_json(run_dir / "config.json")
+    if saved is None:
         return None
-    if not cfg.get("eval_episodes"):
+    cfg = TrainConfig.from_json(saved)
+    if not cfg.eval_episodes:
         return "no in-training evaluation"
-    return (f"{cfg['eval_episodes']} episodes of {cfg.get('eval_scenario') or cfg['scenario']} "
-            f"every {cfg['eval_every']} episodes")
+    return (f"{cfg.eval_episodes} episodes of {cfg.env_spec(cfg.eval_scenario).scenario} "
+            f"every {cfg.eval_every} episodes")
 
 
 def selected_actor(path: Path) -> dict[str, Any] | None:

@@ -42,8 +42,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from uncertain_crowd.validation import check_int, check_real
+from uncertain_crowd.validation import check_choices, check_int, check_real
 
+#: the detector's signals (see the module docstring), each an option of :class:`FaultDetector`
+SIGNALS = ("impossible", "still", "motion", "spread")
 STILL_STEPS = 3          # steps back that "still while moving" compares with
 HOLD_DECAY = 0.99        # per step: held (sure) evidence halves in about 70 steps
 SLACK_M = 0.05           # m added to an object's one-step motion in the consistency tests
@@ -75,11 +77,12 @@ def _to_frame(r, ang, src, dst):
 
 
 @numba.njit(cache=True, nogil=True)
-def _sure_evidence(m, old, moved, max_range, radius, sure, same):
+def _sure_evidence(m, old, moved, max_range, radius, signals, sure, same):
     # sure[j]: impossible or still while moving; same[j]: unchanged since STILL_STEPS ago
     for j in range(m.shape[0]):
         same[j] = moved and abs(m[j] - old[j]) < _SAME_M
-        sure[j] = m[j] < radius - _EPS_M or (same[j] and m[j] < max_range - _EPS_M)
+        sure[j] = ((signals[0] and m[j] < radius - _EPS_M)
+                   or (signals[1] and same[j] and m[j] < max_range - _EPS_M))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -154,7 +157,7 @@ def _spread_still_runs(score, m, same, max_range):
 
 @numba.njit(cache=True, nogil=True)
 def _update(robots, scans, velocities, history, poses, count, pose, held, cusum, prev, angles,
-            max_range, radius, dt, delta, out):
+            max_range, radius, dt, delta, signals, out):
     b = angles.shape[0]
     slots = history.shape[1]
     sure = np.zeros(b, np.bool_)
@@ -171,8 +174,8 @@ def _update(robots, scans, velocities, history, poses, count, pose, held, cusum,
         moved = count[r] >= STILL_STEPS and (
             np.hypot(pose[r, 0] - poses[r, back, 0], pose[r, 1] - poses[r, back, 1]) > MIN_MOTION
             or abs(pose[r, 2] - poses[r, back, 2]) > MIN_MOTION)
-        _sure_evidence(m, history[r, back], moved, max_range, radius, sure, same)
-        if count[r] >= 1:
+        _sure_evidence(m, history[r, back], moved, max_range, radius, signals, sure, same)
+        if signals[2] and count[r] >= 1:
             last = (count[r] - 1) % slots
             _project_last(history[r, last], poses[r, last], pose[r], prev[r], angles, max_range,
                           delta, ox, oy, orho, oj, usable)
@@ -184,7 +187,8 @@ def _update(robots, scans, velocities, history, poses, count, pose, held, cusum,
             cusum[r, j] = max(0.0, cusum[r, j] + x[j] - CUSUM_DRIFT)
             s = cusum[r, j]
             out[k, j] = max(held[r, j], s / (s + 1.0), INSTANT_WEIGHT * x[j])
-        _spread_still_runs(out[k], m, same, max_range)
+        if signals[3]:
+            _spread_still_runs(out[k], m, same, max_range)
         slot = count[r] % slots
         history[r, slot] = m
         poses[r, slot] = pose[r]
@@ -207,10 +211,12 @@ class FaultDetector:
         dt: the control step (s).
         object_speed: the largest speed of anything in the scene (m/s), robots included; 1.0, the
             robots' top speed.
+        signals: the signals it uses, a subset of :data:`SIGNALS` (default: all).
     """
 
     def __init__(self, n_robots: int, angles: np.ndarray, max_range: float,
-                 robot_radius: float = 0.12, dt: float = 0.1, object_speed: float = 1.0):
+                 robot_radius: float = 0.12, dt: float = 0.1, object_speed: float = 1.0,
+                 signals: tuple[str, ...] = SIGNALS):
         self.n_robots = check_int("n_robots", n_robots, 1)
         self.angles = np.ascontiguousarray(angles, dtype=np.float64)
         if self.angles.ndim != 1 or len(self.angles) < 3:
@@ -223,6 +229,9 @@ class FaultDetector:
         self.robot_radius = check_real("robot_radius", robot_radius, 0.0, unit="m")
         self.dt = check_real("dt", dt, 0.0, low_open=True, unit="s")
         self.object_speed = check_real("object_speed", object_speed, 0.0, unit="m/s")
+        self.signals = tuple(check_choices("signals", signals, SIGNALS, item="signal",
+                                                    context="FaultDetector"))
+        self._signals = np.array([name in self.signals for name in SIGNALS])
         self.delta = self.object_speed * self.dt + SLACK_M
         n, b = self.n_robots, len(self.angles)
         self._history = np.zeros((n, STILL_STEPS + 1, b))
@@ -262,8 +271,8 @@ class FaultDetector:
         out = np.zeros((k, self.n_beams))
         _update(robots, scans, velocities, self._history, self._poses, self._count, self._pose,
                 self._held, self._cusum, self._prev, self.angles, self.max_range,
-                self.robot_radius, self.dt, self.delta, out)
+                self.robot_radius, self.dt, self.delta, self._signals, out)
         return out
 
 
-__all__ = ["FaultDetector"]
+__all__ = ["SIGNALS", "FaultDetector"]

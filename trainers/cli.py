@@ -14,6 +14,7 @@ import tyro
 
 from trainers.collect import CollectArgs
 from trainers.evaluate import EvaluateArgs
+from trainers.fault_detection import DetectFaultsArgs
 from trainers.predictor_config import EvalPredictorArgs, TrainPredictorArgs
 from trainers.probe import ProbeArgs
 from trainers.record import RolloutArgs
@@ -32,6 +33,7 @@ COMMANDS: dict[str, tuple[type, str]] = {
     "evaluate": (EvaluateArgs, "trainers.evaluate"),
     "reproduce": (ReproduceArgs, "trainers.reproduce"),
     "study": (StudyArgs, "trainers.study"),
+    "detect-faults": (DetectFaultsArgs, "trainers.fault_detection"),
 }
 # what a command needs in its environment before torch is first imported: OpenMP threads that
 # spin between the SAC updates steal the env's core, so they sleep

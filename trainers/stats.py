@@ -38,4 +38,23 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
-__all__ = ["wilson_interval"]
+__all__ = ["auroc", "wilson_interval"]
+
+
+def auroc(positives, negatives) -> float:
+    """The area under the ROC curve of a score that should be higher on ``positives``: the
+    probability that a random positive scores above a random negative, ties counting one half
+    (the Mann-Whitney U statistic over ``len(positives) * len(negatives)``); NaN when either is
+    empty."""
+    import numpy as np
+
+    pos = np.asarray(positives, dtype=np.float64).ravel()
+    neg = np.asarray(negatives, dtype=np.float64).ravel()
+    if not len(pos) or not len(neg):
+        return float("nan")
+    values, inverse, counts = np.unique(np.concatenate([pos, neg]), return_inverse=True,
+                                        return_counts=True)
+    mid_rank = np.cumsum(counts) - (counts - 1) / 2.0  # 1-based ranks, ties averaged
+    ranks = mid_rank[inverse]
+    n1 = len(pos)
+    return float((ranks[:n1].sum() - n1 * (n1 + 1) / 2) / (n1 * len(neg)))

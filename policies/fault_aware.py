@@ -1,0 +1,35 @@
+"""The fault-aware uncertainty: the predictor's per-beam sigma combined with per-beam fault
+evidence (:class:`uncertain_crowd.core.fault_detector.FaultDetector`), so that a beam the
+detector suspects reads as uncertain to the actor whatever the predictor made of it.
+
+Eq. 5 trains sigma on healthy data: a broken beam that is constant or stuck is the easiest thing
+to predict, and the predictor calls it certain. The evidence ``e`` in [0, 1] is mapped onto the
+same scale as the calibration of eq. 6 and the larger of the two is kept, beam by beam::
+
+    sigma_fault = max(sigma, sigma_lo + e (sigma_hi - sigma_lo))
+
+so that eq. 6's ``sigma_bar_z = clip((sigma - sigma_lo) / (sigma_hi - sigma_lo), 0, 1)`` becomes
+``max(sigma_bar_z, e)``: a fully suspect beam counts as fully uncertain, a healthy one (e = 0)
+keeps the predictor's sigma. The paper's form (sigma alone) stays the default everywhere.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def with_fault_evidence(sigma: np.ndarray, evidence: np.ndarray, sigma_lo: float,
+                        sigma_hi: float) -> np.ndarray:
+    """``max(sigma, sigma_lo + evidence (sigma_hi - sigma_lo))`` (module docstring), float32."""
+    sigma = np.asarray(sigma, dtype=np.float32)
+    evidence = np.asarray(evidence, dtype=np.float32)
+    if sigma.shape != evidence.shape:
+        raise ValueError(f"sigma and evidence must have the same shape, got {sigma.shape} and "
+                         f"{evidence.shape}")
+    lo, hi = float(sigma_lo), float(sigma_hi)
+    if not hi > lo:
+        raise ValueError(f"the calibration needs sigma_hi > sigma_lo, got {lo!r}, {hi!r}")
+    return np.maximum(sigma, np.float32(lo) + np.clip(evidence, 0.0, 1.0) * np.float32(hi - lo))
+
+
+__all__ = ["with_fault_evidence"]

@@ -121,6 +121,12 @@ class UncertaintyAwareActor(SquashedGaussianActor):
             so that the predicted uncertainty acts through eq. 6's std and the speed cap alone;
             with ``speed_cap_gain > 0`` more uncertainty can then only lower the deterministic
             speed (``v = cap * v_mean``, ``v_mean`` independent of the uncertainty).
+        fault_evidence: the fault-aware option (not in the paper; False, the default, is the
+            paper's sigma alone): the sigma the actor reads is the predictor's combined with
+            per-beam fault evidence (:mod:`policies.fault_aware`). The combination happens in the
+            observer (:class:`~policies.observers.PredictorObserver`, which keeps the detector's
+            state per robot); the flag travels with the actor's config so that a loaded policy
+            builds the same observer.
         generator: for the initial weights.
     """
 
@@ -131,7 +137,7 @@ class UncertaintyAwareActor(SquashedGaussianActor):
                  mode: str = "balanced", conv_channels: int = 32,
                  fc_sizes: tuple[int, int] = (256, 128), negative_alpha: str = "gaussian",
                  speed_cap_gain: float = 0.0, mean_reads_uncertainty: bool = True,
-                 generator: torch.Generator | None = None):
+                 fault_evidence: bool = False, generator: torch.Generator | None = None):
         super().__init__()
         if negative_alpha not in NEGATIVE_ALPHA:
             raise ValueError(f"unknown negative_alpha {negative_alpha!r}; valid choices: "
@@ -139,6 +145,7 @@ class UncertaintyAwareActor(SquashedGaussianActor):
         self.speed_cap_gain = check_real("speed_cap_gain", speed_cap_gain, 0.0, 1e6,
                                          high_open=True, hint=" (0: no cap, the paper's actor)")
         self.mean_reads_uncertainty = check_bool("mean_reads_uncertainty", mean_reads_uncertainty)
+        self.fault_evidence = check_bool("fault_evidence", fault_evidence)
         self.negative_alpha = negative_alpha
         self.inputs = UncertaintyInput(n_beams, max_range, sigma_lo, sigma_hi, mode)
         self.log_std_min, self.log_std_max = float(log_std_min), float(log_std_max)
@@ -184,7 +191,8 @@ class UncertaintyAwareActor(SquashedGaussianActor):
                 "mode": self.mode, "conv_channels": self.trunk.conv_channels,
                 "fc_sizes": list(self.trunk.fc_sizes), "negative_alpha": self.negative_alpha,
                 "speed_cap_gain": self.speed_cap_gain,
-                "mean_reads_uncertainty": self.mean_reads_uncertainty}
+                "mean_reads_uncertainty": self.mean_reads_uncertainty,
+                "fault_evidence": self.fault_evidence}
 
 
 class GaussianActor(SquashedGaussianActor):

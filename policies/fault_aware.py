@@ -15,7 +15,11 @@ keeps the predictor's sigma. The paper's form (sigma alone) stays the default ev
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+
+from uncertain_crowd.core.fault_detector import FaultDetector
 
 
 def with_fault_evidence(sigma: np.ndarray, evidence: np.ndarray, sigma_lo: float,
@@ -32,4 +36,12 @@ def with_fault_evidence(sigma: np.ndarray, evidence: np.ndarray, sigma_lo: float
     return np.maximum(sigma, np.float32(lo) + np.clip(evidence, 0.0, 1.0) * np.float32(hi - lo))
 
 
-__all__ = ["with_fault_evidence"]
+def fault_detector_for(env: Any, n_robots: int | None = None) -> FaultDetector:
+    """A :class:`FaultDetector` for ``env``'s LiDAR, robot radius and control step, with a state
+    for each of its robots (``n_robots``: the env's by default)."""
+    base = env.unwrapped
+    n = len(base.possible_agents) if n_robots is None else n_robots
+    return FaultDetector(n, base.lidar.angles, base.lidar.max_range, base.robot_radius, base.dt)
+
+
+__all__ = ["fault_detector_for", "with_fault_evidence"]

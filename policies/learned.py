@@ -136,8 +136,13 @@ class LearnedPolicy(Policy):
         n = len(base.possible_agents)
         self._index = {a: i for i, a in enumerate(base.possible_agents)}
         if self.predictor is not None:
+            detector = None
+            if getattr(self.actor, "fault_evidence", False):
+                from policies.fault_aware import fault_detector_for
+
+                detector = fault_detector_for(env, n)
             self._observer = PredictorObserver(self.predictor, n, self.ensemble,
-                                               self.epistemic_weight)
+                                               self.epistemic_weight, detector)
         else:
             self._observer = ScanStackObserver(n, n_beams, inputs.n_frames)
         self._started = False

@@ -27,6 +27,7 @@ from uncertain_crowd.wrappers import HistoryBuffer
 
 if TYPE_CHECKING:
     from policies.predictor import UncertaintyPredictor
+    from uncertain_crowd.core.fault_detector import FaultDetector
 
 
 def _split(obs: np.ndarray, n_beams: int) -> tuple[np.ndarray, np.ndarray]:
@@ -67,11 +68,15 @@ class PredictorObserver:
     :class:`~policies.uncertainty_observation.UncertaintyObservation` does, so the two give the
     same observations (``tests/test_sac.py`` checks it). With ``ensemble`` (more predictors),
     sigma is the predictor's combined with the members' disagreement
-    (:class:`~policies.ensemble.EnsembleRunner`, the epistemic option).
+    (:class:`~policies.ensemble.EnsembleRunner`, the epistemic option). With ``fault_detector``
+    (a :class:`~uncertain_crowd.core.fault_detector.FaultDetector` for the same robots), sigma is
+    combined with its per-beam fault evidence (:func:`policies.fault_aware.with_fault_evidence`,
+    the fault-aware option).
     """
 
     def __init__(self, predictor: UncertaintyPredictor, n_robots: int,
-                 ensemble: Sequence[UncertaintyPredictor] = (), epistemic_weight: float = 1.0):
+                 ensemble: Sequence[UncertaintyPredictor] = (), epistemic_weight: float = 1.0,
+                 fault_detector: FaultDetector | None = None):
         from policies.ensemble import EnsembleRunner
         from policies.predictor import PredictorRunner
 
@@ -84,16 +89,30 @@ class PredictorObserver:
             else PredictorRunner(predictor, n_robots, "recurrent"))
         lo, hi = predictor.log_var_bounds
         self.sigma_bounds = (np.float32(np.exp(0.5 * lo)), np.float32(np.exp(0.5 * hi)))
+        if fault_detector is not None and (fault_detector.n_robots, fault_detector.n_beams) != (
+                int(n_robots), self.n_beams):
+            raise ValueError(f"the fault detector keeps {fault_detector.n_robots} robots of "
+                             f"{fault_detector.n_beams} beams; the observer {n_robots} of "
+                             f"{self.n_beams}")
+        self.fault_detector = fault_detector
 
     def _run(self, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:
         scan, rest = _split(obs, self.n_beams)
         pred, sigma = self.runner(idx, scan, rest[:, 2:4])
         pred = np.clip(pred, 0.0, self.max_range).astype(np.float32)
+        if self.fault_detector is not None:
+            from policies.fault_aware import with_fault_evidence
+
+            evidence = self.fault_detector(idx, scan, rest[:, 2:4])
+            sigma = with_fault_evidence(sigma, evidence, float(self.predictor.sigma_lo),
+                                        float(self.predictor.sigma_hi))
         sigma = np.clip(sigma.astype(np.float32), *self.sigma_bounds)
         return np.concatenate([scan, rest, pred, sigma], axis=1)
 
     def reset(self, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:
         self.runner.reset(np.asarray(idx, dtype=np.int64))
+        if self.fault_detector is not None:
+            self.fault_detector.reset(np.asarray(idx, dtype=np.int64))
         return self._run(idx, obs)
 
     def step(self, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:

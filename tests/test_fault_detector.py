@@ -102,7 +102,8 @@ def test_each_signal_is_an_option():
     assert impossible[1, 60:80].min() == 1.0 and impossible[0].max() == 0.0
     motion = drive_at_wall(fill, signals=("motion",))
     assert motion[5:, 60:80].mean() > 0.5
-    with pytest.raises(ValueError, match=r"unknown signal\(s\) \['sonar'\]; valid signals: \['impossible', 'still', 'motion', 'spread'\]"):
+    with pytest.raises(ValueError, match=r"unknown signal\(s\) \['sonar'\]; valid signals: "
+                                         r"\['impossible', 'still', 'motion', 'spread'\]"):
         FaultDetector(1, ANGLES, MAX_RANGE, signals=("sonar",))
     assert SIGNALS == ("impossible", "still", "motion", "spread")
 

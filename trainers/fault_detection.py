@@ -231,7 +231,7 @@ def mapped_log_std(scans: np.ndarray, sigma: np.ndarray, predictor) -> np.ndarra
 def actor_input_rows(malfunction: str, fov: float, predictor,
                      cells: list[tuple[np.ndarray, ...]]) -> list[dict]:
     """AUROC (faulty against healthy robot-steps) of eq. 6's log-std, paper form and fault-aware;
-    ``cells``: per rollout (healthy scans, faulty scans, sigma h, sigma f, evidence h, evidence f)."""
+    ``cells``: per rollout (healthy scans, faulty scans, sigma and evidence of each copy)."""
     from policies.fault_aware import with_fault_evidence
 
     lo, hi = float(predictor.sigma_lo), float(predictor.sigma_hi)

@@ -142,6 +142,7 @@ def collect_states(env: Any, actor: Any, predictor: Any, seeds: Sequence[int]) -
     import torch
 
     from policies.base import observation_fields
+    from policies.fault_aware import fault_detector_for
     from policies.observers import PredictorObserver
 
     base = env.unwrapped
@@ -151,7 +152,9 @@ def collect_states(env: Any, actor: Any, predictor: Any, seeds: Sequence[int]) -
     with balanced(actor):
         for seed in seeds:
             observations, _ = env.reset(seed=int(seed))
-            observer = PredictorObserver(predictor, len(index))
+            detector = (fault_detector_for(env, len(index))
+                        if getattr(actor, "fault_evidence", False) else None)
+            observer = PredictorObserver(predictor, len(index), fault_detector=detector)
             advance = observer.reset
             while env.agents:
                 live = list(env.agents)

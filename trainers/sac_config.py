@@ -72,6 +72,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "tau": 0.005, "lr": 1e-3, "lr_after": 1e-4, "lr_drop_episode": 200, "alpha_h": 0.1,
         "alpha_l": -0.01, "v_decay": 5e-6, "target_entropy": -2.0, "alpha_init": 0.1,
         "negative_alpha": "gaussian", "speed_cap_gain": 0.0, "mean_reads_uncertainty": True,
+        "fault_evidence": False,
         "conv_channels": 32,
         "fc_sizes": (256, 128), "eval_every": 25, "eval_episodes": 5, "eval_scenario": None,
         "eval_seed": 1_000_000, "checkpoint_every": 10, "save_buffer": True, "torch_threads": 2,
@@ -161,6 +162,10 @@ class TrainConfig:
     paper's actor). With `--mean-reads-uncertainty False` (not in the paper) the mean reads the
     scan and the predicted scan only, so that with --speed-cap-gain > 0 more predicted
     uncertainty can only lower the deterministic speed."""
+    fault_evidence: bool | None = None
+    """The fault-aware option (uncertainty; not in the paper): the actor's sigma is the
+    predictor's combined with per-beam fault evidence from the robot's own scans and odometry
+    (policies.fault_aware; False = the paper's sigma alone)."""
     conv_channels: int | None = None
     """Filters per convolution of actor and critics (32 as Long et al.)."""
     fc_sizes: tuple[int, int] | None = None
@@ -258,6 +263,10 @@ class TrainConfig:
         if self.policy == "baseline" and not self.mean_reads_uncertainty:
             raise ValueError("--mean-reads-uncertainty False is for --policy uncertainty (the "
                              "baseline reads no uncertainty)")
+        check_bool("fault_evidence", self.fault_evidence)
+        if self.policy == "baseline" and self.fault_evidence:
+            raise ValueError("--fault-evidence is for --policy uncertainty (it adds to the "
+                             "predicted uncertainty); the baseline reads none")
         if self.policy == "baseline" and self.predictor:
             raise ValueError("--predictor is for --policy uncertainty; the baseline reads three "
                              "stacked scans and no predictor")

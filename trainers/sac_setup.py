@@ -58,7 +58,8 @@ def build_learner(cfg: TrainConfig, n_beams: int, max_range: float, predictor: A
     if cfg.policy == "uncertainty":
         actor = UncertaintyAwareActor.from_predictor(
             predictor, negative_alpha=cfg.negative_alpha, speed_cap_gain=cfg.speed_cap_gain,
-            mean_reads_uncertainty=cfg.mean_reads_uncertainty, generator=generator, **widths)
+            mean_reads_uncertainty=cfg.mean_reads_uncertainty,
+            fault_evidence=cfg.fault_evidence, generator=generator, **widths)
         temperature = TemperatureSchedule(cfg.alpha_h, cfg.alpha_l, cfg.v_decay)
     else:
         actor = GaussianActor(n_beams, max_range, generator=generator, **widths)
@@ -69,12 +70,18 @@ def build_learner(cfg: TrainConfig, n_beams: int, max_range: float, predictor: A
                            cfg.target_entropy, cfg.alpha_init, cfg.precision)
 
 
-def make_observer(cfg: TrainConfig, predictor: Any, n_robots: int, n_beams: int) -> Any:
+def make_observer(cfg: TrainConfig, predictor: Any, env: Any) -> Any:
     from policies.observers import PredictorObserver, ScanStackObserver
 
+    n_robots = len(env.unwrapped.possible_agents)
     if cfg.policy == "uncertainty":
-        return PredictorObserver(predictor, n_robots)
-    return ScanStackObserver(n_robots, n_beams)
+        detector = None
+        if cfg.fault_evidence:
+            from policies.fault_aware import fault_detector_for
+
+            detector = fault_detector_for(env, n_robots)
+        return PredictorObserver(predictor, n_robots, fault_detector=detector)
+    return ScanStackObserver(n_robots, env.unwrapped.lidar.n_beams)
 
 
 def outcome_rates(outcomes: list[str]) -> dict[str, float]:

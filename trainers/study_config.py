@@ -19,6 +19,10 @@ VARIANTS: dict[str, dict[str, Any]] = {
                           "mean_reads_uncertainty": False},
     "uncertainty_mono05": {"policy": "uncertainty", "speed_cap_gain": 0.5,
                            "mean_reads_uncertainty": False},
+    # the fault-aware uncertainty (policies.fault_aware) in the structural form and the paper's
+    "uncertainty_fault": {"policy": "uncertainty", "speed_cap_gain": 1.0,
+                          "mean_reads_uncertainty": False, "fault_evidence": True},
+    "uncertainty_fault_paper": {"policy": "uncertainty", "fault_evidence": True},
 }
 # issue 11 part 2: the same variants trained on multi_scenario's "hazards" set instead of the
 # paper's
@@ -70,8 +74,10 @@ class StudyArgs(BackendArgs):
     """Variants to train and compare (see trainers.study_config.VARIANTS: baseline, uncertainty =
     the paper's forms; uncertainty_cap1 = speed cap of gain 1; uncertainty_mono1 and
     uncertainty_mono05 = speed cap of gain 1 or 0.5 with a mean that does not read the
-    uncertainty; *_hazards = the same trained on multi_scenario's `hazards` set: random walkers,
-    noisy obstacles, a doorway)."""
+    uncertainty; uncertainty_fault = uncertainty_mono1 with the fault-aware sigma (the predictor's
+    combined with per-beam fault evidence, policies.fault_aware), uncertainty_fault_paper = the
+    paper's form with it; *_hazards = the same trained on multi_scenario's `hazards` set: random
+    walkers, noisy obstacles, a doorway)."""
     preset: Literal["study", "quick", "paper"] = "study"
     """Training preset of every run."""
     episodes: int | None = None

@@ -119,7 +119,7 @@ class Trainer:
                                                  .generate_state(1)[0]))
         self.sac = build_learner(cfg, self.n_beams, self.max_range, self.predictor, init,
                                  self.device)
-        self.observer = make_observer(cfg, self.predictor, self.n_robots, self.n_beams)
+        self.observer = make_observer(cfg, self.predictor, self.env)
         self.buffer = ReplayBuffer(cfg.buffer_size, self.sac.actor.obs_dim)
         self.lr_schedule = LearningRateSchedule(cfg.lr, cfg.lr_after, cfg.lr_drop_episode)
         seeds = np.random.SeedSequence([cfg.seed, 2]).generate_state(3)

@@ -1,0 +1,117 @@
+"""The fault-aware option: the predictor's sigma combined with per-beam fault evidence, by hand,
+in the observer, in a tiny training run, and in a loaded policy; and the detection program on a
+tiny grid."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from policies.fault_aware import fault_detector_for, with_fault_evidence
+from policies.mapping import normalised_uncertainty
+from policies.observers import PredictorObserver
+from policies.predictor import UncertaintyPredictor
+
+N_BEAMS = 24
+
+
+def test_the_combination_is_the_hand_calculation_and_eq6_reads_the_larger_of_the_two():
+    # lo 0.02, hi 0.1: evidence e maps to 0.02 + 0.08 e = [0.02, 0.06, 0.1]
+    sigma = np.array([[0.01, 0.05, 0.2]], np.float32)
+    evidence = np.array([[0.0, 0.5, 1.0]])
+    got = with_fault_evidence(sigma, evidence, 0.02, 0.1)
+    np.testing.assert_allclose(got, [[0.02, 0.06, 0.2]], rtol=1e-6)
+    # eq. 6's sigma_bar_z: the predictor's [0, 0.375, 1] against e [0, 0.5, 1]: the larger
+    bar = normalised_uncertainty(torch.as_tensor(got), 0.02, 0.1).numpy()
+    np.testing.assert_allclose(bar, [[0.0, 0.5, 1.0]], atol=1e-6)
+    with pytest.raises(ValueError, match=r"same shape, got \(1, 3\) and \(1, 2\)"):
+        with_fault_evidence(sigma, evidence[:, :2], 0.02, 0.1)
+    with pytest.raises(ValueError, match="sigma_hi > sigma_lo"):
+        with_fault_evidence(sigma, evidence, 0.1, 0.1)
+
+
+def small_env(**kw):
+    import uncertain_crowd
+
+    return uncertain_crowd.parallel_env(scenario="circle", n_robots=3, n_beams=N_BEAMS,
+                                        radius=1.2, **kw)
+
+
+def test_the_observer_makes_a_beam_inside_the_robot_fully_uncertain():
+    p = UncertaintyPredictor(n_beams=N_BEAMS, hidden_size=8)
+    p.set_calibration(0.02, 0.3)
+    p.eval()
+    env = small_env()
+    obs, _ = env.reset(seed=0)
+    raw = np.stack([obs[a] for a in env.possible_agents])
+    raw[1, 5] = 0.05  # robot 1, beam 5: 5 cm from its centre, inside its 0.12 m radius
+    plain = PredictorObserver(p, 3).reset(np.arange(3), raw)
+    aware = PredictorObserver(p, 3, fault_detector=fault_detector_for(env)).reset(
+        np.arange(3), raw)
+    b = N_BEAMS
+    np.testing.assert_array_equal(plain[:, :-b], aware[:, :-b])
+    sigma = aware[:, -b:]
+    assert sigma[1, 5] == pytest.approx(0.3, rel=1e-6)     # sigma_hi: sigma_bar_z = 1
+    others = np.ones_like(sigma, bool)
+    others[1, 5] = False
+    np.testing.assert_array_equal(sigma[others], plain[:, -b:][others])
+    with pytest.raises(ValueError, match="fault detector keeps 3 robots of 24 beams; the "
+                                         "observer 2 of 24"):
+        PredictorObserver(p, 2, fault_detector=fault_detector_for(env))
+
+
+def test_a_fault_aware_run_trains_saves_and_loads_with_its_detector(tmp_path):
+    from policies.learned import LearnedPolicy, load_policy
+    from trainers.sac_config import resolve_config
+    from trainers.train_sac import train
+
+    torch.manual_seed(0)  # only to draw this test predictor's weights
+    pred = UncertaintyPredictor(n_beams=N_BEAMS, hidden_size=8)
+    pred.set_calibration(0.02, 0.5)
+    path = pred.save(tmp_path / "predictor.pt")
+    cfg = resolve_config("quick", policy="uncertainty", predictor=str(path),
+                         fault_evidence=True, speed_cap_gain=1.0, mean_reads_uncertainty=False,
+                         scenario="circle", n_robots=3, max_cycles=20, episodes=2,
+                         env_options={"n_beams": N_BEAMS, "radius": 1.2}, buffer_size=2000,
+                         batch_size=16, utd=0.2, learning_starts=20, random_transitions=20,
+                         conv_channels=4, fc_sizes=(16, 8), eval_every=2, eval_episodes=0,
+                         checkpoint_every=1, torch_threads=1)
+    run = train(cfg, tmp_path / "run").run_dir
+    assert json.loads((run / "config.json").read_text())["fault_evidence"] is True
+    actor, _ = load_policy(run / "policy.pt")
+    assert actor.fault_evidence is True and actor.config()["fault_evidence"] is True
+    policy = LearnedPolicy(actor, pred)
+    env = small_env()
+    obs, _ = env.reset(seed=1)
+    policy.reset(env, seed=1)
+    assert policy._observer.fault_detector is not None
+    assert set(policy.act(obs, env)) == set(env.agents)
+
+
+def test_the_baseline_refuses_the_fault_evidence():
+    from trainers.sac_config import resolve_config
+
+    with pytest.raises(ValueError, match="--fault-evidence is for --policy uncertainty"):
+        resolve_config("quick", policy="baseline", fault_evidence=True)
+
+
+def test_detect_faults_writes_its_tables_on_a_tiny_grid(tmp_path):
+    from trainers.fault_detection import DetectFaultsArgs, main
+
+    args = DetectFaultsArgs(out=tmp_path / "df", seeds=(5,), malfunctions=("fill0.1", "stuck"),
+                            fovs_deg=(90.0,), n_robots=4, steps=30, predictor=None)
+    main(args)
+    report = (tmp_path / "df" / "REPORT.md").read_text()
+    assert "| evidence |" in report and "stuck_return" in report and "stuck_max" in report
+    rows = (tmp_path / "df" / "detectors.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    fill = dict(zip(header, next(r.split(",") for r in rows[1:]
+                                 if r.startswith("evidence,fill0.1,"))))
+    # a 0.1 m fill lies inside the robot: the evidence flags every changed beam at once
+    assert float(fill["auroc"]) > 0.99 and float(fill["tpr"]) == 1.0
+    # resumable: the cells are kept, a second call rewrites the same tables
+    main(args)
+    assert (tmp_path / "df" / "REPORT.md").read_text() == report

@@ -123,9 +123,10 @@ class UncertaintyAwareActor(SquashedGaussianActor):
             speed (``v = cap * v_mean``, ``v_mean`` independent of the uncertainty).
         fault_evidence: the fault-aware option (not in the paper; False, the default, is the
             paper's sigma alone): the sigma the actor reads is the predictor's combined with
-            per-beam fault evidence (:mod:`policies.fault_aware`). The combination happens in the
-            observer (:class:`~policies.observers.PredictorObserver`, which keeps the detector's
-            state per robot); the flag travels with the actor's config so that a loaded policy
+            per-beam fault evidence, and suspect beams read no return
+            (:mod:`policies.fault_aware`). The combination happens in the observer
+            (:class:`~policies.observers.PredictorObserver`, which keeps the detector's state
+            per robot); the flag travels with the actor's config so that a loaded policy
             builds the same observer.
         generator: for the initial weights.
     """

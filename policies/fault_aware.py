@@ -10,7 +10,15 @@ same scale as the calibration of eq. 6 and the larger of the two is kept, beam b
 
 so that eq. 6's ``sigma_bar_z = clip((sigma - sigma_lo) / (sigma_hi - sigma_lo), 0, 1)`` becomes
 ``max(sigma_bar_z, e)``: a fully suspect beam counts as fully uncertain, a healthy one (e = 0)
-keeps the predictor's sigma. The paper's form (sigma alone) stays the default everywhere.
+keeps the predictor's sigma.
+
+A suspect beam's reading is not trusted either: where ``e >= SUSPECT`` (0.5, the detector's own
+level) the scan that the predictor and the actor read says "no return" (the maximum range)
+instead, :func:`mask_suspect_beams`. A broken beam that reads 0.1 m (inside the robot) would
+otherwise show the actor an obstacle it cannot escape; masked, the fault looks like a blind
+sector, which the uncertainty then makes the actor cautious about. The detector itself always
+reads the raw scan. The paper's form (sigma alone, the scan as read) stays the default
+everywhere.
 """
 
 from __future__ import annotations
@@ -19,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from uncertain_crowd.core.fault_detector import FaultDetector
+from uncertain_crowd.core.fault_detector import SUSPECT, FaultDetector
 
 
 def with_fault_evidence(sigma: np.ndarray, evidence: np.ndarray, sigma_lo: float,
@@ -36,6 +44,14 @@ def with_fault_evidence(sigma: np.ndarray, evidence: np.ndarray, sigma_lo: float
     return np.maximum(sigma, np.float32(lo) + np.clip(evidence, 0.0, 1.0) * np.float32(hi - lo))
 
 
+def mask_suspect_beams(scans: np.ndarray, evidence: np.ndarray, max_range: float
+                       ) -> np.ndarray:
+    """``scans`` with every beam whose evidence is at least ``SUSPECT`` read as no return
+    (``max_range``), float32."""
+    scans = np.asarray(scans, dtype=np.float32)
+    return np.where(np.asarray(evidence) >= SUSPECT, np.float32(max_range), scans)
+
+
 def fault_detector_for(env: Any, n_robots: int | None = None) -> FaultDetector:
     """A :class:`FaultDetector` for ``env``'s LiDAR, robot radius and control step, with a state
     for each of its robots (``n_robots``: the env's by default)."""
@@ -44,4 +60,4 @@ def fault_detector_for(env: Any, n_robots: int | None = None) -> FaultDetector:
     return FaultDetector(n, base.lidar.angles, base.lidar.max_range, base.robot_radius, base.dt)
 
 
-__all__ = ["fault_detector_for", "with_fault_evidence"]
+__all__ = ["fault_detector_for", "mask_suspect_beams", "with_fault_evidence"]

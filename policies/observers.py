@@ -69,9 +69,10 @@ class PredictorObserver:
     same observations (``tests/test_sac.py`` checks it). With ``ensemble`` (more predictors),
     sigma is the predictor's combined with the members' disagreement
     (:class:`~policies.ensemble.EnsembleRunner`, the epistemic option). With ``fault_detector``
-    (a :class:`~uncertain_crowd.core.fault_detector.FaultDetector` for the same robots), sigma is
-    combined with its per-beam fault evidence (:func:`policies.fault_aware.with_fault_evidence`,
-    the fault-aware option).
+    (a :class:`~uncertain_crowd.core.fault_detector.FaultDetector` for the same robots, the
+    fault-aware option, :mod:`policies.fault_aware`), the detector reads the raw scan, suspect
+    beams are masked (no return) in the scan the predictor and the actor read, and sigma is
+    combined with the evidence.
     """
 
     def __init__(self, predictor: UncertaintyPredictor, n_robots: int,
@@ -98,12 +99,17 @@ class PredictorObserver:
 
     def _run(self, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:
         scan, rest = _split(obs, self.n_beams)
-        pred, sigma = self.runner(idx, scan, rest[:, 2:4])
-        pred = np.clip(pred, 0.0, self.max_range).astype(np.float32)
-        if self.fault_detector is not None:
-            from policies.fault_aware import with_fault_evidence
+        evidence = None
+        if self.fault_detector is not None:  # on the raw scan; predictor and actor read it masked
+            from policies.fault_aware import mask_suspect_beams
 
             evidence = self.fault_detector(idx, scan, rest[:, 2:4])
+            scan = mask_suspect_beams(scan, evidence, self.max_range)
+        pred, sigma = self.runner(idx, scan, rest[:, 2:4])
+        pred = np.clip(pred, 0.0, self.max_range).astype(np.float32)
+        if evidence is not None:
+            from policies.fault_aware import with_fault_evidence
+
             sigma = with_fault_evidence(sigma, evidence, float(self.predictor.sigma_lo),
                                         float(self.predictor.sigma_hi))
         sigma = np.clip(sigma.astype(np.float32), *self.sigma_bounds)

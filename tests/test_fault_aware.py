@@ -52,12 +52,14 @@ def test_the_observer_makes_a_beam_inside_the_robot_fully_uncertain():
     aware = PredictorObserver(p, 3, fault_detector=fault_detector_for(env)).reset(
         np.arange(3), raw)
     b = N_BEAMS
-    np.testing.assert_array_equal(plain[:, :-b], aware[:, :-b])
-    sigma = aware[:, -b:]
-    assert sigma[1, 5] == pytest.approx(0.3, rel=1e-6)     # sigma_hi: sigma_bar_z = 1
-    others = np.ones_like(sigma, bool)
-    others[1, 5] = False
-    np.testing.assert_array_equal(sigma[others], plain[:, -b:][others])
+    # the suspect beam reads no return (the maximum range) in what the predictor and actor read
+    assert aware[1, 5] == env.unwrapped.lidar.max_range and plain[1, 5] == pytest.approx(0.05)
+    scan_goal_vel = np.ones(b + 4, bool)
+    scan_goal_vel[5] = False
+    np.testing.assert_array_equal(plain[:, :b + 4][:, scan_goal_vel],
+                                  aware[:, :b + 4][:, scan_goal_vel])
+    np.testing.assert_array_equal(plain[[0, 2]], aware[[0, 2]])  # the other robots: unchanged
+    assert aware[1, -b:][5] == pytest.approx(0.3, rel=1e-6)      # sigma_hi: sigma_bar_z = 1
     with pytest.raises(ValueError, match="fault detector keeps 3 robots of 24 beams; the "
                                          "observer 2 of 24"):
         PredictorObserver(p, 2, fault_detector=fault_detector_for(env))

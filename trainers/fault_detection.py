@@ -216,35 +216,41 @@ def cell_rows(name: str, malfunction: str, fov: float, runs: list[Lockstep],
     return rows
 
 
-def mapped_log_std(scans: np.ndarray, sigma: np.ndarray, predictor) -> np.ndarray:
-    """Eq. 6's log-std per live robot-step of a rollout (flattened), from its scans and sigma."""
+def observed_log_std(run: Lockstep, scans: np.ndarray, predictor, fault_aware: bool
+                     ) -> np.ndarray:
+    """Eq. 6's log-std per live robot-step of a rollout (flattened), from what the
+    uncertainty-aware actor reads (:class:`~policies.observers.PredictorObserver`: the paper's
+    form, or the fault-aware one with its detector)."""
     import torch
 
     from policies.mapping import uncertainty_mapping
+    from policies.observers import PredictorObserver
+    from uncertain_crowd.core.fault_detector import FaultDetector
 
-    live = np.isfinite(scans[:, :, 0])
-    scan_norm = torch.as_tensor(scans[live] / float(predictor.max_range), dtype=torch.float32)
-    return uncertainty_mapping(scan_norm, torch.as_tensor(sigma[live], dtype=torch.float32),
-                               predictor.sigma_lo, predictor.sigma_hi).numpy()
+    n, b = scans.shape[1], scans.shape[2]
+    detector = (FaultDetector(n, run.angles, run.max_range, run.robot_radius)
+                if fault_aware else None)
+    observer = PredictorObserver(predictor, n, fault_detector=detector)
+    out = []
+    for t in range(len(scans)):  # every robot starts at t = 0 (the scene's reset), then ends
+        live = np.flatnonzero(np.isfinite(scans[t, :, 0]))
+        raw = np.concatenate([scans[t, live], np.zeros((len(live), 2)), run.velocity[t, live]],
+                             axis=1).astype(np.float32)
+        x = observer.reset(live, raw) if t == 0 else observer.step(live, raw)
+        scan_norm = torch.as_tensor(x[:, :b] / float(predictor.max_range))
+        out.append(uncertainty_mapping(scan_norm, torch.as_tensor(x[:, -b:]),
+                                       predictor.sigma_lo, predictor.sigma_hi).numpy())
+    return np.concatenate(out)
 
 
-def actor_input_rows(malfunction: str, fov: float, predictor,
-                     cells: list[tuple[np.ndarray, ...]]) -> list[dict]:
-    """AUROC (faulty against healthy robot-steps) of eq. 6's log-std, paper form and fault-aware;
-    ``cells``: per rollout (healthy scans, faulty scans, sigma and evidence of each copy)."""
-    from policies.fault_aware import with_fault_evidence
-
-    lo, hi = float(predictor.sigma_lo), float(predictor.sigma_hi)
+def actor_input_rows(malfunction: str, fov: float, predictor, runs: list[Lockstep]
+                     ) -> list[dict]:
+    """AUROC (faulty against healthy robot-steps) of eq. 6's log-std, paper form and fault-aware."""
     out = []
     for form in ("paper", "fault_aware"):
-        healthy, faulty = [], []
-        for scans_h, scans_f, sig_h, sig_f, ev_h, ev_f in cells:
-            if form == "fault_aware":
-                sig_h = with_fault_evidence(np.nan_to_num(sig_h), np.nan_to_num(ev_h), lo, hi)
-                sig_f = with_fault_evidence(np.nan_to_num(sig_f), np.nan_to_num(ev_f), lo, hi)
-            healthy.append(mapped_log_std(scans_h, sig_h, predictor))
-            faulty.append(mapped_log_std(scans_f, sig_f, predictor))
-        h, f = np.concatenate(healthy), np.concatenate(faulty)
+        aware = form == "fault_aware"
+        h = np.concatenate([observed_log_std(r, r.healthy, predictor, aware) for r in runs])
+        f = np.concatenate([observed_log_std(r, r.faulty, predictor, aware) for r in runs])
         out.append({"form": form, "malfunction": malfunction, "fov_deg": fov,
                     "auroc_log_std": auroc(f, h), "mean_log_std_healthy": float(h.mean()),
                     "mean_log_std_faulty": float(f.mean()), "robot_steps": len(h)})
@@ -275,19 +281,14 @@ def score_cell(malfunction: str, fov: float, args: DetectFaultsArgs, predictor
     }
     if predictor is not None:
         makers["sigma"] = lambda r: (lambda n: _SigmaScorer(predictor, n))
-    rows, per_run = [], {}
+    rows = []
     for name, maker in makers.items():
         scores = [(run_online(maker(r), r.healthy, r.velocity),
                    run_online(maker(r), r.faulty, r.velocity)) for r in runs]
-        per_run[name] = scores
         rows += cell_rows(name, malfunction, fov, runs, scores, args)
     naive = [(naive_scores(r, r.healthy), naive_scores(r, r.faulty)) for r in runs]
     rows += cell_rows("naive", malfunction, fov, runs, naive, args)
-    actor = []
-    if predictor is not None:
-        cells = [(r.healthy, r.faulty, *per_run["sigma"][k], *per_run["evidence"][k])
-                 for k, r in enumerate(runs)]
-        actor = actor_input_rows(malfunction, fov, predictor, cells)
+    actor = [] if predictor is None else actor_input_rows(malfunction, fov, predictor, runs)
     return rows, actor
 
 

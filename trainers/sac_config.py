@@ -44,7 +44,7 @@ from trainers.env_spec import EnvOptions, EnvSpec, env_level, parse_env_options
 from trainers.hardware import DEVICES, PRECISIONS
 from trainers.presets import apply_preset, preset_hints
 from uncertain_crowd.reward import MAX_HEADING_GAIN
-from uncertain_crowd.validation import check_bool, check_real
+from uncertain_crowd.validation import check_bool, check_choices, check_real
 
 POLICIES = ("uncertainty", "baseline")
 BASE_PRESET = "paper"
@@ -72,7 +72,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "tau": 0.005, "lr": 1e-3, "lr_after": 1e-4, "lr_drop_episode": 200, "alpha_h": 0.1,
         "alpha_l": -0.01, "v_decay": 5e-6, "target_entropy": -2.0, "alpha_init": 0.1,
         "negative_alpha": "gaussian", "speed_cap_gain": 0.0, "mean_reads_uncertainty": True,
-        "fault_evidence": False,
+        "fault_evidence": False, "fault_augmentation": (),
         "conv_channels": 32,
         "fc_sizes": (256, 128), "eval_every": 25, "eval_episodes": 5, "eval_scenario": None,
         "eval_seed": 1_000_000, "checkpoint_every": 10, "save_buffer": True, "torch_threads": 2,
@@ -166,6 +166,12 @@ class TrainConfig:
     """The fault-aware option (uncertainty; not in the paper): the actor's sigma is the
     predictor's combined with per-beam fault evidence from the robot's own scans and odometry
     (policies.fault_aware; False = the paper's sigma alone)."""
+    fault_augmentation: tuple[str, ...] | None = None
+    """Sensor-fault augmentation in training (any policy; not in the paper): every training
+    episode, with probability 0.5, the LiDAR malfunctions with a kind drawn from these
+    (fill, noise, dropout, stuck), an effective FOV drawn from 60-150 deg and a fill from
+    0.1-4 m (uncertain_crowd.wrappers.RandomSensorFaults); none = no augmentation. In-training
+    evaluations stay healthy."""
     conv_channels: int | None = None
     """Filters per convolution of actor and critics (32 as Long et al.)."""
     fc_sizes: tuple[int, int] | None = None
@@ -264,6 +270,11 @@ class TrainConfig:
             raise ValueError("--mean-reads-uncertainty False is for --policy uncertainty (the "
                              "baseline reads no uncertainty)")
         check_bool("fault_evidence", self.fault_evidence)
+        if self.fault_augmentation:
+            from uncertain_crowd.wrappers import MALFUNCTION_KINDS
+
+            check_choices("fault_augmentation", tuple(self.fault_augmentation), MALFUNCTION_KINDS,
+                          item="malfunction kind")
         if self.policy == "baseline" and self.fault_evidence:
             raise ValueError("--fault-evidence is for --policy uncertainty (it adds to the "
                              "predicted uncertainty); the baseline reads none")

@@ -13,6 +13,9 @@ from trainers.task_graph import BackendArgs
 #: variant -> training options over the preset (``policy`` says which actor)
 VARIANTS: dict[str, dict[str, Any]] = {
     "baseline": {"policy": "baseline"},
+    # the unaware baseline trained with sensor-fault augmentation of two kinds; dropout and stuck
+    # beams stay unseen, so the sweep has faults that no variant saw
+    "baseline_aug": {"policy": "baseline", "fault_augmentation": ("fill", "noise")},
     "uncertainty": {"policy": "uncertainty"},
     "uncertainty_cap1": {"policy": "uncertainty", "speed_cap_gain": 1.0},
     "uncertainty_mono1": {"policy": "uncertainty", "speed_cap_gain": 1.0,
@@ -72,11 +75,13 @@ class StudyArgs(BackendArgs):
     """Training seeds."""
     variants: tuple[str, ...] = ("baseline", "uncertainty", "uncertainty_mono1")
     """Variants to train and compare (see trainers.study_config.VARIANTS: baseline, uncertainty =
-    the paper's forms; uncertainty_cap1 = speed cap of gain 1; uncertainty_mono1 and
-    uncertainty_mono05 = speed cap of gain 1 or 0.5 with a mean that does not read the
-    uncertainty; uncertainty_fault = uncertainty_mono1 with the fault-aware sigma (the predictor's
-    combined with per-beam fault evidence, policies.fault_aware), uncertainty_fault_paper = the
-    paper's form with it; *_hazards = the same trained on multi_scenario's `hazards` set: random
+    the paper's forms; baseline_aug = the baseline trained with sensor-fault augmentation (fill
+    and noise malfunctions in half the training episodes; dropout and stuck beams unseen);
+    uncertainty_cap1 = speed cap of gain 1; uncertainty_mono1 and uncertainty_mono05 = speed cap
+    of gain 1 or 0.5 with a mean that does not read the uncertainty; uncertainty_fault =
+    uncertainty_mono1 with the fault-aware sigma (the predictor's combined with per-beam fault
+    evidence, suspect beams masked: policies.fault_aware), uncertainty_fault_paper = the paper's
+    form with it; *_hazards = the same trained on multi_scenario's `hazards` set: random
     walkers, noisy obstacles, a doorway)."""
     preset: Literal["study", "quick", "paper"] = "study"
     """Training preset of every run."""
@@ -152,10 +157,11 @@ def is_uncertainty_aware(variant: str) -> bool:
 def baseline_for(variant: str) -> str:
     """The uncertainty-unaware variant trained on the same scenes as ``variant`` (the same
     ``env_options``): the one its claims are paired with (``uncertainty_hazards`` ->
-    ``baseline_hazards``, ``uncertainty`` -> ``baseline``)."""
+    ``baseline_hazards``, ``uncertainty`` -> ``baseline``); never the augmented baseline."""
     scenes = VARIANTS[variant].get("env_options", {})
     (base,) = [b for b, o in VARIANTS.items()
-               if o["policy"] == "baseline" and o.get("env_options", {}) == scenes]
+               if o["policy"] == "baseline" and o.get("env_options", {}) == scenes
+               and not o.get("fault_augmentation")]
     return base
 
 

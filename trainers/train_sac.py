@@ -110,6 +110,10 @@ class Trainer:
         self.cfg, self.run_dir = cfg, Path(run_dir)
         torch.set_num_threads(cfg.torch_threads)
         self.env = make_env(cfg.env_spec())
+        if cfg.fault_augmentation:
+            from uncertain_crowd.wrappers import RandomSensorFaults
+
+            self.env = RandomSensorFaults(self.env, tuple(cfg.fault_augmentation))
         base = self.env.unwrapped
         self.n_robots = len(base.possible_agents)
         self.n_beams, self.max_range = base.lidar.n_beams, base.lidar.max_range

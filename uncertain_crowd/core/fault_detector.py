@@ -275,4 +275,4 @@ class FaultDetector:
         return out
 
 
-__all__ = ["SIGNALS", "FaultDetector"]
+__all__ = ["SIGNALS", "SUSPECT", "FaultDetector"]

@@ -3,6 +3,8 @@
 - :class:`SensorMalfunction`: beams outside a centred effective field of view read 0.1 m
   (the paper's section V-D), another fill value, noise, lost returns, or stay stuck at their
   reading at reset (:data:`MALFUNCTION_KINDS`).
+- :class:`RandomSensorFaults`: a new random malfunction (kind, FOV, fill) or none every
+  episode: sensor-fault augmentation for training.
 - :class:`LidarNoise`: Gaussian range noise and beam dropout, from a seeded generator.
 - :class:`ScanHistory`: the last T scans and velocities (the uncertainty predictor's input).
 - :class:`BlackDeath`: ended robots keep a zero row until the episode ends, with their own
@@ -30,10 +32,12 @@ from uncertain_crowd.wrappers.observation_history import (
     observation_format,
     stack_scans_and_velocities,
 )
+from uncertain_crowd.wrappers.random_faults import RandomSensorFaults
 from uncertain_crowd.wrappers.scan_history import ScanHistory
 from uncertain_crowd.wrappers.scan_transform import ScanTransform, derived_rng
 from uncertain_crowd.wrappers.sensor_malfunction import MALFUNCTION_KINDS, SensorMalfunction
 
 __all__ = ["MALFUNCTION_KINDS", "BlackDeath", "HistoryBuffer", "LidarNoise", "ObservationHistory",
-           "ScanHistory", "ScanTransform", "SensorMalfunction", "StackedObservations",
-           "derived_rng", "observation_format", "stack_scans_and_velocities"]
+           "RandomSensorFaults", "ScanHistory", "ScanTransform", "SensorMalfunction",
+           "StackedObservations", "derived_rng", "observation_format",
+           "stack_scans_and_velocities"]

@@ -6,6 +6,7 @@ from uncertain_crowd.scenarios import (  # noqa: F401  (registration)
     crossing,
     doorway,
     encounter,
+    generalisation,
     multi_scenario,
     narrow_corridor,
     random_field,

@@ -47,6 +47,7 @@ def tiny_study(root: Path) -> StudyArgs:
                      episodes=1, malfunctions=("fill0.1", "stuck"), fovs_deg=(90.0,),
                      repeats=1, sweep_repeats=1, n_robots=3, probe_episodes=1,
                      behaviours=(),  # the timed workload of BENCHMARKS.md: no behaviour cells
+                     generalisation=(),  # nor generalisation cells (added after it was timed)
                      extra_train=TINY_TRAIN)
 
 

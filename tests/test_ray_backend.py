@@ -42,7 +42,8 @@ def tiny_args(root: Path, **kwargs) -> StudyArgs:
                      variants=("baseline", "uncertainty"), preset="quick", episodes=1,
                      malfunctions=("stuck",), fovs_deg=(90.0,), repeats=1, sweep_repeats=1,
                      behaviours=("encounter",), behaviour_repeats=1, n_robots=3,
-                     probe_episodes=1, workers=1, extra_train=TINY_TRAIN, **kwargs)
+                     probe_episodes=1, workers=1, extra_train=TINY_TRAIN, generalisation=(),
+                     **kwargs)
 
 
 def assert_same_numbers(a: StudyArgs, b: StudyArgs) -> None:

@@ -42,7 +42,8 @@ def tiny_study(tmp_path_factory):
                      behaviours=("encounter", "corridor0.7", "uncertain_corridor"),
                      behaviour_repeats=1,
                      repeats=1, sweep_repeats=1, n_robots=3, probe_episodes=1, workers=1,
-                     extra_train=TINY_TRAIN)
+                     generalisation=("crowd",), generalisation_malfunctions=("stuck",),
+                     generalisation_repeats=1, extra_train=TINY_TRAIN)
     return args, study(args)
 
 
@@ -65,6 +66,13 @@ def test_the_study_trains_probes_evaluates_and_reports_every_cell(tiny_study):
         rows = list(csv.DictReader(f))
     assert len(rows) == 2 * 2 * 3
     text = report.read_text()
+    # the generalisation set: the crowd scene healthy and under stuck beams, its fixed test seeds
+    g = summary(args, "baseline-seed1", "gen-crowd-stuck-fov90")
+    assert g["malfunction"] == "stuck" and g["effective_fov_deg"] == 90.0
+    assert g["robot_episodes"] == 24 and g["seeds"][0] == 900_000
+    assert summary(args, "uncertainty-seed0", "gen-crowd")["effective_fov_deg"] is None
+    assert "## Resilience over training seeds (rliable)" in text
+    assert "| generalisation, no fault |" in text and "| generalisation, stuck at 90 deg |" in text
     for section in ("## Training budgets", "## Full field of view", "## Uncertainty sensitivity",
                     "### fill0.1: blind beams read 0.1 m", "### stuck: blind beams stuck"):
         assert section in text

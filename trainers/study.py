@@ -8,8 +8,9 @@ Layout of ``--out`` (every step skips what is already there, so a rerun resumes)
     <variant>-seed<s>/probe/           the uncertainty sensitivity (trainers.probe), uncertainty
                                        variants only
     cells/<variant>-seed<s>/<cell>/    one evaluation (trainers.evaluate): ``full`` (the full field
-                                       of view), ``<malfunction>-fov<F>``, or a behaviour scene
-                                       ``<scene>[-<mode>]`` (with ``metrics.json``)
+                                       of view), ``<malfunction>-fov<F>``, a behaviour scene
+                                       ``<scene>[-<mode>]`` (with ``metrics.json``), or a scene of
+                                       the generalisation set ``gen-<scene>[-<malfunction>-fov<F>]``
     REPORT.md, sweep.png, cells.csv    trainers.study_report
     invocations.csv                    one row per invocation that ran tasks: when, which
                                        checkpoint, backend, workers, wall-clock s, CPU
@@ -45,12 +46,16 @@ from trainers.study_config import (
     CHECKPOINTS,
     EVAL_SCENARIO,
     EVAL_SEED,
+    GENERALISATION,
+    GENERALISATION_SEED,
     INVOCATION_COLUMNS,
     INVOCATIONS,
     MALFUNCTIONS,
     VARIANTS,
     StudyArgs,
     cell_name,
+    generalisation_cell_name,
+    generalisation_cells,
     is_uncertainty_aware,
     made_from,
     modes_of,
@@ -113,6 +118,29 @@ def eval_task(args: StudyArgs, variant: str, seed: int, malfunction: str | None,
     return {"cell": str(out)}
 
 
+def generalisation_task(args: StudyArgs, variant: str, seed: int, scene: str,
+                        malfunction: str | None) -> dict[str, Any]:
+    """Evaluate one cell of the generalisation set (kept when its summary exists)."""
+    from trainers.env_spec import EnvSpec
+    from trainers.evaluate import EvaluateArgs, evaluate
+
+    fov = args.generalisation_fov_deg
+    out = (args.out / made_from(args, "cells") / run_name(variant, seed)
+           / generalisation_cell_name(scene, malfunction, fov))
+    if not (out / "summary.json").is_file():
+        scenario, options = GENERALISATION[scene]
+        options = dict(options)
+        n_robots = options.pop("n_robots", None)
+        kind, fill = MALFUNCTIONS[malfunction] if malfunction else ("fill", None)
+        evaluate(EvaluateArgs(
+            policy=str(policy_file(args, variant, seed)),
+            env=EnvSpec(scenario, n_robots, env_options=options), seed=GENERALISATION_SEED,
+            repeats=args.generalisation_repeats, effective_fov_deg=fov if malfunction else None,
+            malfunction=kind, malfunction_fill_m=fill, out=out, save_poses=False,
+            progress=False, torch_threads=1, device=args.device))
+    return {"cell": str(out)}
+
+
 def behaviour_task(args: StudyArgs, variant: str, seed: int, scene: str,
                    mode: str | None) -> dict[str, Any]:
     """Evaluate one behaviour cell and its scene's metrics (kept when they exist; written
@@ -148,8 +176,15 @@ def check_args(args: StudyArgs) -> None:
                    hint=" (180 is the full-FOV cell)")
     if args.behaviours:
         check_choices("behaviours", args.behaviours, list(BEHAVIOURS), item="behaviour")
+    if args.generalisation:
+        check_choices("generalisation", args.generalisation, list(GENERALISATION), item="scene")
+    if args.generalisation_malfunctions:
+        check_choices("generalisation_malfunctions", args.generalisation_malfunctions,
+                      list(MALFUNCTIONS), item="malfunction")
+    check_real("generalisation_fov_deg", args.generalisation_fov_deg, 0.0, 180.0,
+               low_open=True, high_open=True, unit="degrees")
     for name in ("repeats", "sweep_repeats", "n_robots", "workers", "probe_episodes",
-                 "behaviour_repeats"):
+                 "behaviour_repeats", "generalisation_repeats"):
         check_int(name, getattr(args, name), low=1)
     if not args.seeds or len(set(args.seeds)) != len(args.seeds):
         raise ValueError(f"seeds must be distinct training seeds, got {args.seeds!r}")
@@ -212,7 +247,9 @@ def after_training(args: StudyArgs, task: Task) -> list[Task]:
     probe = [(probe_task, (args, v, s))] if args.probe and is_uncertainty_aware(v) else []
     scenes = [(behaviour_task, (args, v, s, b, mode)) for b in args.behaviours
               for mode in modes_of(v)]
-    return probe + [(eval_task, (args, v, s, m, f)) for m, f in sweep_cells(args)] + scenes
+    general = [(generalisation_task, (args, v, s, g, m)) for g, m in generalisation_cells(args)]
+    return probe + [(eval_task, (args, v, s, m, f)) for m, f in sweep_cells(args)] + scenes + \
+        general
 
 
 def main(args: StudyArgs) -> Path:

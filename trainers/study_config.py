@@ -52,6 +52,16 @@ BEHAVIOURS: dict[str, tuple[str, dict[str, Any]]] = {
 #: behaviour scenario -> (the metric its table shows, its unit)
 SCENE_METRICS = {"encounter": ("min_distance_m", "m"), "narrow_corridor": ("entered_rate", "%"),
                  "uncertain_corridor": ("clearance_noisy_m", "m")}
+#: generalisation scene -> (scenario, options): evaluation-only families that no training set
+#: holds (uncertain_crowd/scenarios/generalisation.py; "crowd" is `random` at five times the
+#: training density), with the fixed test seeds GENERALISATION_SEED ..
+GENERALISATION: dict[str, tuple[str, dict[str, Any]]] = {
+    "pillar_room": ("pillar_room", {}),
+    "office": ("office", {}),
+    "cluttered_corridor": ("cluttered_corridor", {}),
+    "crowd": ("random", {"n_robots": 24, "world_size": 7.0}),
+}
+GENERALISATION_SEED = 900_000
 #: the study folder's record of its invocations (trainers.study.record_invocation)
 INVOCATIONS = "invocations.csv"
 INVOCATION_COLUMNS = ("started_utc", "checkpoint", "backend", "workers", "wall_s", "cpu")
@@ -102,6 +112,16 @@ class StudyArgs(BackendArgs):
     uncertainty-aware variants."""
     behaviour_repeats: int = 20
     """Repeats of each behaviour cell."""
+    generalisation: tuple[str, ...] = tuple(GENERALISATION)
+    """Scenes of the generalisation set (see trainers.study_config.GENERALISATION: families no
+    training set holds), each evaluated healthy and under each of --generalisation-malfunctions
+    at --generalisation-fov-deg; fixed test seeds from 900000."""
+    generalisation_malfunctions: tuple[str, ...] = ("fill0.4", "noise", "dropout", "stuck")
+    """Malfunctions of the generalisation set (see trainers.study_config.MALFUNCTIONS)."""
+    generalisation_fov_deg: float = 90.0
+    """Effective FOV of the generalisation set's malfunction cells."""
+    generalisation_repeats: int = 10
+    """Repeats of each generalisation cell."""
     probe: bool = True
     """Probe the uncertainty sensitivity of the uncertainty-aware variants."""
     probe_episodes: int = 5
@@ -170,12 +190,23 @@ def modes_of(variant: str) -> tuple[str | None, ...]:
     return MODES if is_uncertainty_aware(variant) else (None,)
 
 
+def generalisation_cell_name(scene: str, malfunction: str | None, fov: float) -> str:
+    return f"gen-{scene}" + (f"-{malfunction}-fov{fov:g}" if malfunction else "")
+
+
+def generalisation_cells(args: StudyArgs) -> list[tuple[str, str | None]]:
+    """(scene, malfunction or None) of each generalisation cell."""
+    return [(g, m) for g in args.generalisation
+            for m in (None, *args.generalisation_malfunctions)]
+
+
 def sweep_cells(args: StudyArgs) -> list[tuple[str | None, float | None]]:
     """(malfunction, FOV) of each sensor_malfunction cell: the full FOV, then the grid."""
     return [(None, None)] + [(m, f) for m in args.malfunctions for f in args.fovs_deg]
 
 
-__all__ = ["BEHAVIOURS", "CHECKPOINTS", "INVOCATIONS", "INVOCATION_COLUMNS", "MALFUNCTIONS",
-           "MODES", "SCENE_METRICS", "VARIANTS", "StudyArgs", "baseline_for", "cell_name",
-           "is_uncertainty_aware", "made_from", "modes_of", "policy_file", "run_name",
-           "scene_cell_name", "sweep_cells"]
+__all__ = ["BEHAVIOURS", "CHECKPOINTS", "GENERALISATION", "GENERALISATION_SEED", "INVOCATIONS",
+           "INVOCATION_COLUMNS", "MALFUNCTIONS", "MODES", "SCENE_METRICS", "VARIANTS",
+           "StudyArgs", "baseline_for", "cell_name", "generalisation_cell_name",
+           "generalisation_cells", "is_uncertainty_aware", "made_from", "modes_of", "policy_file",
+           "run_name", "scene_cell_name", "sweep_cells"]

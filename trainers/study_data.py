@@ -13,6 +13,8 @@ from trainers.sac_config import TrainConfig
 from trainers.study_config import (
     StudyArgs,
     cell_name,
+    generalisation_cell_name,
+    generalisation_cells,
     is_uncertainty_aware,
     made_from,
     modes_of,
@@ -84,8 +86,10 @@ def gather(args: StudyArgs) -> dict[str, Any]:
                     name = scene_cell_name(b, mode)
                     data["scenes"][v, s, name] = read_json(
                         cells / run_name(v, s) / name / "metrics.json")
-            for m, f in sweep_cells(args):
-                name = cell_name(m, f)
+            names = [cell_name(m, f) for m, f in sweep_cells(args)] + [
+                generalisation_cell_name(g, m, args.generalisation_fov_deg)
+                for g, m in generalisation_cells(args)]
+            for name in names:
                 data["cells"][v, s, name] = read_json(cells / run_name(v, s) / name /
                                                       "summary.json")
     return data

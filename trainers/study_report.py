@@ -36,6 +36,7 @@ from trainers.study_config import (
     scene_cell_name,
 )
 from trainers.study_data import gather, success
+from trainers.study_statistics import plot_profiles, resilience_section
 
 #: t_{0.975, df} for df = 1 .. 30 (two-sided 95 %); beyond, the normal 1.96 is within 4 %
 T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
@@ -405,9 +406,10 @@ def write_report(args: StudyArgs, wall_s: float | None) -> Path:
         f"{'final policies' if args.checkpoint == 'last' else 'best checkpoints'} "
         f"({CHECKPOINTS[args.checkpoint][0]}).",
         "", f"![sweep]({made_from(args, 'sweep.png')})", ""]
+    plot_profiles(args, data)
     text = header + training_section(args, data) + full_fov_section(args, data) + \
-        sensitivity_section(args, data) + claims_section(args, data) + \
-        sweep_section(args, data) + behaviour_section(args, data)
+        resilience_section(args, data) + sensitivity_section(args, data) + \
+        claims_section(args, data) + sweep_section(args, data) + behaviour_section(args, data)
     path = args.out / made_from(args, "REPORT.md")
     path.write_text("\n".join(text) + "\n")
     return path

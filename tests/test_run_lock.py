@@ -84,3 +84,15 @@ def test_acquiring_twice_with_one_object_is_an_error(tmp_path: Path) -> None:
     finally:
         lock.release()
     lock.release()  # releasing what is not held does nothing
+
+
+def test_the_error_survives_pickling_as_a_process_pool_sends_it(tmp_path):
+    # a study task that meets a locked run raises this in a worker; the pool pickles it back
+    import pickle
+
+    from trainers.run_lock import RunFolderLocked
+
+    err = RunFolderLocked(tmp_path / "run", "PID 1 on host since then")
+    back = pickle.loads(pickle.dumps(err))
+    assert isinstance(back, RunFolderLocked) and str(back) == str(err)
+    assert back.run_dir == err.run_dir and back.holder == err.holder

@@ -48,6 +48,10 @@ class RunFolderLocked(RuntimeError):
             f"{who}); wait for it to end or stop it, or use another run folder"
         )
 
+    def __reduce__(self) -> tuple[type, tuple[Path, str]]:
+        # raised in a worker process, it travels back pickled (a study's process pool)
+        return type(self), (self.run_dir, self.holder)
+
 
 class RunLock:
     """An exclusive, non-blocking lock on ``run_dir`` for the duration of a ``with`` block.

@@ -51,6 +51,19 @@ def summary(args, run, cell):
     return json.loads((args.out / "cells" / run / cell / "summary.json").read_text())
 
 
+def test_the_study_evaluates_the_generalisation_set_and_aggregates_it(tiny_study):
+    args, report = tiny_study
+    # the crowd scene healthy and under stuck beams, from its fixed test seeds
+    g = summary(args, "baseline-seed1", "gen-crowd-stuck-fov90")
+    assert g["malfunction"] == "stuck" and g["effective_fov_deg"] == 90.0
+    assert g["robot_episodes"] == 24 and g["seeds"][0] == 900_000
+    assert summary(args, "uncertainty-seed0", "gen-crowd")["effective_fov_deg"] is None
+    text = report.read_text()
+    assert "## Resilience over training seeds (rliable)" in text
+    assert "| generalisation, no fault |" in text and "| generalisation, stuck at 90 deg |" in text
+    assert (args.out / "profiles.png").stat().st_size > 0
+
+
 def test_the_study_trains_probes_evaluates_and_reports_every_cell(tiny_study):
     args, report = tiny_study
     for run in ("baseline-seed0", "baseline-seed1", "uncertainty-seed0", "uncertainty-seed1"):
@@ -64,15 +77,8 @@ def test_the_study_trains_probes_evaluates_and_reports_every_cell(tiny_study):
     assert summary(args, "baseline-seed0", "full")["effective_fov_deg"] is None
     with open(args.out / "cells.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 2 * 2 * 3
+    assert len(rows) == 2 * 2 * (3 + 2)  # 3 sweep cells and 2 of the generalisation set
     text = report.read_text()
-    # the generalisation set: the crowd scene healthy and under stuck beams, its fixed test seeds
-    g = summary(args, "baseline-seed1", "gen-crowd-stuck-fov90")
-    assert g["malfunction"] == "stuck" and g["effective_fov_deg"] == 90.0
-    assert g["robot_episodes"] == 24 and g["seeds"][0] == 900_000
-    assert summary(args, "uncertainty-seed0", "gen-crowd")["effective_fov_deg"] is None
-    assert "## Resilience over training seeds (rliable)" in text
-    assert "| generalisation, no fault |" in text and "| generalisation, stuck at 90 deg |" in text
     for section in ("## Training budgets", "## Full field of view", "## Uncertainty sensitivity",
                     "### fill0.1: blind beams read 0.1 m", "### stuck: blind beams stuck"):
         assert section in text

@@ -70,6 +70,19 @@ def build_learner(cfg: TrainConfig, n_beams: int, max_range: float, predictor: A
                            cfg.target_entropy, cfg.alpha_init, cfg.precision)
 
 
+def training_env(cfg: TrainConfig) -> Any:
+    """The env the run trains in: the config's scenario, inside ``RandomSensorFaults`` when
+    ``fault_augmentation`` names malfunction kinds (in-training evaluations use a plain env)."""
+    from trainers.env_spec import make_env
+
+    env = make_env(cfg.env_spec())
+    if cfg.fault_augmentation:
+        from uncertain_crowd.wrappers import RandomSensorFaults
+
+        env = RandomSensorFaults(env, tuple(cfg.fault_augmentation))
+    return env
+
+
 def make_observer(cfg: TrainConfig, predictor: Any, env: Any) -> Any:
     from policies.observers import PredictorObserver, ScanStackObserver
 
@@ -112,4 +125,4 @@ class CsvLog:
 
 
 __all__ = ["CsvLog", "build_learner", "episode_seed", "load_predictor", "make_observer",
-           "outcome_rates", "versions"]
+           "outcome_rates", "training_env", "versions"]

@@ -27,10 +27,9 @@ stuck rates per robot-episode.
 
 A run folder holds ``config.json``, ``checkpoint.pt`` (actor, critics, targets, optimisers,
 temperature, schedule state, RNG states, config, versions), ``replay_buffer.npz``, ``policy.pt``
-(the actor, and the predictor for the uncertainty-aware policy: see
-:class:`policies.learned.LearnedPolicy`), ``best_policy.pt`` (the same at the evaluation with the
-highest success rate so far), ``metrics.csv`` (one row per episode), ``eval.csv`` and ``tb/``
-(TensorBoard).
+(the actor, and the predictor for the uncertainty-aware policy: :class:`policies.learned.
+LearnedPolicy`), ``best_policy.pt`` (the same at the evaluation with the highest success rate so
+far), ``metrics.csv`` (one row per episode), ``eval.csv`` and ``tb/`` (TensorBoard).
 
 Per episode (``metrics.csv``; TensorBoard ``charts/*`` and ``losses/*`` with the episode as step):
 the mean return per robot (``reward``), success / collision / stuck rates of its robots, alpha,
@@ -68,6 +67,7 @@ from trainers.sac_setup import (
     load_predictor,
     make_observer,
     outcome_rates,
+    training_env,
     versions,
 )
 from trainers.schedules import LearningRateSchedule
@@ -109,11 +109,7 @@ class Trainer:
         cfg = dataclasses.replace(cfg, precision=resolve_precision(cfg.precision, self.device))
         self.cfg, self.run_dir = cfg, Path(run_dir)
         torch.set_num_threads(cfg.torch_threads)
-        self.env = make_env(cfg.env_spec())
-        if cfg.fault_augmentation:
-            from uncertain_crowd.wrappers import RandomSensorFaults
-
-            self.env = RandomSensorFaults(self.env, tuple(cfg.fault_augmentation))
+        self.env = training_env(cfg)
         base = self.env.unwrapped
         self.n_robots = len(base.possible_agents)
         self.n_beams, self.max_range = base.lidar.n_beams, base.lidar.max_range

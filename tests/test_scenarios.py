@@ -24,13 +24,17 @@ from uncertain_crowd.scenarios import ScenarioError, make_scenario
 R = 0.12  # the env's default robot radius
 TRAINING = ["random_obstacles", "crossing", "corridor", "multi_scenario"]
 EVALUATION = ["encounter", "narrow_corridor", "uncertain_corridor"]
-NEW = TRAINING + EVALUATION
+GENERALISATION = ["pillar_room", "office", "cluttered_corridor"]  # evaluation only, drawn
+NEW = TRAINING + EVALUATION + GENERALISATION
 # options that make every new scenario draw something from the seed
 RANDOM_OPTIONS = {
     "random_obstacles": {},
     "crossing": {},
     "corridor": {},
     "multi_scenario": {},
+    "pillar_room": {},
+    "office": {},
+    "cluttered_corridor": {},
     "encounter": {"lateral_jitter": 0.1},
     "uncertain_corridor": {"noisy_side": "random"},
 }

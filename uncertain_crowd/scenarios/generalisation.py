@@ -13,7 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uncertain_crowd.core.geometry import CircleObstacle, Wall, box_obstacle, rectangle_walls
+from uncertain_crowd.core.geometry import (
+    CircleObstacle,
+    Obstacle,
+    Wall,
+    box_obstacle,
+    rectangle_walls,
+)
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.scenarios.base import Scenario, ScenarioError, register_scenario, sample_points
 from uncertain_crowd.scenarios.checks import lengths, time_limit
@@ -61,11 +67,12 @@ class PillarRoom(Scenario):
         w, h = (float(rng.uniform(*self.room_size)) for _ in range(2))
         spacing = float(rng.uniform(*self.pillar_spacing))
         margin = robot_radius + 0.1
-        x0, x1 = -w / 2 + margin + self.strip, w / 2 - margin - self.strip
+        # pillars keep 0.2 m more than a robot's margin from the strips
+        x0, x1 = -w / 2 + 2 * margin + self.strip, w / 2 - 2 * margin - self.strip
         if x1 - x0 < spacing:
             raise ScenarioError(f"{self.name}: a {w:.2f} m room leaves no room for pillars "
                                 f"between strips of {self.strip} m")
-        pillars = []
+        pillars: list[Obstacle] = []
         for x in np.arange(x0 + spacing / 2, x1, spacing):
             for y in np.arange(-h / 2 + spacing / 2, h / 2 - spacing / 4, spacing):
                 c = np.array([x, y]) + rng.uniform(-self.pillar_jitter, self.pillar_jitter, 2)
@@ -199,11 +206,16 @@ class ClutteredCorridor(Scenario):
     def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
         half_l, half_w = self.length / 2, float(rng.uniform(*self.width)) / 2
         margin = robot_radius + 0.1
-        centres = sample_points(rng, int(self.n_boxes), np.array([-half_l + self.zone, -half_w]),
-                                np.array([half_l - self.zone, half_w]), 1.0, what="boxes")
-        boxes = [box_obstacle((float(x), float(y)),
-                              tuple(float(s) / 2 for s in rng.uniform(*self.box_size, 2)),
-                              float(rng.uniform(0, np.pi))) for x, y in centres]
+        reach = float(np.hypot(*[self.box_size[1] / 2] * 2))  # a box's farthest corner
+        centres = sample_points(rng, int(self.n_boxes),
+                                np.array([-half_l + self.zone + reach, -half_w]),
+                                np.array([half_l - self.zone - reach, half_w]), 1.0,
+                                what="boxes")
+        boxes: list[Obstacle] = []
+        for x, y in centres:
+            sx, sy = rng.uniform(*self.box_size, 2)
+            boxes.append(box_obstacle((float(x), float(y)), (float(sx) / 2, float(sy) / 2),
+                                      float(rng.uniform(0, np.pi))))
         west = (np.array([-half_l + margin, -half_w + margin]),
                 np.array([-half_l + self.zone - margin, half_w - margin]))
         east = (np.array([half_l - self.zone + margin, -half_w + margin]),

@@ -206,7 +206,7 @@ class ClutteredCorridor(Scenario):
     def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
         half_l, half_w = self.length / 2, float(rng.uniform(*self.width)) / 2
         margin = robot_radius + 0.1
-        reach = float(np.hypot(*[self.box_size[1] / 2] * 2))  # a box's farthest corner
+        reach = self.box_size[1] / np.sqrt(2.0)  # a box's farthest corner from its centre
         centres = sample_points(rng, int(self.n_boxes),
                                 np.array([-half_l + self.zone + reach, -half_w]),
                                 np.array([half_l - self.zone - reach, half_w]), 1.0,

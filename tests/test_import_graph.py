@@ -1,7 +1,7 @@
-"""The shape of the code (DESIGN.md, "Layers: one direction only"): the import graph between the
-project's files has no circle, no file imports a layer above its own (uncertain_crowd <- policies
-<- trainers <- benchmarks), nothing imports the command-line table, no file is over 500 lines and
-no function over 60 outside the numba kernel.
+"""The shape of the code (ARCHITECTURE.md, "Layers: one direction only"): the import graph
+between the project's files has no circle, no file imports a layer above its own
+(uncertain_crowd <- policies <- trainers <- benchmarks), nothing imports the command-line table,
+no file is over 500 lines and no function over 60 outside the numba kernel.
 
 Every import counts, those inside functions and under ``TYPE_CHECKING`` too: a lazy import that
 closes a circle is still a circle for a reader, and one that goes up the layers still makes the

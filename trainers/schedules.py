@@ -1,10 +1,10 @@
 """Training schedules: the temperature decay of paper section IV-C and the learning-rate drop.
 
 - :class:`TemperatureSchedule`: ``alpha = max(alpha_l, alpha_h - v_decay * k)`` after ``k``
-  gradient updates (Table I: alpha_h 0.1, alpha_l -0.01, v_decay 5e-6; the unit of k is our
-  reading, see DESIGN.md). It reaches alpha_l at ``k = (alpha_h - alpha_l) / v_decay`` = 22,000
-  updates and stays there. A negative alpha rewards low entropy: the policy learns to avoid
-  uncertain regions.
+  gradient updates (Table I: alpha_h 0.1, alpha_l -0.01, v_decay 5e-6; the paper does not name
+  the unit of k: we read it as one gradient update). It reaches alpha_l at
+  ``k = (alpha_h - alpha_l) / v_decay`` = 22,000 updates and stays there. A negative alpha
+  rewards low entropy: the policy learns to avoid uncertain regions.
 - :class:`LearningRateSchedule`: ``lr`` before episode ``drop_episode``, ``lr_after`` from it on
   (paper: 1e-3, then 1e-4 from episode 200).
 """

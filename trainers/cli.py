@@ -2,13 +2,16 @@
 
 ``uncertain-crowd rollout`` runs a controller on a scenario for a few seeded episodes and writes
 an animation and a table of outcomes to a run folder. ``uncertain-crowd <command> --help``
-explains every option.
+explains every option. A bad argument, a missing or corrupt file, or a run folder in use ends the
+command with one line, ``error: ...``, and exit status 2; set UNCERTAIN_CROWD_DEBUG=1 for the
+traceback.
 """
 
 from __future__ import annotations
 
 import importlib
 import os
+import sys
 
 import tyro
 
@@ -18,6 +21,7 @@ from trainers.fault_detection import DetectFaultsArgs
 from trainers.predictor_config import EvalPredictorArgs, TrainPredictorArgs
 from trainers.probe import ProbeArgs
 from trainers.record import RolloutArgs
+from trainers.run_lock import RunFolderLocked
 from trainers.reproduce import ReproduceArgs
 from trainers.sac_config import TrainArgs
 from trainers.study_config import StudyArgs
@@ -38,6 +42,11 @@ COMMANDS: dict[str, tuple[type, str]] = {
 # what a command needs in its environment before torch is first imported: OpenMP threads that
 # spin between the SAC updates steal the env's core, so they sleep
 ENVIRONMENT = {"train": {"OMP_WAIT_POLICY": "PASSIVE"}, "study": {"OMP_WAIT_POLICY": "PASSIVE"}}
+#: what a user's input can cause (a bad value, a missing or corrupt file, a folder in use): one
+#: line and exit status 2 instead of a traceback, unless DEBUG_VARIABLE is set
+USER_ERRORS = (ValueError, FileNotFoundError, NotADirectoryError, IsADirectoryError,
+               RunFolderLocked)
+DEBUG_VARIABLE = "UNCERTAIN_CROWD_DEBUG"
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -48,7 +57,13 @@ def main(argv: list[str] | None = None) -> None:
         if isinstance(args, cls):
             for key, value in ENVIRONMENT.get(name, {}).items():
                 os.environ.setdefault(key, value)
-            importlib.import_module(module).main(args)
+            try:
+                importlib.import_module(module).main(args)
+            except USER_ERRORS as err:
+                if os.environ.get(DEBUG_VARIABLE):
+                    raise
+                print("error: " + " ".join(str(err).split()), file=sys.stderr)
+                raise SystemExit(2) from None
             return
 
 

@@ -21,8 +21,8 @@ from trainers.fault_detection import DetectFaultsArgs
 from trainers.predictor_config import EvalPredictorArgs, TrainPredictorArgs
 from trainers.probe import ProbeArgs
 from trainers.record import RolloutArgs
-from trainers.run_lock import RunFolderLocked
 from trainers.reproduce import ReproduceArgs
+from trainers.run_lock import RunFolderLocked
 from trainers.sac_config import TrainArgs
 from trainers.study_config import StudyArgs
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 import subprocess
 import sys
 from dataclasses import dataclass, replace
@@ -373,11 +374,17 @@ def test_bad_policy_mode_and_checkpoint_give_clear_errors(policy_files, tmp_path
     assert not (tmp_path / "x").exists()
 
 
-def test_cli_reports_bad_input_before_running(tmp_path):
-    with pytest.raises(ValueError, match=r"effective_fov_deg must be in \(0, 180\].*got 200"):
-        main(["evaluate", "--effective-fov-deg", "200", "--out", str(tmp_path / "y")])
-    with pytest.raises(ValueError, match="unknown mode 'calm'"):
-        main(["evaluate", "--policy", "orca", "--mode", "calm", "--out", str(tmp_path / "y")])
+def test_cli_reports_bad_input_before_running(tmp_path, capsys):
+    # one line, "error: ...", exit status 2 (tests/test_cli_errors.py runs the real command)
+    for argv, message in (
+            (["evaluate", "--effective-fov-deg", "200", "--out", str(tmp_path / "y")],
+             r"error: effective_fov_deg must be in \(0, 180\].*got 200"),
+            (["evaluate", "--policy", "orca", "--mode", "calm", "--out", str(tmp_path / "y")],
+             "error: unknown mode 'calm'")):
+        with pytest.raises(SystemExit) as stop:
+            main(argv)
+        assert stop.value.code == 2
+        assert re.search(message, capsys.readouterr().err)
     assert not (tmp_path / "y").exists()
 
 

@@ -33,7 +33,7 @@ COMMANDS: dict[str, tuple[type, str]] = {
     "collect": (CollectArgs, "trainers.collect"),
     "train-predictor": (TrainPredictorArgs, "trainers.train_predictor"),
     "eval-predictor": (EvalPredictorArgs, "trainers.eval_predictor"),
-    "train": (TrainArgs, "trainers.train_sac"),
+    "train": (TrainArgs, "trainers.train_command"),
     "evaluate": (EvaluateArgs, "trainers.evaluate"),
     "reproduce": (ReproduceArgs, "trainers.reproduce"),
     "study": (StudyArgs, "trainers.study"),

@@ -270,10 +270,11 @@ class TrainConfig:
             raise ValueError("--mean-reads-uncertainty False is for --policy uncertainty (the "
                              "baseline reads no uncertainty)")
         check_bool("fault_evidence", self.fault_evidence)
+        self.fault_augmentation = tuple(self.fault_augmentation)  # a JSON list from a config
         if self.fault_augmentation:
             from uncertain_crowd.wrappers import MALFUNCTION_KINDS
 
-            check_choices("fault_augmentation", tuple(self.fault_augmentation), MALFUNCTION_KINDS,
+            check_choices("fault_augmentation", self.fault_augmentation, MALFUNCTION_KINDS,
                           item="malfunction kind")
         if self.policy == "baseline" and self.fault_evidence:
             raise ValueError("--fault-evidence is for --policy uncertainty (it adds to the "
@@ -301,6 +302,7 @@ class TrainConfig:
         for name, value in PRESETS[BASE_PRESET].items():  # fields added since: their defaults
             d.setdefault(name, value)
         d["fc_sizes"] = tuple(d["fc_sizes"])
+        d["fault_augmentation"] = tuple(d["fault_augmentation"])
         return cls(**d)
 
 

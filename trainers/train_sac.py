@@ -59,7 +59,7 @@ from trainers.env_spec import make_env
 from trainers.hardware import resolve_device, resolve_precision
 from trainers.replay import ReplayBuffer
 from trainers.run_lock import RunLock
-from trainers.sac_config import TrainArgs, TrainConfig
+from trainers.sac_config import TrainConfig
 from trainers.sac_setup import (
     CsvLog,
     build_learner,
@@ -463,38 +463,4 @@ def resume(path: str | Path, episodes: int | None = None, max_minutes: float | N
         return _run_to_end(Trainer(cfg, run_dir, state), max_minutes, progress)
 
 
-def run_name(cfg: TrainConfig) -> str:
-    """The default run folder name: ``<policy>-<scenario>-<preset>-seed<seed>-<time>``."""
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    return f"{cfg.policy}-{cfg.scenario}-{cfg.preset}-seed{cfg.seed}-{stamp}"
-
-
-def main(args: TrainArgs) -> TrainResult:
-    """``uncertain-crowd train``: start or resume a SAC run and print how it went."""
-    if args.resume is not None:
-        given = args.options_given_with_resume()
-        if given:
-            raise ValueError(
-                f"--resume continues the saved run with its saved config; only --episodes, "
-                f"--max-minutes and --progress may be given with it, got {given}")
-        result = resume(args.resume, args.config.episodes, args.max_minutes, args.progress)
-    else:
-        if args.config.policy is None:
-            raise ValueError("--policy is required: `uncertainty` (with --predictor) or "
-                             "`baseline`; or --resume RUN_DIR to continue a run")
-        cfg = args.config.resolved()
-        result = train(cfg, args.out / (args.run_name or run_name(cfg)), args.max_minutes,
-                       args.progress)
-    state = "finished" if result.finished else "stopped (continue with --resume)"
-    print(f"\n{result.episodes_done} episodes, {state}.")
-    if result.last_eval:
-        e = result.last_eval
-        print(f"Last evaluation: success {e['success_rate']:.1%}, collision "
-              f"{e['collision_rate']:.1%}, stuck {e['stuck_rate']:.1%} over "
-              f"{e['robot_episodes']} robot-episodes.")
-    print(f"Run folder: {result.run_dir.resolve()}")
-    return result
-
-
-__all__ = ["CHECKPOINT_FORMAT", "TrainResult", "Trainer", "main", "read_checkpoint", "resume",
-           "run_name", "train"]
+__all__ = ["CHECKPOINT_FORMAT", "TrainResult", "Trainer", "read_checkpoint", "resume", "train"]

@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
-# Set up (or update) the project's virtual environment in .venv with one extra: `train` (what the
-# main job needs) or `test` (the default: everything, with interop: TorchRL, RLlib, SuperSuit,
-# Stable-Baselines3, for tests/test_interop_*.py and examples/).
+# Set up (or update) the project's virtual environment in .venv with one extra of pyproject.toml:
+# `train` (what the main job needs), `notebooks`, `interop` (TorchRL, RLlib, SuperSuit,
+# Stable-Baselines3), `ray`, or `test` (the default: everything, for the whole test suite).
 # torch==2.13.0 (CPU) goes in first, so that the project's torch range installs nothing more.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 EXTRA=${1:-test}
-case "$EXTRA" in
-    train|test) ;;
-    *) echo "scripts/setup.sh: unknown extra '$EXTRA'; valid extras: train, test" >&2; exit 2 ;;
+EXTRAS="train notebooks interop ray test"
+case " $EXTRAS " in
+    *" $EXTRA "*) ;;
+    *) echo "scripts/setup.sh: unknown extra '$EXTRA'; valid extras: ${EXTRAS// /, }" >&2; exit 2 ;;
 esac
 PYTHON=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then

@@ -26,3 +26,33 @@ def test_notebook_executes(path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
               if o.get("output_type") == "error"]
     assert not errors, errors
+
+
+def test_the_training_notebook_reads_a_run_trained_with_scenario_options(tmp_path, monkeypatch):
+    """Notebook 03 on a tiny run trained on multi_scenario's hazards set: its evaluation passes
+    only the env-level options on (a scenario option such as training_set is not the
+    evaluation scenario's)."""
+    import json
+
+    from trainers.sac_config import resolve_config
+    from trainers.train_sac import train
+
+    cfg = resolve_config("quick", policy="baseline", scenario="multi_scenario", n_robots=2,
+                         max_cycles=10, episodes=2,
+                         env_options={"training_set": "hazards", "n_beams": 24},
+                         batch_size=8, learning_starts=10, random_transitions=10,
+                         conv_channels=4, fc_sizes=(8, 8), eval_every=1, eval_episodes=1,
+                         torch_threads=1)
+    run = train(cfg, tmp_path / "tiny", progress=False).run_dir
+    monkeypatch.setenv("UC_SAC_RUNS", json.dumps({"tiny": str(run)}))
+    monkeypatch.setenv("UC_NOTEBOOK_SEEDS", "1")
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    path = next(p for p in NOTEBOOKS if p.name.startswith("03_"))
+    nb = nbformat.read(path, as_version=4)
+    NotebookClient(nb, timeout=600, kernel_name="python3",
+                   resources={"metadata": {"path": str(path.parent)}}).execute()
+    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
+              if o.get("output_type") == "error"]
+    assert not errors, errors
+    printed = "".join(o.get("text", "") for o in nb.cells[-1].get("outputs", []))
+    assert "tiny" in printed and "sensor_malfunction, 20 robots" in printed

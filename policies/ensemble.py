@@ -1,4 +1,4 @@
-"""Model (epistemic) uncertainty from an ensemble of predictors (issue 11, part 4).
+"""Model (epistemic) uncertainty from an ensemble of predictors (the epistemic option).
 
 Eq. 5 trains the predictor's sigma on data (aleatoric) uncertainty, which by construction says
 little about inputs unlike the training data (the blind sector of a malfunctioning LiDAR).

@@ -24,6 +24,7 @@ from trainers.record import RolloutArgs
 from trainers.reproduce import ReproduceArgs
 from trainers.run_lock import RunFolderLocked
 from trainers.sac_config import TrainArgs
+from trainers.scenarios_command import ScenariosArgs
 from trainers.study_config import StudyArgs
 
 # command name -> (its options, the module whose main(options) runs it; imported when it runs)
@@ -38,6 +39,7 @@ COMMANDS: dict[str, tuple[type, str]] = {
     "reproduce": (ReproduceArgs, "trainers.reproduce"),
     "study": (StudyArgs, "trainers.study"),
     "detect-faults": (DetectFaultsArgs, "trainers.fault_detection"),
+    "scenarios": (ScenariosArgs, "trainers.scenarios_command"),
 }
 # what a command needs in its environment before torch is first imported: OpenMP threads that
 # spin between the SAC updates steal the env's core, so they sleep

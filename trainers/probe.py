@@ -1,5 +1,5 @@
 """Uncertainty sensitivity, measured: how the deterministic action of an uncertainty-aware policy
-responds when its uncertainty input is scaled (``uncertain-crowd probe``, issue 11).
+responds when its uncertainty input is scaled (``uncertain-crowd probe``).
 
 Protocol (:func:`probe`, options in :class:`ProbeArgs`):
 

@@ -19,7 +19,7 @@ import numpy as np
 HORIZON_S = 1.0   # the commanded arc is followed this long
 ARC_DT = 0.1      # in steps of the env's control step
 NEAR_M = 1.0      # the summary numbers are taken at states with a reading under this
-CAUTION = 0.10    # a 10 % fall of speed or rise of clearance counts as cautious (issue 11)
+CAUTION = 0.10    # a 10 % fall of speed or rise of clearance counts as cautious
 SUMMARY_CS = (0.0, 2.0)  # over-confident and over-conservative: the summary compares them
 BATCH = 4096             # states per forward pass
 

@@ -27,7 +27,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
                           "mean_reads_uncertainty": False, "fault_evidence": True},
     "uncertainty_fault_paper": {"policy": "uncertainty", "fault_evidence": True},
 }
-# issue 11 part 2: the same variants trained on multi_scenario's "hazards" set instead of the
+# the same variants trained on multi_scenario's "hazards" set instead of the
 # paper's
 VARIANTS.update({f"{v}_hazards": {**VARIANTS[v], "env_options": {"training_set": "hazards"}}
                  for v in ("baseline", "uncertainty", "uncertainty_cap1", "uncertainty_mono1")})

@@ -42,7 +42,7 @@ from trainers.study_statistics import plot_profiles, resilience_section
 T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
         2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
         2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
-CAUTION = 0.10  # issue 11: speed falls or clearance grows by at least 10 % from c = 0 to 2
+CAUTION = 0.10  # cautious: speed falls or clearance grows by at least 10 % from c = 0 to 2
 TARGET_SUCCESS = 0.95
 
 

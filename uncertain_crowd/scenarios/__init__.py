@@ -20,6 +20,7 @@ from uncertain_crowd.scenarios.base import (
     make_scenario,
     register_scenario,
     sample_points,
+    scenario_options,
 )
 
 __all__ = [
@@ -29,4 +30,5 @@ __all__ = [
     "make_scenario",
     "register_scenario",
     "sample_points",
+    "scenario_options",
 ]

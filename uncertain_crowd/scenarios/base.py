@@ -98,6 +98,12 @@ def scenario_class(name: str) -> type[Scenario]:
     return _REGISTRY[name]
 
 
+def scenario_options(name: str) -> dict[str, Any]:
+    """Every option of scenario ``name`` with its default (its class docstring says what each
+    does: ``help(type(make_scenario(name)))``); an unknown name lists the valid ones."""
+    return scenario_class(name).options()
+
+
 def make_scenario(name: str, n_robots: int | None = None, **options: Any) -> Scenario:
     """Instantiate scenario ``name``; an unknown option name is an error that lists the valid
     ones."""

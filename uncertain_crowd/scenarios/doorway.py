@@ -16,7 +16,7 @@ from uncertain_crowd.validation import MAX_LENGTH_M, check_interval
 @register_scenario("doorway")
 @dataclass
 class Doorway(Scenario):
-    """A passage where caution costs time (issue 11): a ``world_size`` x ``world_size`` m room
+    """A passage where caution costs time: a ``world_size`` x ``world_size`` m room
     (default 8) enclosed by walls and split along x = 0 by a wall with one door.
 
     Each episode draws the door's width uniformly from ``door_width`` (default (0.5, 1.0) m: two

@@ -23,7 +23,7 @@ TRAINING_SCENARIOS = ("random", "random_obstacles", "circle", "crossing", "corri
 TRAINING_SETS: dict[str, dict[str, dict[str, Any]]] = {
     # Long et al. 2018's set, the paper's (section V-A): the ablation of "hazards"
     "paper": {name: {} for name in TRAINING_SCENARIOS},
-    # issue 11: training in which uncertainty goes with danger
+    # training in which uncertainty goes with danger
     "hazards": {
         "random": {"n_walkers": 4},  # non-reactive random walkers (0.25 m, 0.5 m/s, 0.3 rad)
         "random_obstacles": {"obstacle_noise_std": 0.3},  # obstacles with perception noise

@@ -33,7 +33,7 @@ class RandomField(Scenario):
     ``obstacle_shapes``, sizes in ``obstacle_size`` (min, max) half-extent metres) are placed first;
     starts and goals keep ``obstacle_clearance`` from them. ``walls`` encloses the plane.
 
-    ``n_walkers`` (default 0) adds non-reactive random walkers (issue 11's dynamic obstacles that
+    ``n_walkers`` (default 0) adds non-reactive random walkers (dynamic obstacles that
     do not give way): discs of ``walker_radius`` m (0.25) at ``walker_speed`` m/s (0.5) whose
     heading changes every step by a Gaussian of ``walker_jitter`` rad (0.3) and which bounce off
     the plane's edges (:mod:`uncertain_crowd.core.dynamic`, motion ``random_walk``); their LiDAR

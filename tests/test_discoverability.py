@@ -1,0 +1,40 @@
+"""What a newcomer finds without reading the source: help() of the env functions shows the
+argument table, each scenario's options and defaults are listed, in Python and on the command
+line."""
+
+from __future__ import annotations
+
+import pydoc
+
+import pytest
+
+import uncertain_crowd
+
+
+def test_help_of_the_env_functions_shows_the_argument_table():
+    for fn in (uncertain_crowd.parallel_env, uncertain_crowd.env):
+        text = pydoc.render_doc(fn, renderer=pydoc.plaintext)
+        assert "robot_radius" in text and "ended_robots" in text and "n_beams" in text
+
+
+def test_scenario_options_lists_every_option_with_its_default():
+    options = uncertain_crowd.scenario_options("doorway")
+    assert options["door_width"] == (0.5, 1.0) and options["n_robots"] == 10
+    with pytest.raises(ValueError, match=r"unknown scenario 'doorwy'; valid scenarios: \[.*"
+                                         r"'doorway'"):
+        uncertain_crowd.scenario_options("doorwy")
+
+
+def test_the_scenarios_command(capsys):
+    from trainers.cli import main
+
+    main(["scenarios"])
+    listed = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in listed] == uncertain_crowd.list_scenarios()
+    main(["scenarios", "--name", "pillar_room"])
+    text = capsys.readouterr().out
+    assert "pillar_room: options and defaults" in text and "pillar_spacing  (1.4, 2.0)" in text
+    with pytest.raises(SystemExit) as stop:
+        main(["scenarios", "--name", "nowhere"])
+    assert stop.value.code == 2
+    assert "error: unknown scenario 'nowhere'" in capsys.readouterr().err

@@ -38,3 +38,16 @@ def test_the_scenarios_command(capsys):
         main(["scenarios", "--name", "nowhere"])
     assert stop.value.code == 2
     assert "error: unknown scenario 'nowhere'" in capsys.readouterr().err
+
+
+def test_evaluate_says_which_file_and_actor_it_loaded(tmp_path, capsys):
+    from pathlib import Path
+
+    from trainers.cli import main
+
+    policy = Path(__file__).parents[1] / "results/study/v3/baseline-seed0/best_policy.pt"
+    main(["evaluate", "--policy", str(policy), "--scenario", "circle", "--n-robots", "2",
+          "--max-cycles", "5", "--repeats", "1", "--no-progress", "--out", str(tmp_path / "e")])
+    out = capsys.readouterr().out
+    assert (f"Policy file: {policy} (baseline, the best in-training evaluation's: the actor "
+            f"after episode ") in out

@@ -77,8 +77,8 @@ class EvaluateArgs(BackendArgs):
 
     policy: str = "orca"
     """`orca`, `social_force` (navground, privileged state: the sensor wrappers do not affect
-    them), `goal_seeker`, or a SAC policy file (policy.pt from `uncertain-crowd train`, or its
-    run folder)."""
+    them), `goal_seeker`, or a SAC policy file from `uncertain-crowd train` (best_policy.pt,
+    the best in-training actor, or policy.pt, the last); a run folder means its policy.pt."""
     mode: str | None = None
     """Mode of an uncertainty-aware policy file: `over_confident`, `balanced` or
     `over_conservative` (None: the file's, balanced)."""
@@ -416,6 +416,15 @@ def main(args: EvaluateArgs) -> Evaluation:
     """``uncertain-crowd evaluate``: evaluate and print the rates."""
     result = evaluate(args)
     s = result.summary
+    if s["policy_file"]:
+        from policies.learned import policy_info
+
+        info = policy_info(s["policy_file"])
+        actor = (f"the actor after episode {info['episode']}" if "episode" in info
+                 else "an actor")
+        which = ("the best in-training evaluation's" if Path(s["policy_file"]).name ==
+                 "best_policy.pt" else "the last")
+        print(f"Policy file: {s['policy_file']} ({s['policy_kind']}, {which}: {actor})")
     print(f"{s['robot_episodes']} robot-episodes ({s['repeats']} repeats x {s['n_robots']} "
           f"robots), 95 % Wilson intervals:")
     for name, r in s["rates"].items():

@@ -15,17 +15,23 @@ def test_there_are_notebooks() -> None:
     assert any(p.name.startswith("01_") for p in NOTEBOOKS)
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_notebook_executes(path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setenv("UC_NOTEBOOK_SEEDS", "2")
-    monkeypatch.setenv("MPLBACKEND", "Agg")
-    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+def execute(path: Path) -> nbformat.NotebookNode:
+    """Run the notebook top to bottom in its folder; fails on any cell's error."""
     nb = nbformat.read(path, as_version=4)
     NotebookClient(nb, timeout=600, kernel_name="python3",
                    resources={"metadata": {"path": str(path.parent)}}).execute()
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
               if o.get("output_type") == "error"]
     assert not errors, errors
+    return nb
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_executes(path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("UC_NOTEBOOK_SEEDS", "2")
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    execute(path)
 
 
 def test_the_training_notebook_reads_a_run_trained_with_scenario_options(tmp_path, monkeypatch):
@@ -48,11 +54,6 @@ def test_the_training_notebook_reads_a_run_trained_with_scenario_options(tmp_pat
     monkeypatch.setenv("UC_NOTEBOOK_SEEDS", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
     path = next(p for p in NOTEBOOKS if p.name.startswith("03_"))
-    nb = nbformat.read(path, as_version=4)
-    NotebookClient(nb, timeout=600, kernel_name="python3",
-                   resources={"metadata": {"path": str(path.parent)}}).execute()
-    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
-              if o.get("output_type") == "error"]
-    assert not errors, errors
+    nb = execute(path)
     printed = "".join(o.get("text", "") for o in nb.cells[-1].get("outputs", []))
     assert "tiny" in printed and "sensor_malfunction, 20 robots" in printed

@@ -419,11 +419,9 @@ def test_cli_trains_resumes_and_writes_a_usable_policy(predictor_file, tmp_path,
                                        max_cycles=5)
     assert len(run_episode(env, policy, seed=1).robots) == 2
     # --resume with options that would change the run is refused
-    with pytest.raises(SystemExit) as refused:
+    with pytest.raises(SystemExit, match="^2$"):  # one line, exit status 2
         main(["train", "--resume", str(run), "--batch-size", "4"])
-    assert refused.value.code == 2
-    assert re.search("error: --resume continues.*only --episodes.*--batch-size",
-                     capsys.readouterr().err)
+    assert re.search("error: --resume.*only --episodes.*--batch-size", capsys.readouterr().err)
     with pytest.raises(SystemExit) as exit_info:
         main(["train", "--help"])
     assert exit_info.value.code == 0

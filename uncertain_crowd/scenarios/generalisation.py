@@ -22,8 +22,11 @@ from uncertain_crowd.core.geometry import (
 )
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.scenarios.base import Scenario, ScenarioError, register_scenario, sample_points
-from uncertain_crowd.scenarios.checks import lengths, time_limit
+from uncertain_crowd.scenarios.checks import counts, lengths, time_limit
 from uncertain_crowd.validation import MAX_LENGTH_M, check_interval
+
+
+MAX_PILLARS = 400  # a pillar room's grid beyond this is an option error, not a slow build
 
 
 def _interval(scenario: Scenario, name: str, positive: bool = True) -> None:
@@ -64,14 +67,23 @@ class PillarRoom(Scenario):
         return (-half, -half, half, half)
 
     def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
+        margin = robot_radius + 0.1
+        if self.room_size[0] <= 2 * (2 * margin + self.strip) or \
+                self.room_size[0] <= 2 * margin + self.min_separation:
+            raise ScenarioError(f"{self.name}: a room_size from {self.room_size[0]} m leaves no "
+                                f"room for two strips of {self.strip} m and robots of radius "
+                                f"{robot_radius} m")
         w, h = (float(rng.uniform(*self.room_size)) for _ in range(2))
         spacing = float(rng.uniform(*self.pillar_spacing))
-        margin = robot_radius + 0.1
         # pillars keep 0.2 m more than a robot's margin from the strips
         x0, x1 = -w / 2 + 2 * margin + self.strip, w / 2 - 2 * margin - self.strip
         if x1 - x0 < spacing:
             raise ScenarioError(f"{self.name}: a {w:.2f} m room leaves no room for pillars "
                                 f"between strips of {self.strip} m")
+        grid = int(np.ceil((x1 - x0) / spacing)) * int(np.ceil(h / spacing))
+        if grid > MAX_PILLARS:
+            raise ScenarioError(f"{self.name}: pillar_spacing {spacing:.3f} m in a {w:.1f} x "
+                                f"{h:.1f} m room gives {grid} pillars; at most {MAX_PILLARS}")
         pillars: list[Obstacle] = []
         for x in np.arange(x0 + spacing / 2, x1, spacing):
             for y in np.arange(-h / 2 + spacing / 2, h / 2 - spacing / 4, spacing):
@@ -122,8 +134,7 @@ class Office(Scenario):
         _interval(self, "corridor_width")
         _interval(self, "door_width")
         lengths(self, "room_depth", "room_width", positive=True)
-        if not 1 <= int(self.n_rooms) <= 20:
-            raise ScenarioError(f"{self.name}: n_rooms must be in [1, 20], got {self.n_rooms!r}")
+        counts(self, "n_rooms", low=1, high=20)
         if self.door_width[1] >= self.room_width:
             raise ScenarioError(f"{self.name}: a door up to {self.door_width[1]} m wide does not "
                                 f"fit a room {self.room_width} m wide")
@@ -135,6 +146,18 @@ class Office(Scenario):
         return (-half_x, -half_y, half_x, half_y)
 
     def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
+        if self.room_depth < 1.0 + robot_radius or self.door_width[0] <= 2 * robot_radius \
+                or self.room_width < 1.0 + 2 * robot_radius:
+            raise ScenarioError(f"{self.name}: offices of room_depth {self.room_depth} m and "
+                                f"room_width {self.room_width} m with doors from door_width "
+                                f"{self.door_width[0]} m leave no room for a robot of radius "
+                                f"{robot_radius} m")
+        if self.corridor_width[0] <= 2 * robot_radius:
+            raise ScenarioError(f"{self.name}: a corridor_width from {self.corridor_width[0]} m "
+                                f"cannot pass a robot of radius {robot_radius} m")
+        if self.n_robots > 4 * int(self.n_rooms):
+            raise ScenarioError(f"{self.name}: {self.n_robots} robots do not fit {self.n_rooms} "
+                                f"office pairs (at most 4 * n_rooms)")
         c = float(rng.uniform(*self.corridor_width)) / 2
         d, rw, n = self.room_depth, self.room_width, int(self.n_rooms)
         half_x = n * rw / 2
@@ -193,8 +216,7 @@ class ClutteredCorridor(Scenario):
         _interval(self, "box_size")
         lengths(self, "length", "zone", positive=True)
         lengths(self, "min_separation")
-        if not 0 <= int(self.n_boxes) <= 100:
-            raise ScenarioError(f"{self.name}: n_boxes must be in [0, 100], got {self.n_boxes!r}")
+        counts(self, "n_boxes", low=0, high=100)
         if 2 * self.zone >= self.length:
             raise ScenarioError(f"{self.name}: two zones of {self.zone} m leave nothing of a "
                                 f"{self.length} m corridor")
@@ -204,8 +226,15 @@ class ClutteredCorridor(Scenario):
         return (-self.length / 2, -self.width[1] / 2, self.length / 2, self.width[1] / 2)
 
     def build(self, rng: np.random.Generator, robot_radius: float) -> Layout:
-        half_l, half_w = self.length / 2, float(rng.uniform(*self.width)) / 2
         margin = robot_radius + 0.1
+        reach_max = self.box_size[1] / np.sqrt(2.0)
+        if self.width[0] <= 2 * margin or self.zone <= 2 * margin or \
+                self.length - 2 * self.zone <= 2 * reach_max:
+            raise ScenarioError(f"{self.name}: a corridor of width from {self.width[0]} m, "
+                                f"length {self.length} m and zones of {self.zone} m leaves no "
+                                f"room for robots of radius {robot_radius} m and boxes up to "
+                                f"box_size {self.box_size[1]} m")
+        half_l, half_w = self.length / 2, float(rng.uniform(*self.width)) / 2
         reach = self.box_size[1] / np.sqrt(2.0)  # a box's farthest corner from its centre
         centres = sample_points(rng, int(self.n_boxes),
                                 np.array([-half_l + self.zone + reach, -half_w]),

@@ -25,7 +25,6 @@ from uncertain_crowd.scenarios.base import Scenario, ScenarioError, register_sce
 from uncertain_crowd.scenarios.checks import counts, lengths, time_limit
 from uncertain_crowd.validation import MAX_LENGTH_M, check_interval
 
-
 MAX_PILLARS = 400  # a pillar room's grid beyond this is an option error, not a slow build
 
 

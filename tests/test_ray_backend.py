@@ -133,7 +133,8 @@ def study_command(args: StudyArgs, address: str) -> list[str]:
             "--episodes", str(args.episodes), "--malfunctions", *args.malfunctions,
             "--fovs-deg", *map(str, args.fovs_deg), "--repeats", "1", "--sweep-repeats", "1",
             "--behaviours", *args.behaviours, "--behaviour-repeats", str(args.behaviour_repeats),
-            "--generalisation", *args.generalisation, "--n-robots", str(args.n_robots), "--probe-episodes", "1", "--extra-train", *extra,
+            "--generalisation", *args.generalisation, "--n-robots", str(args.n_robots),
+            "--probe-episodes", "1", "--extra-train", *extra,
             "--backend", "ray", "--ray-address", address]
 
 

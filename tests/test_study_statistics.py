@@ -86,3 +86,13 @@ def test_the_intervals_are_rliables_own_bootstrap():
     ours = improvement(x, y)
     assert ours[0] == pytest.approx(float(np.ravel(p_poi["xy"])[0]))
     np.testing.assert_allclose(ours[1:], np.ravel(ci_poi["xy"]), atol=0.05)
+
+
+def test_one_seed_decides_nothing():
+    args = StudyArgs(seeds=(0,), variants=("baseline", "uncertainty_fault"),
+                     malfunctions=("stuck",), fovs_deg=(90.0,), generalisation=())
+    data = {"cells": {**cells({"baseline": [0.96], "uncertainty_fault": [0.99]}, "full"),
+                      **cells({"baseline": [0.5], "uncertainty_fault": [0.8]}, "stuck-fov90")}}
+    text = "\n".join(verdicts(args, aggregates(args, data)))
+    assert ("- Resilience, uncertainty_fault, stuck at 90 deg: one seed, undecided (it would "
+            "read 'holds') (+30.0 points") in text

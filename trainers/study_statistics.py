@@ -148,15 +148,19 @@ def aggregates(args: StudyArgs, data: dict[str, Any]) -> dict[str, dict[str, Any
     return out
 
 
-def _verdict(ok: bool | None, detail: str) -> str:
-    word = "not measured" if ok is None else ("holds" if ok else "fails")
-    return f"{word} ({detail})" if detail else word
-
-
 def verdicts(args: StudyArgs, agg: dict[str, dict[str, Any]]) -> list[str]:
-    """One line per target and fault-aware variant (module docstring)."""
+    """One line per target and fault-aware variant (module docstring). With one training seed
+    there is no interval over seeds: every verdict then reads "one seed, undecided", with the
+    numbers that would decide it."""
     base, aware, augmented = roles(args)
     lines = []
+
+    def _verdict(ok: bool | None, detail: str) -> str:
+        word = "not measured" if ok is None else ("holds" if ok else "fails")
+        if ok is not None and len(args.seeds) < 2:
+            word = f"one seed, undecided (it would read '{word}')"
+        return f"{word} ({detail})" if detail else word
+
     full = agg.get("full FOV", {}).get("iqm", {})
     low = {v: t[0] for v, t in full.items() if t is not None}
     clean_ok = None if len(low) < len(args.variants) else all(x >= 0.95 for x in low.values())
@@ -196,7 +200,9 @@ def verdicts(args: StudyArgs, agg: dict[str, dict[str, Any]]) -> list[str]:
             ok = None if a_t is None or b_t is None else a_t[0] >= b_t[0] and (
                 "no fault" not in name or a_t[0] >= 0.85)
             why = "" if ok is None else (f"{100 * a_t[0]:.1f} % against the baseline's "
-                                         f"{100 * b_t[0]:.1f} %")
+                                         f"{100 * b_t[0]:.1f} %" + (
+                                             "; at least 85 % needed" if "no fault" in name
+                                             else ""))
             lines.append(f"- Generalisation, {a}, {name[len('generalisation, '):]}: "
                          f"{_verdict(ok, why)}")
     return lines

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from policies.fault_aware import mask_suspect_beams, with_fault_evidence
 from uncertain_crowd.wrappers import HistoryBuffer
 
 if TYPE_CHECKING:
@@ -101,15 +102,11 @@ class PredictorObserver:
         scan, rest = _split(obs, self.n_beams)
         evidence = None
         if self.fault_detector is not None:  # on the raw scan; predictor and actor read it masked
-            from policies.fault_aware import mask_suspect_beams
-
             evidence = self.fault_detector(idx, scan, rest[:, 2:4])
             scan = mask_suspect_beams(scan, evidence, self.max_range)
         pred, sigma = self.runner(idx, scan, rest[:, 2:4])
         pred = np.clip(pred, 0.0, self.max_range).astype(np.float32)
         if evidence is not None:
-            from policies.fault_aware import with_fault_evidence
-
             sigma = with_fault_evidence(sigma, evidence, float(self.predictor.sigma_lo),
                                         float(self.predictor.sigma_hi))
         sigma = np.clip(sigma.astype(np.float32), *self.sigma_bounds)

@@ -126,9 +126,6 @@ def lockstep_rollout(seed: int, malfunction: str, fov: float, scenario: str = "s
                     float(base.robot_radius))
 
 
-Scorer = Callable[[Lockstep, np.ndarray], np.ndarray]
-
-
 def run_online(make: Callable[[int], Callable], scans: np.ndarray, velocity: np.ndarray
                ) -> np.ndarray:
     """Run a per-step scorer (``make(n_robots)`` gives one with ``reset`` and a call

@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trainers.atomic_io import write_text_atomic
+from trainers.atomic_io import atomic_open, write_text_atomic
 from trainers.stats import auroc
 from trainers.study_config import MALFUNCTIONS
 
@@ -165,22 +165,30 @@ def evidence_maker(run: Lockstep, signals: tuple[str, ...] | None = None) -> Cal
     return make
 
 
+def observer_input(scans: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+    """The env's flat observations ``[scan | goal | velocity]`` of some robots, goal zero (no
+    observer reads it)."""
+    return np.concatenate([scans, np.zeros((len(scans), 2)), velocities],
+                          axis=1).astype(np.float32)
+
+
 class _SigmaScorer:
-    """The predictor's normalised sigma per beam, clipped as the observers clip it."""
+    """The predictor's normalised sigma per beam, as the uncertainty-aware actor reads it
+    (:class:`~policies.observers.PredictorObserver`, its clipping included)."""
 
     def __init__(self, predictor, n: int):
-        from policies.predictor import PredictorRunner
+        from policies.observers import PredictorObserver
 
-        self.runner = PredictorRunner(predictor, n, "recurrent")
-        lo, hi = predictor.log_var_bounds
-        self.bounds = (np.exp(0.5 * lo), np.exp(0.5 * hi))
+        self.observer = PredictorObserver(predictor, n)
+        self.fresh = True
 
     def reset(self) -> None:
-        self.runner.reset()
+        self.fresh = True
 
     def __call__(self, robots, scans, velocities):
-        _, sigma = self.runner(robots, scans.astype(np.float32), velocities.astype(np.float32))
-        return np.clip(sigma, *self.bounds)
+        advance = self.observer.reset if self.fresh else self.observer.step
+        self.fresh = False
+        return advance(robots, observer_input(scans, velocities))[:, -self.observer.n_beams:]
 
 
 def cell_rows(name: str, malfunction: str, fov: float, runs: list[Lockstep],
@@ -231,8 +239,7 @@ def observed_log_std(run: Lockstep, scans: np.ndarray, predictor, fault_aware: b
     out = []
     for t in range(len(scans)):  # every robot starts at t = 0 (the scene's reset), then ends
         live = np.flatnonzero(np.isfinite(scans[t, :, 0]))
-        raw = np.concatenate([scans[t, live], np.zeros((len(live), 2)), run.velocity[t, live]],
-                             axis=1).astype(np.float32)
+        raw = observer_input(scans[t, live], run.velocity[t, live])
         x = observer.reset(live, raw) if t == 0 else observer.step(live, raw)
         scan_norm = torch.as_tensor(x[:, :b] / float(predictor.max_range))
         out.append(uncertainty_mapping(scan_norm, torch.as_tensor(x[:, -b:]),
@@ -255,13 +262,10 @@ def actor_input_rows(malfunction: str, fov: float, predictor, runs: list[Lockste
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
-    import io
-
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
-    writer.writeheader()
-    writer.writerows(rows)
-    write_text_atomic(path, buf.getvalue())
+    with atomic_open(path, newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
 
 
 def score_cell(malfunction: str, fov: float, args: DetectFaultsArgs, predictor

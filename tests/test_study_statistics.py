@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from trainers.study_config import StudyArgs
-from trainers.study_statistics import aggregates, improvement, iqm, verdicts
+from trainers.study_statistics import aggregates, improvement, iqm, roles, verdicts
 
 
 def test_iqm_is_the_mean_of_the_middle_half():
@@ -96,3 +96,16 @@ def test_one_seed_decides_nothing():
     text = "\n".join(verdicts(args, aggregates(args, data)))
     assert ("- Resilience, uncertainty_fault, stuck at 90 deg: one seed, undecided (it would "
             "read 'holds') (+30.0 points") in text
+
+
+def test_a_fault_aware_variant_trained_with_augmentation_is_not_an_augmented_baseline():
+    args = StudyArgs(seeds=(0, 1), variants=("baseline", "baseline_aug", "uncertainty_fault_aug"),
+                     malfunctions=("stuck",), fovs_deg=(90.0,), generalisation=())
+    assert roles(args) == ("baseline", ["uncertainty_fault_aug"], ["baseline_aug"])
+    data = {"cells": {**cells({"baseline": [0.9, 0.9], "baseline_aug": [0.7, 0.7],
+                               "uncertainty_fault_aug": [0.8, 0.8]}, "stuck-fov90")}}
+    text = "\n".join(verdicts(args, aggregates(args, data)))
+    # compared with the augmented baseline on the unseen stuck beams, never with itself
+    assert ("- Against baseline_aug on a fault it never saw, uncertainty_fault_aug, stuck at 90 "
+            "deg: holds (+10.0 points)") in text
+    assert "Against uncertainty_fault_aug" not in text

@@ -26,6 +26,11 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "uncertainty_fault": {"policy": "uncertainty", "speed_cap_gain": 1.0,
                           "mean_reads_uncertainty": False, "fault_evidence": True},
     "uncertainty_fault_paper": {"policy": "uncertainty", "fault_evidence": True},
+    # uncertainty_fault trained with baseline_aug's augmentation (the same kinds, so dropout and
+    # stuck beams stay unseen): the actor meets the evidence and the masked beams in training
+    "uncertainty_fault_aug": {"policy": "uncertainty", "speed_cap_gain": 1.0,
+                              "mean_reads_uncertainty": False, "fault_evidence": True,
+                              "fault_augmentation": ("fill", "noise")},
 }
 # the same variants trained on multi_scenario's "hazards" set instead of the
 # paper's
@@ -91,7 +96,8 @@ class StudyArgs(BackendArgs):
     of gain 1 or 0.5 with a mean that does not read the uncertainty; uncertainty_fault =
     uncertainty_mono1 with the fault-aware sigma (the predictor's combined with per-beam fault
     evidence, suspect beams masked: policies.fault_aware), uncertainty_fault_paper = the paper's
-    form with it; *_hazards = the same trained on multi_scenario's `hazards` set: random
+    form with it; uncertainty_fault_aug = uncertainty_fault trained with baseline_aug's
+    augmentation; *_hazards = the same trained on multi_scenario's `hazards` set: random
     walkers, noisy obstacles, a doorway)."""
     preset: Literal["study", "quick", "paper"] = "study"
     """Training preset of every run."""

@@ -118,10 +118,12 @@ def groups(args: StudyArgs) -> dict[str, list[str]]:
 
 
 def roles(args: StudyArgs) -> tuple[str | None, list[str], list[str]]:
-    """(the plain baseline, the fault-aware variants, the augmented baselines) of the study."""
+    """(the plain baseline, the fault-aware variants, the augmented unaware baselines) of the
+    study; a fault-aware variant trained with augmentation is not one of the baselines."""
     base = "baseline" if "baseline" in args.variants else None
     aware = [v for v in args.variants if VARIANTS[v].get("fault_evidence")]
-    augmented = [v for v in args.variants if VARIANTS[v].get("fault_augmentation")]
+    augmented = [v for v in args.variants if VARIANTS[v].get("fault_augmentation")
+                 and VARIANTS[v]["policy"] == "baseline"]
     return base, aware, augmented
 
 

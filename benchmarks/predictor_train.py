@@ -72,7 +72,7 @@ def runner_step_ms(model: UncertaintyPredictor, n_robots: int, steps: int = 50) 
 
 
 def gather_rate(data: str, batch: int, T: int, steps: int = 10) -> float:
-    from trainers.scan_dataset import ScanWindows, TrajectoryDataset
+    from trainers.predictor.dataset import ScanWindows, TrajectoryDataset
 
     windows = ScanWindows(TrajectoryDataset(data), "train", T)
     rng = np.random.default_rng(0)

@@ -2,11 +2,11 @@
 2 local Ray worker nodes (and on the local pool of 1 and 2 processes), and the scheduling
 overhead per evaluation cell (the same cells, on the local pool and on Ray).
 
-The cluster is :class:`trainers.ray_cluster.LocalRayCluster`: a head without CPUs and worker
-nodes of one CPU each, separate ``ray start`` processes on the loopback of this machine, started
-before the timing (their start-up is printed apart). A study's time includes the driver's
-connection to the cluster. The cells' timing runs the evaluation cells of the tiny study's
-trained runs again, with a connection made before it: total time / cells, and Ray minus local.
+The cluster is :class:`trainers.backends.ray_cluster.LocalRayCluster`: a head without CPUs and
+worker nodes of one CPU each, separate ``ray start`` processes on the loopback of this machine,
+started before the timing (their start-up is printed apart). A study's time includes the driver's
+connection to the cluster. The cells' timing runs the evaluation cells of the tiny study's trained
+runs again, with a connection made before it: total time / cells, and Ray minus local.
 
     .venv/bin/python benchmarks/ray_study.py            # markdown tables
 """
@@ -22,9 +22,10 @@ from pathlib import Path
 
 import tyro
 
-from trainers.study import eval_task, study
-from trainers.study_config import MALFUNCTIONS, StudyArgs
-from trainers.task_graph import run_graph
+from trainers.backends.task_graph import run_graph
+from trainers.evaluation.malfunctions import MALFUNCTIONS
+from trainers.study.config import StudyArgs
+from trainers.study.runner import eval_task, study
 
 TINY_TRAIN = {"max_cycles": "60", "learning_starts": "100", "random_transitions": "100"}
 
@@ -65,15 +66,15 @@ def time_cells(args: StudyArgs, workers: int, address: str | None) -> tuple[int,
     shutil.rmtree(args.out / "cells", ignore_errors=True)
     if address is None:
         return len(roots), timed(run_graph, roots, lambda t: [], workers, "cells")
-    from trainers.ray_backend import run_graph as run_on_ray
-    from trainers.ray_backend import session
+    from trainers.backends.ray_tasks import run_graph as run_on_ray
+    from trainers.backends.ray_tasks import session
 
     with session(address, workers):
         return len(roots), timed(run_on_ray, roots, lambda t: [], address, "cpu", workers)
 
 
 def main(a: Args) -> None:
-    from trainers.ray_cluster import LocalRayCluster
+    from trainers.backends.ray_cluster import LocalRayCluster
 
     root = Path(a.out or tempfile.mkdtemp(prefix="uc-ray-bench-"))
     args = tiny_study(root)

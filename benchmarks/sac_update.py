@@ -3,12 +3,12 @@ straightforward CleanRL-style update on the same networks, in one run.
 
 Networks: the Long et al. trunk (Conv1d(3->32, k5, s2), Conv1d(32->32, k3, s2), FC 256, FC 128)
 over 180 beams for the actor and each of the twin critics. "ours" is
-:class:`trainers.sac.SoftActorCritic` (both critics in one module, the actor loss through the
-critics' action-free features without gradients, the temperature loss from the actor step's
-log-probabilities, fused target update); "reference" is :class:`trainers.sac_reference.ReferenceSAC`
-(two separate critics, full critic forward and backward in the actor loss, a further actor pass
-for the temperature, a Python loop for the target update). ``tests/test_sac.py`` checks that the
-two compute the same update.
+:class:`trainers.sac.learner.SoftActorCritic` (both critics in one module, the actor loss through
+the critics' action-free features without gradients, the temperature loss from the actor step's
+log-probabilities, fused target update); "reference" is
+:class:`trainers.sac.reference.ReferenceSAC` (two separate critics, full critic forward and
+backward in the actor loss, a further actor pass for the temperature, a Python loop for the target
+update). ``tests/test_sac.py`` checks that the two compute the same update.
 
 The two are timed in alternating rounds on the same batch, so a load that changes during the run
 affects both alike; the table gives medians. FLOPs per update are counted with
@@ -47,10 +47,10 @@ from torch.utils.flop_counter import FlopCounterMode
 
 from policies.actors import GaussianActor, UncertaintyAwareActor
 from policies.critics import TwinQCritic
-from trainers.hardware import cpu_has_bf16, resolve_precision
-from trainers.sac import SoftActorCritic
-from trainers.sac_reference import ReferenceSAC
-from trainers.schedules import TemperatureSchedule
+from trainers.common.hardware import cpu_has_bf16, resolve_precision
+from trainers.sac.learner import SoftActorCritic
+from trainers.sac.reference import ReferenceSAC
+from trainers.sac.schedules import TemperatureSchedule
 
 N_BEAMS = 180
 

@@ -51,8 +51,9 @@ Fairness choices:
   checkpoints; SB3's are all training, which favours SB3.
 - **Same torch threads**: ``--torch-threads`` (1, as our baseline), CPU,
   ``OMP_WAIT_POLICY=PASSIVE``.
-- **Same evaluation**: our own evaluator (:func:`trainers.evaluate.evaluate`) with the adapter
-  :class:`SB3Policy`, which keeps each robot's 3-scan history exactly as ``ScanHistory`` does
+- **Same evaluation**: our own evaluator (:func:`trainers.evaluation.evaluate.evaluate`) with
+  the adapter :class:`SB3Policy`, which keeps each robot's 3-scan history exactly as
+  ``ScanHistory`` does
   (``tests/test_sb3_side_by_side.py`` checks it step by step) and acts with
   ``model.predict(obs, deterministic=True)`` for all live robots at once.
 
@@ -211,7 +212,7 @@ def make_vec_env(scenario: str, n_robots: int | None, max_cycles: int | None,
     from stable_baselines3.common.vec_env import VecMonitor
 
     import uncertain_crowd
-    from trainers.env_spec import parse_env_options
+    from trainers.common.env_spec import parse_env_options
     from uncertain_crowd.wrappers import ScanHistory
 
     env = uncertain_crowd.parallel_env(scenario=scenario, n_robots=n_robots,
@@ -347,12 +348,13 @@ def train(args: Args) -> dict[str, Any]:
 
 # ------------------------------------------------------------------------------ evaluation
 def evaluate_model(args: Args, model_path: Path, out: Path) -> dict[str, Any]:
-    """Our evaluator on ``model_path`` (see :func:`trainers.evaluate.evaluate`); writes its files
-    to ``out`` (summary.json gains ``policy_file``: the model) and returns the summary."""
+    """Our evaluator on ``model_path`` (see :func:`trainers.evaluation.evaluate.evaluate`); writes
+    its files to ``out`` (summary.json gains ``policy_file``: the model) and returns the
+    summary."""
     import torch
 
-    from trainers.env_spec import EnvSpec
-    from trainers.evaluate import EvaluateArgs, evaluate
+    from trainers.common.env_spec import EnvSpec
+    from trainers.evaluation.evaluate import EvaluateArgs, evaluate
 
     torch.set_num_threads(args.torch_threads)
     policy = SB3Policy.load(model_path, args.history)

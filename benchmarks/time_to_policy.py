@@ -143,7 +143,7 @@ def example_curve(run: dict, path: Path) -> dict:
     """Minutes and success rates of the SB3 example's snapshots and final evaluation (``run``:
     its ``--curve`` file ``path``, read); its minutes are training only (the clock stops during
     snapshots)."""
-    from trainers.stats import wilson_interval
+    from trainers.common.stats import wilson_interval
 
     snaps = [s for s in run["snapshots"] if not s.get("final")]
     finals = [s for s in run["snapshots"] if s.get("final")]

@@ -1,6 +1,6 @@
 """Benchmark: where a training run's wall-clock time goes, end to end.
 
-Runs :meth:`trainers.train_sac.Trainer.run` for a few episodes of a preset (the ``study`` preset
+Runs :meth:`trainers.sac.trainer.Trainer.run` for a few episodes of a preset (the ``study`` preset
 by default: the run a study over ten seeds repeats thirty times) with timers around each part of
 the loop, and prints the seconds and the share of the run's wall-clock time of each:
 
@@ -50,8 +50,8 @@ def timed(totals: dict[str, float], name: str, fn):
 def profile(policy: str, episodes: int, preset: str, predictor: str, fault_evidence: bool,
             threads: int, seed: int) -> dict[str, float]:
     """Seconds per part (and ``wall``) of a ``preset`` run of ``episodes`` episodes."""
-    from trainers.sac_config import resolve_config
-    from trainers.train_sac import Trainer
+    from trainers.sac.config import resolve_config
+    from trainers.sac.trainer import Trainer
 
     options = {"policy": policy, "episodes": episodes, "seed": seed, "torch_threads": threads}
     if policy == "uncertainty":

@@ -40,8 +40,8 @@ import torch.nn.functional as F
 from policies.actors import GaussianActor, UncertaintyAwareActor
 from policies.critics import TwinQCritic
 from policies.trunk import LongTrunk, conv_output_length
-from trainers.sac import SoftActorCritic
-from trainers.schedules import TemperatureSchedule
+from trainers.sac.learner import SoftActorCritic
+from trainers.sac.schedules import TemperatureSchedule
 
 N_BEAMS = 180
 STUDY = {"conv_channels": 16, "fc_sizes": (128, 64)}

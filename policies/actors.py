@@ -38,7 +38,7 @@ class SquashedGaussianActor(nn.Module):
 
     kind: str = ""
     inputs: nn.Module
-    #: what a negative temperature acts on (see :func:`trainers.sac.entropy_log_prob`)
+    #: what a negative temperature acts on (see :func:`trainers.sac.learner.entropy_log_prob`)
     negative_alpha: str = "action"
 
     def __init__(self) -> None:
@@ -91,7 +91,7 @@ class SquashedGaussianActor(nn.Module):
 class UncertaintyAwareActor(SquashedGaussianActor):
     """Paper section IV-B: mean from the trunk, log-std from the uncertainty mapping (eq. 6).
 
-    ``negative_alpha`` says what a negative temperature acts on (:func:`trainers.sac.
+    ``negative_alpha`` says what a negative temperature acts on (:func:`trainers.sac.learner.
     entropy_log_prob`): ``"gaussian"`` (default), the entropy of the Gaussian before the tanh
     squashing, which only the mapped std sets, so that the agent lowers it only by going where
     the predicted uncertainty is low (the uncertainty-averse behaviour of section IV-B), while

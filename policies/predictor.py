@@ -22,7 +22,7 @@ carrying the hidden state) compute the same thing; a test holds them to 1e-5.
 Calibration (used by the mapping of paper eq. 6): the buffers ``sigma_lo`` and ``sigma_hi`` are
 the 5th and 95th percentiles of the predicted sigma over all beams of a sample of training-split
 windows (choice: the paper gives no values; the percentiles ignore the few extreme beams).
-``trainers.train_predictor`` sets them after every epoch. Before that they hold the sigma bounds
+``trainers.predictor.train`` sets them after every epoch. Before that they hold the sigma bounds
 of ``log_var_bounds`` and ``calibrated`` is False.
 
 Checkpoints (``save`` / ``load``) are self-describing dicts (format key, version, config, state

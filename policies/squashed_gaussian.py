@@ -10,7 +10,7 @@ every ``u``.
 
 :func:`sample` also returns ``log_det = sum_d log |da_d / du_d|``, the change of variables
 alone, so that ``log_prob + log_det`` is the Gaussian's log-density before the squashing
-(:func:`trainers.sac.entropy_log_prob` uses it for a negative temperature).
+(:func:`trainers.sac.learner.entropy_log_prob` uses it for a negative temperature).
 """
 
 from __future__ import annotations

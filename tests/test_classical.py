@@ -11,7 +11,7 @@ import pytest
 
 import uncertain_crowd
 from policies import ORCA, NavgroundPolicy, Policy, SocialForce
-from trainers import rollout
+from trainers.evaluation import episodes as rollout
 from uncertain_crowd.env import outcome_name
 from uncertain_crowd.wrappers import SensorMalfunction
 

@@ -14,10 +14,16 @@ import numpy as np
 import pytest
 import torch
 
-from trainers.collect import CollectArgs, collect, hit_codes, make_behaviour_policy, plan_shards
-from trainers.env_spec import EnvSpec
-from trainers.predictor_config import TrainPredictorArgs
-from trainers.scan_dataset import (
+from trainers.common.env_spec import EnvSpec
+from trainers.predictor.collect import (
+    CollectArgs,
+    collect,
+    hit_codes,
+    make_behaviour_policy,
+    plan_shards,
+)
+from trainers.predictor.config import TrainPredictorArgs
+from trainers.predictor.dataset import (
     NOISY_FLAG,
     STEP_ARRAYS,
     ScanWindows,
@@ -232,7 +238,7 @@ def tiny_train_args(data: Path, out: Path, **kw) -> TrainPredictorArgs:
 
 def test_training_resumes_exactly(dataset_dir, tmp_path):
     from policies.predictor import UncertaintyPredictor
-    from trainers.train_predictor import train_predictor
+    from trainers.predictor.train import train_predictor
 
     straight = train_predictor(tiny_train_args(dataset_dir, tmp_path / "a"))
     train_predictor(tiny_train_args(dataset_dir, tmp_path / "b", epochs=1))
@@ -256,7 +262,7 @@ def test_training_leaves_the_global_torch_generator_alone(dataset_dir, tmp_path)
     """The weights come from the seed, not from the caller's generator, and the caller's
     generator is where it was (no global random state is changed)."""
     from policies.predictor import UncertaintyPredictor
-    from trainers.train_predictor import train_predictor
+    from trainers.predictor.train import train_predictor
 
     weights = []
     for caller_seed, out in ((1, "a"), (2, "b")):

@@ -8,9 +8,9 @@ import json
 import numpy as np
 import pytest
 
-from trainers.collect import CollectArgs, collect
-from trainers.env_spec import EnvSpec
-from trainers.scan_dataset import HIT_CLASSES, TrajectoryDataset, dataset_summary, hit_classes
+from trainers.common.env_spec import EnvSpec
+from trainers.predictor.collect import CollectArgs, collect
+from trainers.predictor.dataset import HIT_CLASSES, TrajectoryDataset, dataset_summary, hit_classes
 from uncertain_crowd.core.lidar import HitKind
 from uncertain_crowd.env import OUTCOME_CODES
 

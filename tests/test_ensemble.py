@@ -114,8 +114,8 @@ def test_bad_members_and_weights_are_clear_errors() -> None:
 
 
 def test_evaluate_with_an_ensemble(tmp_path) -> None:
-    from trainers.env_spec import EnvSpec
-    from trainers.evaluate import EvaluateArgs, evaluate
+    from trainers.common.env_spec import EnvSpec
+    from trainers.evaluation.evaluate import EvaluateArgs, evaluate
 
     p, q = predictor(0), predictor(1)
     actor = UncertaintyAwareActor.from_predictor(p, conv_channels=4, fc_sizes=(8, 8),

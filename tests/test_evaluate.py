@@ -18,9 +18,9 @@ import pytest
 import uncertain_crowd
 from policies.base import Policy
 from trainers.cli import main
-from trainers.env_spec import EnvSpec
-from trainers.evaluate import EvaluateArgs, evaluate, make_eval_env
-from trainers.stats import wilson_interval
+from trainers.common.env_spec import EnvSpec
+from trainers.common.stats import wilson_interval
+from trainers.evaluation.evaluate import EvaluateArgs, evaluate, make_eval_env
 from uncertain_crowd.core.geometry import Wall
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.scenarios import Scenario, register_scenario
@@ -392,8 +392,8 @@ def test_rollout_runs_a_policy_file_and_rejects_unknown_names(policy_files, tmp_
     """`uncertain-crowd rollout` takes a trained policy file (the main job's last step) as well
     as a classical name; the outcomes it writes are those of run_episode on the same seed."""
     from policies.learned import LearnedPolicy, load_policy
-    from trainers.record import RolloutArgs, rollout
-    from trainers.rollout import run_episode
+    from trainers.evaluation.episodes import run_episode
+    from trainers.evaluation.rollout_command import RolloutArgs, rollout
 
     args = RolloutArgs(env=EnvSpec("circle", n_robots=3, max_cycles=15,
                                    env_options={"n_beams": N_BEAMS}),

@@ -67,8 +67,8 @@ def test_the_observer_makes_a_beam_inside_the_robot_fully_uncertain():
 
 def test_a_fault_aware_run_trains_saves_and_loads_with_its_detector(tmp_path):
     from policies.learned import LearnedPolicy, load_policy
-    from trainers.sac_config import resolve_config
-    from trainers.train_sac import train
+    from trainers.sac.config import resolve_config
+    from trainers.sac.trainer import train
 
     torch.manual_seed(0)  # only to draw this test predictor's weights
     pred = UncertaintyPredictor(n_beams=N_BEAMS, hidden_size=8)
@@ -94,14 +94,14 @@ def test_a_fault_aware_run_trains_saves_and_loads_with_its_detector(tmp_path):
 
 
 def test_the_baseline_refuses_the_fault_evidence():
-    from trainers.sac_config import resolve_config
+    from trainers.sac.config import resolve_config
 
     with pytest.raises(ValueError, match="--fault-evidence is for --policy uncertainty"):
         resolve_config("quick", policy="baseline", fault_evidence=True)
 
 
 def test_detect_faults_writes_its_tables_on_a_tiny_grid(tmp_path):
-    from trainers.fault_detection import DetectFaultsArgs, main
+    from trainers.evaluation.fault_detection import DetectFaultsArgs, main
 
     args = DetectFaultsArgs(out=tmp_path / "df", seeds=(5,), malfunctions=("fill0.1", "stuck"),
                             fovs_deg=(90.0,), n_robots=4, steps=30, predictor=None)

@@ -9,8 +9,8 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-from trainers.eval_predictor import plot_predictions  # noqa: E402
-from trainers.scan_dataset import NOISY_FLAG  # noqa: E402
+from trainers.predictor.dataset import NOISY_FLAG  # noqa: E402
+from trainers.predictor.evaluate import plot_predictions  # noqa: E402
 from uncertain_crowd.core.lidar import HitKind, LidarConfig  # noqa: E402
 
 

@@ -1,5 +1,5 @@
 """--device and --precision: resolution, bf16 detection against /proc/cpuinfo, and that bf16
-autocast changes the SAC update by no more than bf16 precision (trainers.hardware)."""
+autocast changes the SAC update by no more than bf16 precision (trainers.common.hardware)."""
 
 from __future__ import annotations
 
@@ -13,12 +13,12 @@ import torch
 
 from policies.actors import GaussianActor, UncertaintyAwareActor
 from policies.critics import TwinQCritic
-from trainers import hardware
-from trainers.hardware import cpu_has_bf16, resolve_device, resolve_precision
-from trainers.replay import ReplayBuffer
-from trainers.sac import SoftActorCritic
-from trainers.sac_config import TrainConfig, resolve_config
-from trainers.schedules import TemperatureSchedule
+from trainers.common import hardware
+from trainers.common.hardware import cpu_has_bf16, resolve_device, resolve_precision
+from trainers.sac.config import TrainConfig, resolve_config
+from trainers.sac.learner import SoftActorCritic
+from trainers.sac.replay import ReplayBuffer
+from trainers.sac.schedules import TemperatureSchedule
 
 N_BEAMS = 24
 
@@ -130,7 +130,7 @@ def test_config_validates_device_and_precision_and_reads_old_configs():
 
 
 def test_a_run_saves_the_resolved_precision(tmp_path, monkeypatch):
-    from trainers.train_sac import Trainer
+    from trainers.sac.trainer import Trainer
 
     monkeypatch.setattr(hardware, "cpu_has_bf16", lambda: True)
     cfg = resolve_config("quick", policy="baseline", scenario="circle", n_robots=2,

@@ -210,8 +210,8 @@ def test_hazards_env_runs_in_its_spaces() -> None:
 
 def test_a_run_on_the_hazards_set_evaluates_in_another_scene(tmp_path) -> None:
     """The in-training evaluation scene gets the env's options, not the training set's."""
-    from trainers.sac_config import resolve_config
-    from trainers.train_sac import train
+    from trainers.sac.config import resolve_config
+    from trainers.sac.trainer import train
 
     cfg = resolve_config(
         "quick", policy="baseline", scenario="multi_scenario", n_robots=3, max_cycles=25,

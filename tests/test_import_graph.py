@@ -102,11 +102,11 @@ def test_the_cycle_finder_finds_a_circle_and_accepts_a_tree():
 
 def test_the_graph_sees_lazy_and_type_checking_imports():
     graph = import_graph()
-    # trainers.train_sac imports trainers.sensitivity inside a method, trainers.reproduce_protocol
-    # imports trainers.evaluate under TYPE_CHECKING
-    assert "trainers.sensitivity" in graph["trainers.train_sac"]
-    assert "trainers.evaluate" in graph["trainers.reproduce_protocol"]
-    assert "uncertain_crowd" in graph["trainers.env_spec"]
+    # trainers.sac.trainer imports trainers.evaluation.sensitivity inside a method,
+    # trainers.evaluation.behaviours imports trainers.evaluation.evaluate under TYPE_CHECKING
+    assert "trainers.evaluation.sensitivity" in graph["trainers.sac.trainer"]
+    assert "trainers.evaluation.evaluate" in graph["trainers.evaluation.behaviours"]
+    assert "uncertain_crowd" in graph["trainers.common.env_spec"]
 
 
 def test_no_circle_between_the_project_files():
@@ -123,6 +123,38 @@ def test_no_import_goes_up_the_layers():
 def test_nothing_imports_the_command_line_table():
     users = sorted(a for a, deps in import_graph().items() if "trainers.cli" in deps)
     assert users == [], f"{users} import trainers.cli; it only maps commands to programs"
+
+
+#: trainers/ by job (ARCHITECTURE.md): folder -> the folders of trainers/ it may import
+TRAINER_FOLDERS = {
+    "common": set(),
+    "backends": {"common"},
+    "predictor": {"common"},
+    "evaluation": {"common", "backends"},
+    "sac": {"common", "evaluation"},
+    "study": {"common", "backends", "evaluation", "sac"},
+    "reproduce": {"common", "evaluation", "predictor", "sac"},
+}
+
+
+def _folder(module: str) -> str | None:
+    parts = module.split(".")
+    return parts[1] if parts[0] == "trainers" and len(parts) > 1 and parts[1] != "cli" else None
+
+
+def test_trainers_is_in_folders_by_job_that_import_one_way():
+    graph = import_graph()
+    folders = {_folder(m) for m in graph} - {None}
+    assert folders == set(TRAINER_FOLDERS), f"trainers/ holds {sorted(folders)}: modules outside "\
+        "a job's folder, or a folder the layering does not name"
+    wrong = sorted(f"{a} imports {b}" for a, deps in graph.items() for b in deps
+                   if (fa := _folder(a)) and (fb := _folder(b)) and fa != fb
+                   and fb not in TRAINER_FOLDERS[fa])
+    assert wrong == [], "\n".join(wrong)
+    # no module name repeats its folder's (trainers/study/study_report.py)
+    stutter = sorted(m for m in graph if (f := _folder(m)) and m.count(".") > 1
+                     and m.split(".")[-1].startswith(f))
+    assert stutter == [], stutter
 
 
 def test_no_file_over_500_lines():

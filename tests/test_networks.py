@@ -16,7 +16,7 @@ from policies.critics import TwinQCritic
 from policies.inputs import scan_stack_layout, uncertainty_layout
 from policies.observers import ScanStackObserver
 from policies.trunk import LongTrunk, conv_output_length
-from trainers.sac_reference import QNetwork
+from trainers.sac.reference import QNetwork
 
 LOW, HIGH = torch.tensor(sg.ACTION_LOW), torch.tensor(sg.ACTION_HIGH)
 
@@ -163,7 +163,7 @@ def test_policy_file_round_trip_and_clear_errors(tmp_path):
     for p, q in zip(actor.state_dict().values(), policy.actor.state_dict().values()):
         assert torch.equal(p, q)
     import uncertain_crowd
-    from trainers.rollout import run_episode
+    from trainers.evaluation.episodes import run_episode
 
     env = uncertain_crowd.parallel_env(scenario="circle", n_robots=2, n_beams=24, max_cycles=5)
     result = run_episode(env, policy, seed=0)

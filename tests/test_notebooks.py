@@ -40,8 +40,8 @@ def test_the_training_notebook_reads_a_run_trained_with_scenario_options(tmp_pat
     evaluation scenario's)."""
     import json
 
-    from trainers.sac_config import resolve_config
-    from trainers.train_sac import train
+    from trainers.sac.config import resolve_config
+    from trainers.sac.trainer import train
 
     cfg = resolve_config("quick", policy="baseline", scenario="multi_scenario", n_robots=2,
                          max_cycles=10, episodes=2,

@@ -15,7 +15,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 import uncertain_crowd
 from policies.predictor import PredictorRunner, UncertaintyPredictor, heteroscedastic_loss
 from policies.uncertainty_observation import UncertaintyObservation
-from trainers.eval_predictor import average_ranks, reliability, spearman, summary_metrics
+from trainers.predictor.evaluate import average_ranks, reliability, spearman, summary_metrics
 
 torch.set_num_threads(1)
 

@@ -1,6 +1,6 @@
-"""The uncertainty-sensitivity probe (trainers/probe.py): the clearance along the commanded arc
-against worked examples, c = 0 / 1 / 2 against the three evaluation modes, the binning, the
-in-training version, the errors, and an end-to-end run on a tiny policy file."""
+"""The uncertainty-sensitivity probe (trainers/evaluation/probe.py): the clearance along the
+commanded arc against worked examples, c = 0 / 1 / 2 against the three evaluation modes, the
+binning, the in-training version, the errors, and an end-to-end run on a tiny policy file."""
 
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ import torch
 from policies.actors import GaussianActor, UncertaintyAwareActor
 from policies.learned import LearnedPolicy, save_policy
 from policies.predictor import UncertaintyPredictor
-from trainers.env_spec import EnvSpec
-from trainers.probe import (
+from trainers.common.env_spec import EnvSpec
+from trainers.evaluation.probe import (
     ProbeArgs,
     actions_at,
     arc_clearance,
@@ -253,7 +253,7 @@ def test_missing_policy_file_and_bad_args(tmp_path, policy_file):
 # ---------------------------------------------------------------------------- end to end
 def test_collect_states_acts_as_the_learned_policy(tiny):
     import uncertain_crowd
-    from trainers.rollout import run_episode
+    from trainers.evaluation.episodes import run_episode
 
     predictor, actor = tiny
     env = uncertain_crowd.parallel_env(scenario="circle", n_robots=3, max_cycles=15,

@@ -69,8 +69,8 @@ def test_bad_options_are_named():
 
 
 def test_training_with_fault_augmentation(tmp_path):
-    from trainers.sac_config import resolve_config
-    from trainers.train_sac import Trainer
+    from trainers.sac.config import resolve_config
+    from trainers.sac.trainer import Trainer
 
     cfg = resolve_config("quick", policy="baseline", fault_augmentation=("fill", "noise"),
                          scenario="circle", n_robots=3, max_cycles=15, episodes=1,

@@ -3,9 +3,9 @@ for the command, and on a local multi-node cluster that loses a worker node in t
 training; without Ray, asking for it is an error naming the extra.
 
 The fault test starts a head (no CPUs) and two worker nodes of one CPU each as separate
-``ray start`` processes on the loopback (:class:`trainers.ray_cluster.LocalRayCluster`), runs the
-study as a command pointed at it with ``--ray-address``, and kills one node (SIGKILL to its
-``ray start``, raylet and workers) while that node trains a run that has written a checkpoint:
+``ray start`` processes on the loopback (:class:`trainers.backends.ray_cluster.LocalRayCluster`),
+runs the study as a command pointed at it with ``--ray-address``, and kills one node (SIGKILL to
+its ``ray start``, raylet and workers) while that node trains a run that has written a checkpoint:
 the lost training is retried on the other node, resumes from that checkpoint, and the study ends
 with the numbers of an uninterrupted local run. It takes about a minute and a half on 2 shared
 cores; it is skipped only when Ray is not importable.
@@ -25,10 +25,10 @@ from pathlib import Path
 import pytest
 from test_study import TINY_TRAIN, tiny_predictor
 
-from trainers.env_spec import EnvSpec
-from trainers.evaluate import EvaluateArgs, evaluate
-from trainers.study import study
-from trainers.study_config import StudyArgs
+from trainers.common.env_spec import EnvSpec
+from trainers.evaluation.evaluate import EvaluateArgs, evaluate
+from trainers.study.config import StudyArgs
+from trainers.study.runner import study
 
 CELLS = ("full", "stuck-fov90")
 BEHAVIOUR_CELLS = {"baseline": ("encounter",),
@@ -155,7 +155,7 @@ def kill_while_training(cluster, node, out: Path, deadline: float, killed: dict)
 
 @needs_ray
 def test_the_study_survives_a_lost_worker_node_with_the_numbers_of_a_local_run(local_study):
-    from trainers.ray_cluster import LocalRayCluster
+    from trainers.backends.ray_cluster import LocalRayCluster
 
     root = local_study.out.parent
     local = replace(local_study, out=root / "fault-local", seeds=(0, 1), episodes=3,

@@ -12,23 +12,18 @@ import numpy as np
 import pytest
 
 from trainers.cli import main
-from trainers.evaluate import Evaluation, RepeatResult, summarise
-from trainers.reproduce import (
-    CLAIMS,
-    FOVS_DEG,
+from trainers.evaluation.behaviours import (
     MODES,
-    SECTIONS,
-    ReproduceArgs,
-    claims,
     encounter_metrics,
-    find_policies,
     layout_of,
     narrow_corridor_metrics,
-    resolve_budget,
     uncertain_corridor_metrics,
 )
-from trainers.reproduce import main as reproduce_main
-from trainers.rollout import RobotOutcome
+from trainers.evaluation.episodes import RobotOutcome
+from trainers.evaluation.evaluate import Evaluation, RepeatResult, summarise
+from trainers.reproduce.protocol import CLAIMS, FOVS_DEG, SECTIONS
+from trainers.reproduce.runner import ReproduceArgs, claims, find_policies, resolve_budget
+from trainers.reproduce.runner import main as reproduce_main
 
 VERDICTS = ("held", "did not hold", "not measured")
 

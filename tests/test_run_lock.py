@@ -11,11 +11,11 @@ from pathlib import Path
 
 import pytest
 
-from trainers.run_lock import LOCK_NAME, RunFolderLocked, RunLock
+from trainers.common.run_lock import LOCK_NAME, RunFolderLocked, RunLock
 
 HOLDER = textwrap.dedent("""
     import sys
-    from trainers.run_lock import RunLock
+    from trainers.common.run_lock import RunLock
     lock = RunLock(sys.argv[1]).acquire()
     print("held", flush=True)
     sys.stdin.read()  # hold until killed or stdin closes
@@ -90,7 +90,7 @@ def test_the_error_survives_pickling_as_a_process_pool_sends_it(tmp_path):
     # a study task that meets a locked run raises this in a worker; the pool pickles it back
     import pickle
 
-    from trainers.run_lock import RunFolderLocked
+    from trainers.common.run_lock import RunFolderLocked
 
     err = RunFolderLocked(tmp_path / "run", "PID 1 on host since then")
     back = pickle.loads(pickle.dumps(err))

@@ -19,7 +19,8 @@ import torch
 
 from policies.actors import GaussianActor, UncertaintyAwareActor
 from policies.critics import TwinQCritic
-from trainers.sac import (
+from trainers.sac.config import TrainConfig, resolve_config
+from trainers.sac.learner import (
     SoftActorCritic,
     actor_loss,
     critic_loss,
@@ -27,9 +28,8 @@ from trainers.sac import (
     entropy_log_prob,
     temperature_loss,
 )
-from trainers.sac_config import TrainConfig, resolve_config
-from trainers.sac_reference import ReferenceSAC
-from trainers.schedules import LearningRateSchedule, TemperatureSchedule
+from trainers.sac.reference import ReferenceSAC
+from trainers.sac.schedules import LearningRateSchedule, TemperatureSchedule
 
 N_BEAMS = 24
 
@@ -119,7 +119,7 @@ def test_negative_alpha_on_the_squashed_action_rewards_saturation(negative_alpha
 
 def test_every_preset_sets_every_option_and_the_help_shows_the_table(capsys):
     from trainers.cli import main
-    from trainers.sac_config import PRESETS
+    from trainers.sac.config import PRESETS
 
     names = {f.name for f in dataclasses.fields(TrainConfig)}
     for preset, table in PRESETS.items():
@@ -233,7 +233,7 @@ def tiny_config(policy: str, predictor: Path | None = None, **kw) -> TrainConfig
 
 def test_parameter_sharing_one_actor_every_robot_only_real_transitions(tmp_path):
     import uncertain_crowd
-    from trainers.train_sac import Trainer, episode_seed
+    from trainers.sac.trainer import Trainer, episode_seed
 
     cfg = tiny_config("baseline", episodes=2, random_transitions=0, learning_starts=10**6,
                       max_cycles=12, env_options={"n_beams": N_BEAMS, "radius": 0.5},
@@ -321,7 +321,7 @@ def _weights(sac) -> dict[str, torch.Tensor]:
 
 @pytest.mark.parametrize("policy", ["uncertainty", "baseline"])
 def test_tiny_run_trains_checkpoints_and_resumes_bit_for_bit(policy, predictor_file, tmp_path):
-    from trainers.train_sac import Trainer, read_checkpoint, resume, train
+    from trainers.sac.trainer import Trainer, read_checkpoint, resume, train
 
     pred = predictor_file if policy == "uncertainty" else None
     whole = train(tiny_config(policy, pred), tmp_path / "whole", progress=False)
@@ -371,7 +371,7 @@ def test_tiny_run_trains_checkpoints_and_resumes_bit_for_bit(policy, predictor_f
 
 def test_cli_trains_resumes_and_writes_a_usable_policy(predictor_file, tmp_path, capsys):
     from trainers.cli import main
-    from trainers.train_sac import read_checkpoint, train
+    from trainers.sac.trainer import read_checkpoint, train
 
     base = [sys.executable, "-m", "trainers.cli", "train"]
     common = ["--scenario", "circle", "--n-robots", "2", "--max-cycles", "15",
@@ -399,7 +399,7 @@ def test_cli_trains_resumes_and_writes_a_usable_policy(predictor_file, tmp_path,
                          episodes=2)
     saved = TrainConfig.from_json(json.loads((run / "config.json").read_text()))
     # config.json holds the precision that --precision auto resolved to on this machine
-    from trainers.hardware import resolve_precision
+    from trainers.common.hardware import resolve_precision
 
     resolved = resolve_precision("auto", torch.device("cpu"))
     assert saved == dataclasses.replace(cfg, precision=resolved)
@@ -412,7 +412,7 @@ def test_cli_trains_resumes_and_writes_a_usable_policy(predictor_file, tmp_path,
             assert torch.equal(sa[part][k], sb[part][k]), (part, k)
     import uncertain_crowd
     from policies.learned import LearnedPolicy
-    from trainers.rollout import run_episode
+    from trainers.evaluation.episodes import run_episode
 
     policy = LearnedPolicy.load(run / "policy.pt")
     env = uncertain_crowd.parallel_env(scenario="circle", n_robots=2, n_beams=N_BEAMS,
@@ -433,7 +433,7 @@ def test_cli_trains_resumes_and_writes_a_usable_policy(predictor_file, tmp_path,
 
 # ------------------------------------------------------------------------------------ errors
 def test_bad_input_gives_clear_errors(predictor_file, tmp_path, capsys):
-    from trainers.train_sac import Trainer, read_checkpoint, resume
+    from trainers.sac.trainer import Trainer, read_checkpoint, resume
 
     with pytest.raises(ValueError, match="unknown preset 'fast'; valid presets: .*'quick'"):
         resolve_config("fast", policy="baseline")
@@ -471,8 +471,8 @@ def test_uncertainty_runs_log_the_probe_and_keep_its_states_across_resume(
         predictor_file, tmp_path, monkeypatch):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    import trainers.train_sac as train_sac
-    from trainers.train_sac import read_checkpoint, resume, train
+    import trainers.sac.trainer as train_sac
+    from trainers.sac.trainer import read_checkpoint, resume, train
 
     monkeypatch.setattr(train_sac, "PROBE_STATES", 16)
     train(tiny_config("uncertainty", predictor_file), tmp_path / "whole", progress=False)
@@ -492,7 +492,7 @@ def test_uncertainty_runs_log_the_probe_and_keep_its_states_across_resume(
 
 def test_best_policy_is_the_actor_of_the_best_evaluation_so_far(tmp_path, monkeypatch):
     from policies.learned import load_policy
-    from trainers.train_sac import Trainer, read_checkpoint
+    from trainers.sac.trainer import Trainer, read_checkpoint
 
     rates = iter([0.5, 0.8, 0.3, 0.8])   # episodes 1..4 (eval_every 1): best at 2, tie at 4
     seen = {}
@@ -519,7 +519,7 @@ def test_best_policy_is_the_actor_of_the_best_evaluation_so_far(tmp_path, monkey
 def test_heading_shaping_reaches_the_envs_and_defaults_to_the_papers_reward(tmp_path):
     import dataclasses
 
-    from trainers.train_sac import Trainer
+    from trainers.sac.trainer import Trainer
 
     assert resolve_config("paper", policy="baseline").heading_shaping == 0.0
     cfg = tiny_config("baseline", heading_shaping=0.5)

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import torch
 
-from trainers.evaluate import summarise
+from trainers.evaluation.evaluate import summarise
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.wrappers import ScanHistory
 

@@ -17,8 +17,8 @@ import pytest
 import torch
 
 from policies.predictor import UncertaintyPredictor
-from trainers.study import StudyArgs, study
-from trainers.study_report import T975, over_seeds, t_interval
+from trainers.study.report import T975, over_seeds, t_interval
+from trainers.study.runner import StudyArgs, study
 
 TINY_TRAIN = {"max_cycles": "60", "learning_starts": "100", "random_transitions": "100"}
 
@@ -106,7 +106,8 @@ def test_the_study_trains_probes_evaluates_and_reports_every_cell(tiny_study):
     assert c["config"]["env"]["env_options"] == {"width": 0.7}
     assert "### corridor0.7: `narrow_corridor`" in text and "| uncertainty (over_confident) |" \
         in text
-    # the uncertain corridor's clearance is the reproduce protocol's metric of the cell's poses
+    # the uncertain corridor's clearance is the behaviour metric of the cell's poses
+    # (trainers.evaluation.behaviours)
     u = json.loads((cells / "uncertain_corridor-balanced" / "metrics.json").read_text())
     assert set(u) >= {"clearance_noisy_m", "clearance_plain_m", "signed_mean_x_m", "route"}
     assert "### uncertain_corridor: `uncertain_corridor`" in text
@@ -176,13 +177,13 @@ def test_a_report_only_rewrite_adds_no_invocation_and_says_so(tiny_study):
 
 
 def test_an_interrupted_invocation_is_recorded(tiny_study, tmp_path, monkeypatch):
-    import trainers.study
+    import trainers.study.runner
 
     def interrupted(*_args, **_kwargs):
         raise KeyboardInterrupt
 
     args, _ = tiny_study
-    monkeypatch.setattr(trainers.study, "run_graph", interrupted)
+    monkeypatch.setattr(trainers.study.runner, "run_graph", interrupted)
     with pytest.raises(KeyboardInterrupt):
         study(replace(args, out=tmp_path / "interrupted"))
     with open(tmp_path / "interrupted" / "invocations.csv", newline="") as f:
@@ -215,7 +216,7 @@ def test_t_table_is_the_student_t_quantile():
 
 
 def test_the_central_claim_is_read_from_the_seed_means():
-    from trainers.study_report import claim_line
+    from trainers.study.report import claim_line
 
     args = StudyArgs(seeds=(0, 1, 2), fovs_deg=(120.0, 60.0))
 
@@ -242,8 +243,8 @@ def test_the_central_claim_is_read_from_the_seed_means():
 
 
 def test_a_claim_pairs_a_variant_with_the_baseline_of_its_training_scenes():
-    from trainers.study_config import VARIANTS, baseline_for
-    from trainers.study_report import claim_line
+    from trainers.study.config import VARIANTS, baseline_for
+    from trainers.study.report import claim_line
 
     assert baseline_for("uncertainty") == baseline_for("uncertainty_mono1") == "baseline"
     assert baseline_for("uncertainty_cap1_hazards") == "baseline_hazards"
@@ -264,7 +265,7 @@ def scene_data(v, seeds, b, by_mode):
 
 
 def test_the_scene_claims_follow_the_reproduce_criteria_on_seed_means():
-    from trainers.study_report import scene_claim
+    from trainers.study.report import scene_claim
 
     args = StudyArgs(seeds=(0, 1), variants=("uncertainty",))
     # uncertain corridor: balanced 0.5 m from the noisy pillars on average, over-confident 0.4 m
@@ -311,7 +312,7 @@ def test_the_scene_claims_follow_the_reproduce_criteria_on_seed_means():
 
 
 def test_the_claims_table_gives_each_aware_variant_a_verdict_per_case():
-    from trainers.study_report import claims_section
+    from trainers.study.report import claims_section
 
     args = StudyArgs(seeds=(0,), fovs_deg=(60.0,), malfunctions=("noise",),
                      behaviours=("encounter",),

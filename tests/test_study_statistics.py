@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from trainers.study_config import StudyArgs
-from trainers.study_statistics import aggregates, improvement, iqm, roles, verdicts
+from trainers.study.config import StudyArgs
+from trainers.study.few_seeds import aggregates, improvement, iqm, roles, verdicts
 
 
 def test_iqm_is_the_mean_of_the_middle_half():

@@ -15,31 +15,31 @@ import sys
 
 import tyro
 
-from trainers.collect import CollectArgs
-from trainers.evaluate import EvaluateArgs
-from trainers.fault_detection import DetectFaultsArgs
-from trainers.predictor_config import EvalPredictorArgs, TrainPredictorArgs
-from trainers.probe import ProbeArgs
-from trainers.record import RolloutArgs
-from trainers.reproduce import ReproduceArgs
-from trainers.run_lock import RunFolderLocked
-from trainers.sac_config import TrainArgs
-from trainers.scenarios_command import ScenariosArgs
-from trainers.study_config import StudyArgs
+from trainers.common.run_lock import RunFolderLocked
+from trainers.common.scenario_listing import ScenariosArgs
+from trainers.evaluation.evaluate import EvaluateArgs
+from trainers.evaluation.fault_detection import DetectFaultsArgs
+from trainers.evaluation.probe import ProbeArgs
+from trainers.evaluation.rollout_command import RolloutArgs
+from trainers.predictor.collect import CollectArgs
+from trainers.predictor.config import EvalPredictorArgs, TrainPredictorArgs
+from trainers.reproduce.runner import ReproduceArgs
+from trainers.sac.config import TrainArgs
+from trainers.study.config import StudyArgs
 
 # command name -> (its options, the module whose main(options) runs it; imported when it runs)
 COMMANDS: dict[str, tuple[type, str]] = {
-    "rollout": (RolloutArgs, "trainers.record"),
-    "probe": (ProbeArgs, "trainers.probe"),
-    "collect": (CollectArgs, "trainers.collect"),
-    "train-predictor": (TrainPredictorArgs, "trainers.train_predictor"),
-    "eval-predictor": (EvalPredictorArgs, "trainers.eval_predictor"),
-    "train": (TrainArgs, "trainers.train_command"),
-    "evaluate": (EvaluateArgs, "trainers.evaluate"),
-    "reproduce": (ReproduceArgs, "trainers.reproduce"),
-    "study": (StudyArgs, "trainers.study"),
-    "detect-faults": (DetectFaultsArgs, "trainers.fault_detection"),
-    "scenarios": (ScenariosArgs, "trainers.scenarios_command"),
+    "rollout": (RolloutArgs, "trainers.evaluation.rollout_command"),
+    "probe": (ProbeArgs, "trainers.evaluation.probe"),
+    "collect": (CollectArgs, "trainers.predictor.collect"),
+    "train-predictor": (TrainPredictorArgs, "trainers.predictor.train"),
+    "eval-predictor": (EvalPredictorArgs, "trainers.predictor.evaluate"),
+    "train": (TrainArgs, "trainers.sac.command"),
+    "evaluate": (EvaluateArgs, "trainers.evaluation.evaluate"),
+    "reproduce": (ReproduceArgs, "trainers.reproduce.runner"),
+    "study": (StudyArgs, "trainers.study.runner"),
+    "detect-faults": (DetectFaultsArgs, "trainers.evaluation.fault_detection"),
+    "scenarios": (ScenariosArgs, "trainers.common.scenario_listing"),
 }
 # what a command needs in its environment before torch is first imported: OpenMP threads that
 # spin between the SAC updates steal the env's core, so they sleep

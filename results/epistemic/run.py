@@ -21,10 +21,11 @@ from pathlib import Path
 
 import tyro
 
-from trainers.env_spec import EnvSpec
-from trainers.evaluate import EvaluateArgs, evaluate
-from trainers.study_config import CHECKPOINTS, EVAL_SCENARIO, EVAL_SEED, MALFUNCTIONS, cell_name
-from trainers.study_report import over_seeds
+from trainers.common.env_spec import EnvSpec
+from trainers.evaluation.evaluate import EvaluateArgs, evaluate
+from trainers.evaluation.malfunctions import MALFUNCTIONS
+from trainers.study.config import CHECKPOINTS, EVAL_SCENARIO, EVAL_SEED, cell_name
+from trainers.study.report import over_seeds
 
 HERE = Path(__file__).resolve().parent
 

@@ -20,10 +20,10 @@ from policies.base import observation_fields
 from policies.ensemble import combined_sigma
 from policies.mapping import normalised_uncertainty
 from policies.predictor import PredictorRunner, UncertaintyPredictor
-from trainers.env_spec import EnvSpec
-from trainers.evaluate import EvaluateArgs, make_eval_env
-from trainers.policy_factory import make_policy
-from trainers.study_config import MALFUNCTIONS
+from trainers.common.env_spec import EnvSpec
+from trainers.common.policy_loading import make_policy
+from trainers.evaluation.evaluate import EvaluateArgs, make_eval_env
+from trainers.evaluation.malfunctions import MALFUNCTIONS
 
 
 @dataclass

@@ -20,8 +20,8 @@ import tyro
 
 from policies.inputs import uncertainty_layout
 from policies.mapping import normalised_uncertainty
-from trainers.env_spec import EnvSpec, make_env
-from trainers.probe import collect_states, load_uncertainty_policy
+from trainers.common.env_spec import EnvSpec, make_env
+from trainers.evaluation.probe import collect_states, load_uncertainty_policy
 
 
 @dataclass

@@ -3,7 +3,7 @@ of them): ``pillar_room``, ``office`` and ``cluttered_corridor``.
 
 Each is solvable by a local planner (every straight line from start to goal passes the
 structure's openings), and each draws its size and clutter per episode, so that a policy that only
-fits the training scenes shows it. The study's generalisation set (``trainers/study_config.py``)
+fits the training scenes shows it. The study's generalisation set (``trainers/study/config.py``)
 evaluates them with fixed test seeds.
 """
 

@@ -1,0 +1,2 @@
+"""The uncertainty predictor's programs: collecting scans, the dataset of windows, its training and
+its evaluation."""

@@ -1,0 +1,128 @@
+"""The pieces a SAC run is built from (:mod:`trainers.sac.trainer` puts them together): the
+episode seeds, the frozen predictor, the learner (actor, twin critics, temperature), the observer
+that turns observations into actor inputs, and the CSV logs of a run folder."""
+
+from __future__ import annotations
+
+import csv
+import platform
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from trainers.sac.config import TrainConfig
+from trainers.sac.learner import SoftActorCritic
+from trainers.sac.schedules import TemperatureSchedule
+
+
+def episode_seed(seed: int, episode: int) -> int:
+    """The env seed of training episode ``episode`` (a 32-bit hash of (seed, episode))."""
+    return int(np.random.SeedSequence([int(seed), int(episode)]).generate_state(1)[0])
+
+
+def versions() -> dict[str, str]:
+    import uncertain_crowd
+
+    return {"torch": str(torch.__version__), "numpy": np.__version__,
+            "uncertain_crowd": uncertain_crowd.__version__, "python": platform.python_version()}
+
+
+def load_predictor(path: str | Path, env: Any) -> Any:
+    """The frozen predictor at ``path``; ValueError when it does not fit ``env``'s LiDAR."""
+    from policies.predictor import UncertaintyPredictor
+
+    lidar = env.unwrapped.lidar
+    predictor = UncertaintyPredictor.load(path, n_beams=lidar.n_beams)
+    if not np.isclose(predictor.max_range, lidar.max_range):
+        raise ValueError(f"predictor {path} was trained for max_range {predictor.max_range} m, "
+                         f"the env has {lidar.max_range} m")
+    if not predictor.calibrated:
+        warnings.warn(f"predictor {path} has no calibration (sigma_lo, sigma_hi); the mapping of "
+                      f"eq. 6 uses its log-variance bounds", stacklevel=2)
+    return predictor.requires_grad_(False).eval()
+
+
+def build_learner(cfg: TrainConfig, n_beams: int, max_range: float, predictor: Any = None,
+                  generator: torch.Generator | None = None,
+                  device: torch.device | str = "cpu") -> SoftActorCritic:
+    """Actor, twin critics and learner for ``cfg`` (weights initialised on the CPU from
+    ``generator``, then moved to ``device``, so a seed gives the same initial weights anywhere);
+    ``cfg.precision`` must be resolved (``fp32`` or ``bf16``)."""
+    from policies.actors import GaussianActor, UncertaintyAwareActor
+    from policies.critics import TwinQCritic
+
+    widths = {"conv_channels": cfg.conv_channels, "fc_sizes": tuple(cfg.fc_sizes)}
+    if cfg.policy == "uncertainty":
+        actor = UncertaintyAwareActor.from_predictor(
+            predictor, negative_alpha=cfg.negative_alpha, speed_cap_gain=cfg.speed_cap_gain,
+            mean_reads_uncertainty=cfg.mean_reads_uncertainty,
+            fault_evidence=cfg.fault_evidence, generator=generator, **widths)
+        temperature = TemperatureSchedule(cfg.alpha_h, cfg.alpha_l, cfg.v_decay)
+    else:
+        actor = GaussianActor(n_beams, max_range, generator=generator, **widths)
+        temperature = None
+    critic = TwinQCritic.for_actor(actor, generator=generator)
+    actor, critic = actor.to(device), critic.to(device)
+    return SoftActorCritic(actor, critic, temperature, cfg.gamma, cfg.tau, cfg.lr,
+                           cfg.target_entropy, cfg.alpha_init, cfg.precision)
+
+
+def training_env(cfg: TrainConfig) -> Any:
+    """The env the run trains in: the config's scenario, inside ``RandomSensorFaults`` when
+    ``fault_augmentation`` names malfunction kinds (in-training evaluations use a plain env)."""
+    from trainers.common.env_spec import make_env
+
+    env = make_env(cfg.env_spec())
+    if cfg.fault_augmentation:
+        from uncertain_crowd.wrappers import RandomSensorFaults
+
+        env = RandomSensorFaults(env, tuple(cfg.fault_augmentation))
+    return env
+
+
+def make_observer(cfg: TrainConfig, predictor: Any, env: Any) -> Any:
+    from policies.observers import PredictorObserver, ScanStackObserver
+
+    n_robots = len(env.unwrapped.possible_agents)
+    if cfg.policy == "uncertainty":
+        detector = None
+        if cfg.fault_evidence:
+            from policies.fault_aware import fault_detector_for
+
+            detector = fault_detector_for(env, n_robots)
+        return PredictorObserver(predictor, n_robots, fault_detector=detector)
+    return ScanStackObserver(n_robots, env.unwrapped.lidar.n_beams)
+
+
+def outcome_rates(outcomes: list[str]) -> dict[str, float]:
+    n = max(len(outcomes), 1)
+    return {f"{k}_rate": outcomes.count(k) / n for k in ("success", "collision", "stuck")}
+
+
+class CsvLog:
+    """Append rows to a CSV file; on resume, drop the rows of episodes after the checkpoint."""
+
+    def __init__(self, path: Path, fields: tuple[str, ...], keep_before: int | None):
+        self.path, self.fields = path, fields
+        rows = []
+        if keep_before is not None and path.exists():
+            with open(path, newline="") as f:
+                rows = [r for r in csv.DictReader(f) if int(r["episode"]) < keep_before]
+        self._write(rows, "w")
+
+    def _write(self, rows: list[dict], mode: str) -> None:
+        with open(self.path, mode, newline="") as f:
+            w = csv.DictWriter(f, fieldnames=self.fields)
+            if mode == "w":
+                w.writeheader()
+            w.writerows(rows)
+
+    def add(self, row: dict[str, Any]) -> None:
+        self._write([{k: row.get(k, "") for k in self.fields}], "a")
+
+
+__all__ = ["CsvLog", "build_learner", "episode_seed", "load_predictor", "make_observer",
+           "outcome_rates", "training_env", "versions"]

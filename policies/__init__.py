@@ -9,6 +9,10 @@ their module.
 from policies.base import Policy, observation_fields
 from policies.heuristic import GoalSeeker
 
+#: the distribution this package belongs to (``trainers`` checks it: PyPI holds another
+#: distribution whose top-level package is also called ``policies``)
+DISTRIBUTION = "uncertain-crowd"
+
 # Names imported on first access (``import policies`` loads neither navground nor torch).
 _LAZY = {
     "ORCA": "policies.classical",
@@ -39,4 +43,4 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY))
 
 
-__all__ = ["GoalSeeker", "Policy", "observation_fields", *_LAZY]
+__all__ = ["DISTRIBUTION", "GoalSeeker", "Policy", "observation_fields", *_LAZY]

@@ -64,3 +64,27 @@ def test_every_public_policy_name_is_importable_from_policies():
         if module is not None:  # the lazy names are the defining module's objects
             assert value is getattr(importlib.import_module(module), name)
     from policies import UncertaintyObservation  # noqa: F401  (the wrapper, like the others)
+
+
+def test_the_installed_policies_and_trainers_are_this_projects():
+    result = run_python("import policies, trainers, uncertain_crowd\n"
+                        "print(policies.__file__); print(trainers.__file__)\n"
+                        "assert policies.DISTRIBUTION == trainers.DISTRIBUTION == "
+                        "'uncertain-crowd'\n")
+    assert result.returncode == 0, result.stderr
+    for line in result.stdout.split():
+        assert Path(line).resolve().is_relative_to(REPO), line
+
+
+def test_a_foreign_policies_package_is_named_in_a_clear_error(tmp_path):
+    # another distribution's top-level `policies`, first on the path
+    (tmp_path / "policies").mkdir()
+    (tmp_path / "policies" / "__init__.py").write_text("def choose():\n    return 1\n")
+    result = subprocess.run(
+        [sys.executable, "-c", f"import sys; sys.path.insert(0, {str(tmp_path)!r}); "
+         "sys.path.insert(1, '.'); import trainers.cli"],
+        capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert result.returncode != 0
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("ImportError: the `policies` package found at")
+    assert str(tmp_path) in last and "fresh virtual environment" in last

@@ -47,6 +47,7 @@ from torch.utils.flop_counter import FlopCounterMode
 
 from policies.actors import GaussianActor, UncertaintyAwareActor
 from policies.critics import TwinQCritic
+from policies.layouts import uncertainty_layout
 from trainers.common.hardware import cpu_has_bf16, resolve_precision
 from trainers.sac.learner import SoftActorCritic
 from trainers.sac.reference import ReferenceSAC
@@ -58,7 +59,7 @@ N_BEAMS = 180
 def make_batch(obs_dim: int, n: int, uncertainty: bool, g: torch.Generator) -> dict:
     obs = 4.0 * torch.rand(n, obs_dim, generator=g)
     if uncertainty:
-        obs[:, 2 * N_BEAMS + 4:] *= 0.05
+        obs[:, uncertainty_layout(N_BEAMS)["uncertainty"]] *= 0.05
     return {"obs": obs, "action": torch.rand(n, 2, generator=g) * torch.tensor([1.0, 2.0])
             - torch.tensor([0.0, 1.0]), "reward": torch.randn(n, generator=g),
             "next_obs": obs.roll(1, 0), "terminated": (torch.rand(n, generator=g) < 0.05).float()}

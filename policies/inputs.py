@@ -1,14 +1,17 @@
 """What the networks read: flat per-robot observation vectors split into scan channels and extras.
 
-Two layouts, each ``3 * n_beams + 4`` floats per robot:
+Two layouts, each ``3 * n_beams + 4`` floats per robot, named in :mod:`policies.layouts` (the
+observers pack them with the same objects):
 
-- **uncertainty-aware** (the layout of ``policies.uncertainty_observation.UncertaintyObservation``):
-  ``[scan (m) | goal | velocity | predicted_scan (m) | uncertainty]``, the uncertainty being the
-  predictor's per-beam sigma in normalised units (metres / max_range).
-  Channels: ``[scan / max_range, predicted_scan / max_range, sigma_bar_z]``, where
-  ``sigma_bar_z = clip((sigma - sigma_lo) / (sigma_hi - sigma_lo), 0, 1)`` (paper eq. 6).
-- **scan stack** (the baseline, Long et al.): ``[scan_{t-2} | scan_{t-1} | scan_t | goal |
-  velocity]``, oldest first. Channels: the three scans / max_range.
+- **uncertainty-aware** (:func:`~policies.layouts.uncertainty_layout`, also the layout of
+  ``policies.uncertainty_observation.UncertaintyObservation``): ``[scan (m) | goal | velocity |
+  predicted_scan (m) | uncertainty]``, the uncertainty being the predictor's per-beam sigma in
+  normalised units (metres / max_range). Channels: ``[scan / max_range, predicted_scan /
+  max_range, sigma_bar_z]``, where ``sigma_bar_z = clip((sigma - sigma_lo) / (sigma_hi -
+  sigma_lo), 0, 1)`` (paper eq. 6).
+- **scan stack** (:func:`~policies.layouts.scan_stack_layout`, the baseline, Long et al.):
+  ``[scan_{t-2} | scan_{t-1} | scan_t | goal | velocity]``, oldest first. Channels: the three
+  scans / max_range.
 
 Extras: ``(goal distance m, goal bearing rad, v, w)``.
 
@@ -25,22 +28,10 @@ from typing import NamedTuple
 import torch
 from torch import Tensor, nn
 
+from policies.layouts import scan_stack_layout, uncertainty_layout
 from policies.mapping import normalised_uncertainty
 
 MODES = ("over_confident", "balanced", "over_conservative")
-
-
-def uncertainty_layout(n_beams: int) -> dict[str, slice]:
-    """Slices of the uncertainty-aware flat observation (``UncertaintyObservation.obs_layout``)."""
-    b = n_beams
-    return {"scan": slice(0, b), "goal": slice(b, b + 2), "velocity": slice(b + 2, b + 4),
-            "predicted_scan": slice(b + 4, 2 * b + 4), "uncertainty": slice(2 * b + 4, 3 * b + 4)}
-
-
-def scan_stack_layout(n_beams: int, n_frames: int = 3) -> dict[str, slice]:
-    """Slices of the scan-stack flat observation (``scans``: ``n_frames`` scans, oldest first)."""
-    s = n_frames * n_beams
-    return {"scans": slice(0, s), "goal": slice(s, s + 2), "velocity": slice(s + 2, s + 4)}
 
 
 class NetworkInputs(NamedTuple):
@@ -63,14 +54,15 @@ class ScanStackInput(nn.Module):
     def __init__(self, n_beams: int, max_range: float, n_frames: int = 3):
         super().__init__()
         self.n_beams, self.max_range, self.n_frames = int(n_beams), float(max_range), int(n_frames)
-        self.obs_dim = self.n_frames * self.n_beams + 4
         self.layout = scan_stack_layout(self.n_beams, self.n_frames)
+        self.obs_dim = self.layout.dim
+        self._extras = self.layout.span("goal", "velocity")
 
     def forward(self, obs: Tensor) -> NetworkInputs:
         _check_obs(obs, self.obs_dim, "ScanStackInput")
-        s = self.n_frames * self.n_beams
-        channels = obs[:, :s].reshape(-1, self.n_frames, self.n_beams) / self.max_range
-        return NetworkInputs(channels, obs[:, s:s + 4], channels[:, -1], None)
+        scans = obs[:, self.layout["scans"]]
+        channels = scans.reshape(-1, self.n_frames, self.n_beams) / self.max_range
+        return NetworkInputs(channels, obs[:, self._extras], channels[:, -1], None)
 
 
 class UncertaintyInput(nn.Module):
@@ -84,8 +76,9 @@ class UncertaintyInput(nn.Module):
                  mode: str = "balanced"):
         super().__init__()
         self.n_beams, self.max_range = int(n_beams), float(max_range)
-        self.obs_dim = 3 * self.n_beams + 4
         self.layout = uncertainty_layout(self.n_beams)
+        self.obs_dim = self.layout.dim
+        self._extras = self.layout.span("goal", "velocity")
         if not (float(sigma_hi) > float(sigma_lo) >= 0.0):
             raise ValueError(
                 f"uncertainty calibration needs sigma_hi > sigma_lo >= 0, got "
@@ -107,18 +100,16 @@ class UncertaintyInput(nn.Module):
 
     def forward(self, obs: Tensor) -> NetworkInputs:
         _check_obs(obs, self.obs_dim, "UncertaintyInput")
-        b = self.n_beams
-        scan_norm = obs[:, :b] / self.max_range
-        predicted = obs[:, b + 4:2 * b + 4] / self.max_range
-        sigma = obs[:, 2 * b + 4:]
+        scan_norm = obs[:, self.layout["scan"]] / self.max_range
+        predicted = obs[:, self.layout["predicted_scan"]] / self.max_range
+        sigma = obs[:, self.layout["uncertainty"]]
         if self._mode == "over_confident":
             sigma = torch.zeros_like(sigma)
         elif self._mode == "over_conservative":
             sigma = 2.0 * sigma
         sigma_bar = normalised_uncertainty(sigma, self.sigma_lo, self.sigma_hi)
         channels = torch.stack([scan_norm, predicted, sigma_bar], dim=1)
-        return NetworkInputs(channels, obs[:, b:b + 4], scan_norm, sigma)
+        return NetworkInputs(channels, obs[:, self._extras], scan_norm, sigma)
 
 
-__all__ = ["MODES", "NetworkInputs", "ScanStackInput", "UncertaintyInput", "scan_stack_layout",
-           "uncertainty_layout"]
+__all__ = ["MODES", "NetworkInputs", "ScanStackInput", "UncertaintyInput"]

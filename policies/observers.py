@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from policies.fault_aware import mask_suspect_beams, with_fault_evidence
+from policies.layouts import scan_stack_layout, uncertainty_layout
 from uncertain_crowd.wrappers import HistoryBuffer
 
 if TYPE_CHECKING:
@@ -48,6 +49,7 @@ class ScanStackObserver:
     def __init__(self, n_robots: int, n_beams: int, n_frames: int = 3):
         self.n_beams, self.n_frames = int(n_beams), int(n_frames)
         self.history = HistoryBuffer(n_robots, n_frames, n_beams)
+        self.layout = scan_stack_layout(self.n_beams, self.n_frames)
 
     def reset(self, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:
         return self._push(idx, obs, fill=True)
@@ -58,7 +60,8 @@ class ScanStackObserver:
     def _push(self, idx: np.ndarray, obs: np.ndarray, fill: bool) -> np.ndarray:
         scan, rest = _split(obs, self.n_beams)
         scans, _ = self.history.push(idx, scan, rest[:, -2:], fill)  # rest = [goal | velocity]
-        return np.concatenate([scans.reshape(len(rest), -1), rest], axis=1)
+        return self.layout.pack(scans=scans.reshape(len(rest), -1), goal=rest[:, :2],
+                                velocity=rest[:, 2:4])
 
 
 class PredictorObserver:
@@ -89,14 +92,14 @@ class PredictorObserver:
             EnsembleRunner(predictor, [m.eval() for m in ensemble], n_robots, "recurrent",
                            epistemic_weight) if len(ensemble)
             else PredictorRunner(predictor, n_robots, "recurrent"))
-        lo, hi = predictor.log_var_bounds
-        self.sigma_bounds = (np.float32(np.exp(0.5 * lo)), np.float32(np.exp(0.5 * hi)))
+        self.sigma_bounds = predictor.sigma_bounds
         if fault_detector is not None and (fault_detector.n_robots, fault_detector.n_beams) != (
                 int(n_robots), self.n_beams):
             raise ValueError(f"the fault detector keeps {fault_detector.n_robots} robots of "
                              f"{fault_detector.n_beams} beams; the observer {n_robots} of "
                              f"{self.n_beams}")
         self.fault_detector = fault_detector
+        self.layout = uncertainty_layout(self.n_beams)
 
     def _run(self, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:
         scan, rest = _split(obs, self.n_beams)
@@ -110,7 +113,8 @@ class PredictorObserver:
             sigma = with_fault_evidence(sigma, evidence, float(self.predictor.sigma_lo),
                                         float(self.predictor.sigma_hi))
         sigma = np.clip(sigma.astype(np.float32), *self.sigma_bounds)
-        return np.concatenate([scan, rest, pred, sigma], axis=1)
+        return self.layout.pack(scan=scan, goal=rest[:, :2], velocity=rest[:, 2:4],
+                                predicted_scan=pred, uncertainty=sigma)
 
     def reset(self, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:
         self.runner.reset(np.asarray(idx, dtype=np.int64))

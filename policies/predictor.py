@@ -156,6 +156,13 @@ class UncertaintyPredictor(nn.Module):
         """``exp(s / 2)``: the standard deviation, normalised units."""
         return torch.exp(0.5 * log_var)
 
+    @property
+    def sigma_bounds(self) -> tuple[np.float32, np.float32]:
+        """The range of sigma the predictor can output, ``exp(log_var_bounds / 2)`` (normalised
+        units, float32): what an observation's uncertainty is clipped to and its space spans."""
+        lo, hi = self.log_var_bounds
+        return np.float32(math.exp(0.5 * lo)), np.float32(math.exp(0.5 * hi))
+
     # ------------------------------------------------------------------------------ calibration
     def set_calibration(self, sigma_lo: float, sigma_hi: float) -> None:
         """Set the calibration constants of paper eq. 6 (normalised sigma units)."""

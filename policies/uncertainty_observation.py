@@ -5,7 +5,7 @@ Over the env's flat observation ``[scan | goal | velocity]`` the result is::
 
     [scan (m) | goal | velocity | predicted_scan (m) | uncertainty (sigma, normalised)]
 
-(the layout :func:`policies.inputs.uncertainty_layout` reads); the slices are in
+(the layout :func:`policies.layouts.uncertainty_layout` names); the slices are in
 :attr:`UncertaintyObservation.obs_layout`. Over any other flat observation with ``scan`` and
 ``velocity`` slices in its ``obs_layout`` (e.g. under ``ScanHistory``) the two parts are appended
 at the end; dict observations get the keys ``predicted_scan`` and ``uncertainty``.
@@ -70,8 +70,7 @@ class UncertaintyObservation(BaseParallelWrapper):
         self._index = {a: i for i, a in enumerate(env.possible_agents)}
         inner = env.observation_space(env.possible_agents[0])
         self.max_range = float(base.lidar.max_range)
-        lo, hi = predictor.log_var_bounds
-        self.sigma_bounds = (np.float32(np.exp(0.5 * lo)), np.float32(np.exp(0.5 * hi)))
+        self.sigma_bounds = predictor.sigma_bounds
         b = n_beams
         pred_space = gymnasium.spaces.Box(0.0, self.max_range, (b,), np.float32)
         sigma_space = gymnasium.spaces.Box(self.sigma_bounds[0], self.sigma_bounds[1], (b,),

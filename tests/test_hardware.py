@@ -13,6 +13,7 @@ import torch
 
 from policies.actors import GaussianActor, UncertaintyAwareActor
 from policies.critics import TwinQCritic
+from policies.layouts import uncertainty_layout
 from trainers.common import hardware
 from trainers.common.hardware import cpu_has_bf16, resolve_device, resolve_precision
 from trainers.sac.config import TrainConfig, resolve_config
@@ -72,7 +73,7 @@ def _batch(actor, n: int = 64) -> dict[str, torch.Tensor]:
     g = torch.Generator().manual_seed(11)
     obs = 4.0 * torch.rand(n, actor.obs_dim, generator=g)
     if isinstance(actor, UncertaintyAwareActor):
-        obs[:, 2 * N_BEAMS + 4:] *= 0.1
+        obs[:, uncertainty_layout(N_BEAMS)["uncertainty"]] *= 0.1
     return {"obs": obs, "action": torch.rand(n, 2, generator=g) * torch.tensor([1.0, 2.0])
             - torch.tensor([0.0, 1.0]), "reward": torch.randn(n, generator=g),
             "next_obs": obs.roll(1, 0), "terminated": (torch.rand(n, generator=g) < 0.1).float()}

@@ -13,7 +13,7 @@ import torch
 from policies import squashed_gaussian as sg
 from policies.actors import GaussianActor, UncertaintyAwareActor
 from policies.critics import TwinQCritic
-from policies.inputs import scan_stack_layout, uncertainty_layout
+from policies.layouts import scan_stack_layout, uncertainty_layout
 from policies.observers import ScanStackObserver
 from policies.trunk import LongTrunk, conv_output_length
 from trainers.sac.reference import QNetwork

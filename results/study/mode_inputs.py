@@ -18,7 +18,7 @@ import numpy as np
 import torch
 import tyro
 
-from policies.inputs import uncertainty_layout
+from policies.layouts import uncertainty_layout
 from policies.mapping import normalised_uncertainty
 from trainers.common.env_spec import EnvSpec, make_env
 from trainers.evaluation.probe import collect_states, load_uncertainty_policy

@@ -199,7 +199,7 @@ def nearest_uncertainty(actor: Any, states: np.ndarray) -> np.ndarray:
     """sigma_bar_z (eq. 6, as predicted: c = 1) of the beam with the nearest reading, ``[S]``."""
     import torch
 
-    from policies.inputs import uncertainty_layout
+    from policies.layouts import uncertainty_layout
     from policies.mapping import normalised_uncertainty
 
     layout = uncertainty_layout(actor.inputs.n_beams)

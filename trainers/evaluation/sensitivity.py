@@ -117,7 +117,7 @@ def check_uncertainty_actor(actor: Any, source: str = "the actor") -> None:
 
 def scale_uncertainty(x: Any, c: float, n_beams: int) -> Any:
     """A copy of the actor inputs ``x [S, 3 n_beams + 4]`` (tensor) with the sigma part times c."""
-    from policies.inputs import uncertainty_layout
+    from policies.layouts import uncertainty_layout
 
     x = x.clone()
     x[:, uncertainty_layout(n_beams)["uncertainty"]] *= c

@@ -12,7 +12,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal, cast
 
 if TYPE_CHECKING:
     import torch
@@ -45,13 +45,13 @@ def cpu_has_bf16() -> bool:
     return native and bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
 
 
-def resolve_precision(name: str, device: torch.device) -> str:
+def resolve_precision(name: str, device: torch.device) -> Literal["fp32", "bf16"]:
     """``fp32`` or ``bf16`` for ``name`` in :data:`PRECISIONS` on ``device`` (see the module)."""
     if name not in PRECISIONS:
         raise ValueError(f"unknown precision {name!r}; valid precisions: {list(PRECISIONS)}")
     if name == "auto":
         return "bf16" if device.type == "cpu" and cpu_has_bf16() else "fp32"
-    return name
+    return cast('Literal["fp32", "bf16"]', name)  # one of PRECISIONS, not auto
 
 
 __all__ = ["DEVICES", "PRECISIONS", "cpu_has_bf16", "resolve_device", "resolve_precision"]

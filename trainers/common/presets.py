@@ -65,7 +65,7 @@ def preset_hints(presets: Presets, base: str) -> Callable[[type[T]], type[T]]:
         hints = typing.get_type_hints(cls, include_extras=True)
         for f in dataclasses.fields(cls):  # type: ignore[arg-type]
             if f.name in presets[base]:
-                cls.__annotations__[f.name] = Annotated[  # type: ignore[valid-type]
+                cls.__annotations__[f.name] = Annotated[
                     hints[f.name],
                     tyro.conf.arg(help_behavior_hint=preset_hint(presets, base, f.name))]
         return cls

@@ -24,8 +24,8 @@ def describe(name: str | None) -> str:
 
     if name is None:
         width = max(len(n) for n in list_scenarios())
-        return "\n".join(f"{n:<{width}}  {inspect.getdoc(scenario_class(n)).splitlines()[0]}"
-                         for n in list_scenarios())
+        docs = {n: inspect.getdoc(scenario_class(n)) or "" for n in list_scenarios()}
+        return "\n".join(f"{n:<{width}}  {doc.splitlines()[0]}" for n, doc in docs.items())
     options = scenario_options(name)  # a ScenarioError naming the valid ones
     width = max(len(k) for k in options)
     lines = [f"{name}: options and defaults", ""]

@@ -51,7 +51,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal, cast
 
 import numpy as np
 import tyro
@@ -63,6 +63,9 @@ from trainers.common.env_spec import EnvSpec, make_env
 from trainers.common.policy_loading import check_policy_fits, make_policy
 from trainers.evaluation.episodes import RobotOutcome, run_episode
 from trainers.evaluation.summary import MALFUNCTION_FILL_M, OUTCOMES, plot_outcome_rates, summarise
+
+if TYPE_CHECKING:
+    from policies.learned import LearnedPolicy
 
 MAX_EFFECTIVE_FOV_DEG = 180.0
 ROW_FIELDS = ("repeat", "seed", "agent", "outcome", "steps", "time_s", "total_reward")
@@ -212,6 +215,7 @@ def make_eval_env(args: EvaluateArgs) -> Any:
     if args.lidar_noise_std != 0 or args.lidar_dropout != 0:
         env = LidarNoise(env, std=args.lidar_noise_std, dropout=args.lidar_dropout)
     if fov is not None:
+        assert fill is not None and kind is not None  # both set with effective_fov_deg
         try:
             env = SensorMalfunction(env, fov, fill_value=fill, kind=kind)
         except ValueError as e:  # the FOV is checked above: this is the fill value
@@ -355,7 +359,8 @@ def _run_repeats(args: EvaluateArgs, runner: _Runner, policy: Policy | None
         import multiprocessing as mp
 
         # a process forked after CUDA is initialised cannot use it: spawn for a GPU policy
-        on_gpu = learned and next(runner.policy.actor.parameters()).is_cuda
+        # a learned policy (one with an actor) is a LearnedPolicy
+        on_gpu = learned and next(cast("LearnedPolicy", runner.policy).actor.parameters()).is_cuda
         fork = "fork" in mp.get_all_start_methods() and not on_gpu
         context = mp.get_context("fork" if fork else "spawn")
         with context.Pool(n_workers, _worker_init, (args, policy)) as pool:

@@ -34,6 +34,7 @@ import json
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -126,7 +127,7 @@ def lockstep_rollout(seed: int, malfunction: str, fov: float, scenario: str = "s
                     float(base.robot_radius))
 
 
-def run_online(make: Callable[[int], Callable], scans: np.ndarray, velocity: np.ndarray
+def run_online(make: Callable[[int], Any], scans: np.ndarray, velocity: np.ndarray
                ) -> np.ndarray:
     """Run a per-step scorer (``make(n_robots)`` gives one with ``reset`` and a call
     ``(robots, scans, velocities) -> (k, B)``) over a rollout: (T, N, B), NaN where ended."""
@@ -198,7 +199,7 @@ def cell_rows(name: str, malfunction: str, fov: float, runs: list[Lockstep],
               else {malfunction: None})
     rows = []
     for group, returns in groups.items():
-        pos, neg, fp_all, fp_seen = [], [], [], []
+        parts: dict[str, list[np.ndarray]] = {k: [] for k in ("pos", "neg", "fp_all", "fp_seen")}
         for run, (sh, sf) in zip(runs, scores):
             changed = np.abs(run.faulty - run.healthy) > args.min_change
             if returns is not None:  # stuck: split by what the beam is stuck at
@@ -207,12 +208,12 @@ def cell_rows(name: str, malfunction: str, fov: float, runs: list[Lockstep],
                 ret = (stuck_at < run.max_range - 1e-3)[None]
                 changed &= ret if returns else ~ret
             blind = run.blind
-            pos.append(sf[:, :, blind][changed[:, :, blind]])
-            neg.append(sh[:, :, blind][np.isfinite(sh[:, :, blind])])
-            fp_all.append(sh[np.isfinite(sh)])
+            parts["pos"].append(sf[:, :, blind][changed[:, :, blind]])
+            parts["neg"].append(sh[:, :, blind][np.isfinite(sh[:, :, blind])])
+            parts["fp_all"].append(sh[np.isfinite(sh)])
             seen = sf[:, :, ~blind]
-            fp_seen.append(seen[np.isfinite(seen)])
-        pos, neg, fp_all, fp_seen = (np.concatenate(x) for x in (pos, neg, fp_all, fp_seen))
+            parts["fp_seen"].append(seen[np.isfinite(seen)])
+        pos, neg, fp_all, fp_seen = (np.concatenate(x) for x in parts.values())
         rows.append({"score": name, "malfunction": group, "fov_deg": fov,
                      "auroc": auroc(pos, neg), "positives": len(pos),
                      "tpr": float(np.mean(pos >= args.threshold)) if len(pos) else float("nan"),

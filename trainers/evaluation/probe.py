@@ -48,7 +48,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal, cast
 
 import numpy as np
 import tyro
@@ -70,6 +70,9 @@ from trainers.evaluation.sensitivity import (
     scale_uncertainty,
     sensitivity,
 )
+
+if TYPE_CHECKING:
+    from policies.learned import LearnedPolicy
 
 READING_BINS = (0.0, 0.5, 1.0, 2.0, math.inf)
 DEFAULT_CS = (0.0, 0.5, 1.0, 1.5, 2.0)
@@ -129,7 +132,8 @@ def load_uncertainty_policy(name: str | Path, device: str = "cpu") -> tuple[Any,
     if policy_file(name) is None:
         raise ValueError(f"no policy file at {name}: give a policy.pt written by `uncertain-crowd "
                          f"train --policy uncertainty`, or its run folder")
-    policy, info = make_policy(name, device=device)
+    made, info = make_policy(name, device=device)
+    policy = cast("LearnedPolicy", made)  # a policy file makes a LearnedPolicy
     check_uncertainty_actor(policy.actor, info["file"])
     return policy.actor, policy.predictor, Path(info["file"])
 

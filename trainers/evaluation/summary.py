@@ -6,7 +6,7 @@ ones, and a bar chart of the three rates.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -41,9 +41,10 @@ def summarise(rows: list[dict[str, Any]], z: float = 1.96) -> dict[str, Any]:
     return {"robot_episodes": n, "counts": counts, "rates": rates, "time_to_goal_s": time_to_goal}
 
 
-def plot_outcome_rates(summary: dict[str, Any], path: str | Path | None = None) -> Figure:
+def plot_outcome_rates(summary: dict[str, Any], path: str | Path | IO[bytes] | None = None
+                       ) -> Figure:
     """Bar chart of the success, collision and stuck rates with their 95 % Wilson intervals;
-    saved to ``path`` when given."""
+    saved to ``path`` (a file name, or a binary file open for writing) when given."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(4.5, 3.2), layout="constrained")

@@ -204,6 +204,7 @@ class _ShardBuffer:
                                      else value)
 
     def write(self, root: Path) -> Path:
+        assert self.first_episode is not None  # a shard holds at least one episode (add)
         steps = {k: np.concatenate(v) for k, v in self.steps.items()}
         trajs = np.array(self.rows, dtype=TRAJECTORY_DTYPE)
         span = (self.first_episode, self.first_episode + self.n_episodes)
@@ -267,7 +268,8 @@ def _worker_run(chunk: tuple[int, int]) -> tuple[int, int]:
 
 def _manifest(args: CollectArgs, env: Any) -> dict[str, Any]:
     lidar = env.unwrapped.lidar
-    config = {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()}
+    config: dict[str, Any] = {k: (str(v) if isinstance(v, Path) else v)
+                              for k, v in asdict(args).items()}
     config.update(config.pop("env"))  # the manifest keeps the flat keys it always had
     config["env_options"] = args.env.options()
     config["policies"] = list(args.policies)

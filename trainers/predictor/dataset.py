@@ -314,10 +314,10 @@ class ScanWindows:
             vels[sel] = np.asarray(arrays["velocities"][r.ravel()]).reshape(len(sel), self.T, 2)
             nxt = self.end[windows[sel]] + 1
             target[sel] = scans_from_storage(arrays["scans"][nxt])
-            if with_hits:
+            if hits is not None:  # with_hits
                 hits[sel] = arrays["hits"][nxt]
-        out = {"scans": scans, "velocities": vels, "target": target}
-        if with_hits:
+        out: dict[str, np.ndarray] = {"scans": scans, "velocities": vels, "target": target}
+        if hits is not None:
             out["target_hits"] = hits
         return out
 

@@ -167,7 +167,8 @@ def streaming_metrics(model: UncertaintyPredictor, dataset: TrajectoryDataset,
     from a zero state) predictions on whole trajectories; metrics by steps since the start."""
     model.eval()
     bins = [(0, T), (T, 5 * T), (5 * T, None)]
-    acc = {mode: [[] for _ in bins] for mode in ("recurrent", "window")}
+    acc: dict[str, list[list[tuple[np.ndarray, np.ndarray, np.ndarray]]]] = {
+        mode: [[] for _ in bins] for mode in ("recurrent", "window")}
     for c in range(0, len(trajectories), chunk):
         data = [dataset.trajectory(int(j)) for j in trajectories[c:c + chunk]]
         lengths = np.array([len(d["scans"]) for d in data])

@@ -60,7 +60,8 @@ _PRESET_OPTIONS = tuple(PRESETS[BASE_PRESET])
 
 def resolve(args: TrainPredictorArgs) -> dict[str, Any]:
     """The effective settings: ``args`` with the options left at None taken from the preset."""
-    hp = {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()}
+    hp: dict[str, Any] = {k: (str(v) if isinstance(v, Path) else v)
+                          for k, v in asdict(args).items()}
     hp.update(apply_preset(PRESETS, args.preset, BASE_PRESET,
                            **{k: hp[k] for k in _PRESET_OPTIONS}))
     hp["log_var_bounds"] = list(hp["log_var_bounds"])

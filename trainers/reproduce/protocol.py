@@ -11,9 +11,9 @@ from typing import Any
 PRESET_NAMES = ("paper", "quick")
 FOVS_DEG = (180.0, 150.0, 120.0, 90.0, 60.0)
 SWEEP_POLICIES = ("uncertainty", "baseline", "orca")
-BEHAVIOUR_OPTIONS = {"encounter": {"lateral_jitter": 0.1},
-                     "narrow_corridor": {},
-                     "uncertain_corridor": {"noisy_side": "left"}}
+BEHAVIOUR_OPTIONS: dict[str, dict[str, Any]] = {"encounter": {"lateral_jitter": 0.1},
+                                                "narrow_corridor": {},
+                                                "uncertain_corridor": {"noisy_side": "left"}}
 EVAL_SEED = 10_000
 SECTIONS = ("Protocol", "Sensor malfunction (paper V-D)", "Encounter (paper V-B)",
             "Narrow corridor (paper V-B)", "Uncertain corridor (paper V-B)", "Claims", "Commands")

@@ -8,7 +8,7 @@ import csv
 import platform
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -16,6 +16,9 @@ import torch
 from trainers.sac.config import TrainConfig
 from trainers.sac.learner import SoftActorCritic
 from trainers.sac.schedules import TemperatureSchedule
+
+if TYPE_CHECKING:
+    from policies.actors import SquashedGaussianActor
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -54,12 +57,19 @@ def build_learner(cfg: TrainConfig, n_beams: int, max_range: float, predictor: A
     from policies.actors import GaussianActor, UncertaintyAwareActor
     from policies.critics import TwinQCritic
 
-    widths = {"conv_channels": cfg.conv_channels, "fc_sizes": tuple(cfg.fc_sizes)}
+    # options every preset sets: not None in a resolved configuration
+    assert cfg.fc_sizes is not None and cfg.precision is not None
+    assert cfg.gamma is not None and cfg.tau is not None and cfg.lr is not None
+    assert cfg.target_entropy is not None and cfg.alpha_init is not None
+    widths: dict[str, Any] = {"conv_channels": cfg.conv_channels,
+                              "fc_sizes": tuple(cfg.fc_sizes)}
+    actor: SquashedGaussianActor
     if cfg.policy == "uncertainty":
         actor = UncertaintyAwareActor.from_predictor(
             predictor, negative_alpha=cfg.negative_alpha, speed_cap_gain=cfg.speed_cap_gain,
             mean_reads_uncertainty=cfg.mean_reads_uncertainty,
             fault_evidence=cfg.fault_evidence, generator=generator, **widths)
+        assert cfg.alpha_h is not None and cfg.alpha_l is not None and cfg.v_decay is not None
         temperature = TemperatureSchedule(cfg.alpha_h, cfg.alpha_l, cfg.v_decay)
     else:
         actor = GaussianActor(n_beams, max_range, generator=generator, **widths)

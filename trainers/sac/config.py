@@ -36,7 +36,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, cast
 
 import tyro
 
@@ -214,7 +214,9 @@ class TrainConfig:
             options = env_level(parse_env_options(options))
         if self.heading_shaping:
             options["heading_shaping"] = self.heading_shaping
-        return EnvSpec(scenario or self.scenario, self.n_robots, self.max_cycles, options)
+        # the scenario is None only before resolution (every preset sets it)
+        return EnvSpec(cast(str, scenario or self.scenario), self.n_robots, self.max_cycles,
+                       options)
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad value of a resolved configuration."""
@@ -230,6 +232,9 @@ class TrainConfig:
             value = getattr(self, name)
             if int(value) != value or value < 0:
                 raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
+        # utd, lr, lr_after and fc_sizes: set by every preset, so not None once resolved
+        assert self.utd is not None and self.lr is not None and self.lr_after is not None
+        assert self.fc_sizes is not None
         if not self.utd > 0:
             raise ValueError(f"utd (gradient updates per stored transition) must be > 0, "
                              f"got {self.utd!r}")
@@ -270,6 +275,7 @@ class TrainConfig:
             raise ValueError("--mean-reads-uncertainty False is for --policy uncertainty (the "
                              "baseline reads no uncertainty)")
         check_bool("fault_evidence", self.fault_evidence)
+        assert self.fault_augmentation is not None  # every preset sets it
         self.fault_augmentation = tuple(self.fault_augmentation)  # a JSON list from a config
         if self.fault_augmentation:
             from uncertain_crowd.wrappers import MALFUNCTION_KINDS
@@ -285,6 +291,7 @@ class TrainConfig:
 
     def to_json(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
+        assert self.fc_sizes is not None  # a resolved configuration's (every preset sets it)
         d["fc_sizes"] = list(self.fc_sizes)
         return d
 

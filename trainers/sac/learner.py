@@ -39,12 +39,16 @@ from __future__ import annotations
 import contextlib
 import copy
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
-from torch import Tensor, nn
+from torch import Tensor
 
 from trainers.sac.schedules import TemperatureSchedule
+
+if TYPE_CHECKING:
+    from policies.actors import SquashedGaussianActor
+    from policies.critics import TwinQCritic
 
 
 def entropy_log_prob(log_prob: Tensor, log_det: Tensor, alpha: float,
@@ -102,7 +106,7 @@ class SoftActorCritic:
         precision: ``fp32``, or ``bf16`` to run the forward passes under bf16 autocast.
     """
 
-    def __init__(self, actor: nn.Module, critic: nn.Module,
+    def __init__(self, actor: SquashedGaussianActor, critic: TwinQCritic,
                  temperature: TemperatureSchedule | None = None, gamma: float = 0.99,
                  tau: float = 0.005, lr: float = 1e-3, target_entropy: float = -2.0,
                  alpha_init: float = 0.1, precision: str = "fp32"):
@@ -122,9 +126,9 @@ class SoftActorCritic:
         self.precision = precision
         self.device = next(actor.parameters()).device
         self.negative = getattr(actor, "negative_alpha", "action")
-        self.actor_params = list(actor.parameters())
-        self.critic_params = list(critic.parameters())
-        self.target_params = list(self.target.parameters())
+        self.actor_params: list[Tensor] = list(actor.parameters())
+        self.critic_params: list[Tensor] = list(critic.parameters())
+        self.target_params: list[Tensor] = list(self.target.parameters())
         self.actor_opt = torch.optim.Adam(self.actor_params, lr=lr)
         self.critic_opt = torch.optim.Adam(self.critic_params, lr=lr)
         self.log_alpha: Tensor | None = None
@@ -141,6 +145,7 @@ class SoftActorCritic:
         """The temperature used by the next update."""
         if self.temperature is not None:
             return self.temperature(self.updates)
+        assert self.log_alpha is not None  # set in __init__ when there is no schedule
         return float(self.log_alpha.detach().exp())
 
     def optimizers(self) -> list[torch.optim.Optimizer]:
@@ -197,6 +202,7 @@ class SoftActorCritic:
                  "charts/policy_entropy": -log_prob.detach().mean().item(),
                  "charts/gaussian_entropy": -(log_prob + log_det).detach().mean().item()}
         if self.log_alpha is not None:
+            assert self.alpha_opt is not None  # set in __init__ together with log_alpha
             loss_alpha = temperature_loss(self.log_alpha, log_prob, self.target_entropy)
             self.alpha_opt.zero_grad(set_to_none=True)
             loss_alpha.backward()
@@ -216,6 +222,7 @@ class SoftActorCritic:
             "critic_opt": self.critic_opt.state_dict(), "updates": self.updates,
         }
         if self.log_alpha is not None:
+            assert self.alpha_opt is not None  # set in __init__ together with log_alpha
             state["log_alpha"] = self.log_alpha.detach().clone()
             state["alpha_opt"] = self.alpha_opt.state_dict()
         return state
@@ -228,6 +235,7 @@ class SoftActorCritic:
         self.critic_opt.load_state_dict(state["critic_opt"])
         self.updates = int(state["updates"])
         if self.log_alpha is not None:
+            assert self.alpha_opt is not None  # set in __init__ together with log_alpha
             if "log_alpha" not in state:
                 raise ValueError("checkpoint has no learned temperature (log_alpha) for this run")
             with torch.no_grad():

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import math
+from typing import TYPE_CHECKING
 
 import torch
 import torch.nn.functional as F
@@ -20,6 +21,9 @@ from torch import Tensor, nn
 from policies.critics import TwinQCritic
 from policies.trunk import conv_output_length
 from trainers.sac.learner import entropy_log_prob
+
+if TYPE_CHECKING:
+    from policies.actors import SquashedGaussianActor
 
 
 class QNetwork(nn.Module):
@@ -35,6 +39,8 @@ class QNetwork(nn.Module):
         self.fc1 = nn.Linear(c * conv_output_length(t.n_beams), t.fc_sizes[0])
         self.fc2 = nn.Linear(t.fc_sizes[0] + t.extra_dim, t.fc_sizes[1])
         self.out = nn.Linear(t.fc_sizes[1], 1)
+        # plain layers have biases (bias=True), which torch types as optional
+        assert self.conv1.bias is not None and self.conv2.bias is not None
         with torch.no_grad():
             self.conv1.weight.copy_(t.conv1_weight[e * c:(e + 1) * c])
             self.conv1.bias.copy_(t.conv1_bias[e * c:(e + 1) * c])
@@ -57,7 +63,7 @@ class QNetwork(nn.Module):
 class ReferenceSAC:
     """CleanRL-style learner over an actor and the two members of ``twin`` (copied)."""
 
-    def __init__(self, actor: nn.Module, twin: TwinQCritic, alpha: float | None = 0.1,
+    def __init__(self, actor: SquashedGaussianActor, twin: TwinQCritic, alpha: float = 0.1,
                  autotune: bool = False, gamma: float = 0.99, tau: float = 0.005,
                  lr: float = 1e-3, target_entropy: float = -2.0):
         self.actor = actor

@@ -10,6 +10,7 @@ critic target bootstraps through it. Sampling draws indices from a caller's
 from __future__ import annotations
 
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 import torch
@@ -75,8 +76,9 @@ class ReplayBuffer:
         return {k: torch.from_numpy(v[i]).pin_memory().to(device, non_blocking=True)
                 for k, v in rows.items()}
 
-    def save(self, path: str | Path) -> None:
-        """Write the held transitions and the write position to ``path`` (``.npz``)."""
+    def save(self, path: str | Path | IO[bytes]) -> None:
+        """Write the held transitions and the write position to ``path`` (``.npz``; a path or a
+        binary file open for writing)."""
         n = self.size
         np.savez(path, capacity=self.capacity, pos=self.pos, size=n, added=self.added,
                  **{f: getattr(self, f)[:n] for f in FIELDS})

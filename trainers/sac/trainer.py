@@ -48,7 +48,7 @@ import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -104,16 +104,22 @@ class Trainer:
 
     def __init__(self, cfg: TrainConfig, run_dir: Path, state: dict[str, Any] | None = None):
         cfg = cfg.resolved()
+        assert cfg.device is not None and cfg.precision is not None  # resolved: a preset's
         self.device = resolve_device(cfg.device)
         # the precision is resolved once and saved, so a resumed run keeps it
         cfg = dataclasses.replace(cfg, precision=resolve_precision(cfg.precision, self.device))
+        # options every preset sets: not None in a resolved configuration
+        assert cfg.torch_threads is not None and cfg.seed is not None
+        assert cfg.buffer_size is not None and cfg.lr is not None and cfg.lr_after is not None
+        assert cfg.lr_drop_episode is not None
         self.cfg, self.run_dir = cfg, Path(run_dir)
         torch.set_num_threads(cfg.torch_threads)
         self.env = training_env(cfg)
         base = self.env.unwrapped
         self.n_robots = len(base.possible_agents)
         self.n_beams, self.max_range = base.lidar.n_beams, base.lidar.max_range
-        self.predictor = (load_predictor(cfg.predictor, self.env).to(self.device)
+        # validate() requires --predictor for the uncertainty policy
+        self.predictor = (load_predictor(cast(str, cfg.predictor), self.env).to(self.device)
                           if cfg.policy == "uncertainty" else None)
         init = torch.Generator().manual_seed(int(np.random.SeedSequence([cfg.seed, 1])
                                                  .generate_state(1)[0]))
@@ -137,8 +143,9 @@ class Trainer:
         self.last_eval: dict[str, float] | None = None
         self.best_eval: dict[str, float] | None = None
         self.eval_env = None
-        self.low = self.sac.actor.action_low
-        self.high = self.sac.actor.action_high
+        # registered buffers, which torch types as `Tensor | Module`
+        self.low = cast(torch.Tensor, self.sac.actor.action_low)
+        self.high = cast(torch.Tensor, self.sac.actor.action_high)
         if state is not None:
             self._load_state(state)
         self.run_dir.mkdir(parents=True, exist_ok=True)
@@ -155,6 +162,7 @@ class Trainer:
     def run_episode(self) -> dict[str, Any]:
         """Collect one training episode (with its updates); returns its statistics."""
         cfg, env, buf = self.cfg, self.env, self.buffer
+        assert cfg.seed is not None and cfg.learning_starts is not None  # resolved: a preset's
         ep = self.episode
         lr = self.lr_schedule(ep)
         self.sac.set_lr(lr)
@@ -205,6 +213,7 @@ class Trainer:
     def _actions(self, x: np.ndarray) -> np.ndarray:
         """Uniform random actions for the first ``random_transitions`` transitions, then samples
         of the actor at the inputs ``x`` of the live robots."""
+        assert self.cfg.random_transitions is not None  # resolved: a preset's
         if self.buffer.added < self.cfg.random_transitions:
             u = torch.rand(len(x), 2, generator=self.act_gen)
             return (self.low + (self.high - self.low) * u).numpy()
@@ -215,6 +224,7 @@ class Trainer:
         """``utd`` gradient updates per stored transition (the fractional part carried over);
         appends their statistics to ``stats``, returns the number of updates made."""
         cfg = self.cfg
+        assert cfg.utd is not None and cfg.batch_size is not None  # resolved: a preset's
         self.credit += n_stored * cfg.utd
         updates = 0
         while self.credit >= 1.0:
@@ -232,6 +242,7 @@ class Trainer:
         from trainers.evaluation.episodes import run_episode
 
         cfg = self.cfg
+        assert cfg.eval_episodes is not None and cfg.eval_seed is not None  # resolved
         if self.eval_env is None:
             self.eval_env = make_env(cfg.env_spec(cfg.eval_scenario))
         policy = LearnedPolicy(self.sac.actor, self.predictor, deterministic=True)
@@ -250,6 +261,7 @@ class Trainer:
 
     # ------------------------------------------------------------------------ checkpoints
     def _state(self) -> dict[str, Any]:
+        assert self.cfg.seed is not None  # resolved: a preset's
         return {
             "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
             "config": self.cfg.to_json(), "episode": self.episode, "credit": self.credit,
@@ -290,6 +302,7 @@ class Trainer:
         from policies.learned import save_policy
 
         e = self.last_eval
+        assert e is not None  # called right after an evaluation
         if self.best_eval is not None and e["success_rate"] < self.best_eval["success_rate"]:
             return
         self.best_eval = {**e, "episode": self.episode, "updates": self.sac.updates}
@@ -332,6 +345,9 @@ class Trainer:
         from tqdm import tqdm
 
         cfg = self.cfg
+        # options every preset sets: not None in a resolved configuration
+        assert cfg.episodes is not None and cfg.eval_every is not None
+        assert cfg.checkpoint_every is not None
         start = time.perf_counter()
         bar = tqdm(total=cfg.episodes, initial=self.episode, unit="episode", disable=not progress,
                    desc=f"SAC {cfg.policy}", dynamic_ncols=True)
@@ -402,6 +418,7 @@ class Trainer:
 
     def _log_eval(self, ep: int) -> None:
         e = self.last_eval
+        assert e is not None  # called right after an evaluation
         self.evals.add({"episode": ep, "updates": self.sac.updates,
                         "transitions": self.buffer.added, "wall_s": self.elapsed_s, **e})
         for k in ("success_rate", "collision_rate", "stuck_rate", "reward"):

@@ -143,8 +143,8 @@ def aggregates(args: StudyArgs, data: dict[str, Any]) -> dict[str, dict[str, Any
         mats = {v: scores(data, v, args.seeds, cells) for v in args.variants}
         row: dict[str, Any] = {"iqm": {v: None if m is None else iqm(m) for v, m in mats.items()},
                                "poi": {}}
-        if base is not None and mats[base] is not None:
-            row["poi"] = {v: improvement(m, mats[base]) for v, m in mats.items()
+        if base is not None and (base_m := mats[base]) is not None:
+            row["poi"] = {v: improvement(m, base_m) for v, m in mats.items()
                           if v != base and m is not None}
         out[name] = row
     return out
@@ -201,10 +201,9 @@ def verdicts(args: StudyArgs, agg: dict[str, dict[str, Any]]) -> list[str]:
             a_t, b_t = row["iqm"].get(a), row["iqm"].get(base) if base else None
             ok = None if a_t is None or b_t is None else a_t[0] >= b_t[0] and (
                 "no fault" not in name or a_t[0] >= 0.85)
-            why = "" if ok is None else (f"{100 * a_t[0]:.1f} % against the baseline's "
-                                         f"{100 * b_t[0]:.1f} %" + (
-                                             "; at least 85 % needed" if "no fault" in name
-                                             else ""))
+            why = "" if ok is None or b_t is None else (  # b_t is None only where ok is
+                f"{100 * a_t[0]:.1f} % against the baseline's {100 * b_t[0]:.1f} %"
+                + ("; at least 85 % needed" if "no fault" in name else ""))
             lines.append(f"- Generalisation, {a}, {name[len('generalisation, '):]}: "
                          f"{_verdict(ok, why)}")
     return lines

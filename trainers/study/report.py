@@ -176,7 +176,9 @@ def central_claim(args: StudyArgs, data: dict[str, Any], m: str,
     holds when its seed-mean success is at least that of the baseline trained on the same scenes
     (:func:`baseline_for`) at every FOV; "not informative" when every value is 0 (the claim is
     then empty); the numbers say whether the paired interval at the worst FOV excludes 0."""
-    worst, values, base = None, [], baseline_for(v)
+    worst: tuple[float, list[float]] | None = None
+    values: list[float] = []
+    base = baseline_for(v)
     for f in args.fovs_deg:
         a = success(data, v, args.seeds, cell_name(m, f))
         b = success(data, base, args.seeds, cell_name(m, f))
@@ -188,9 +190,10 @@ def central_claim(args: StudyArgs, data: dict[str, Any], m: str,
             worst = (f, diff)
     if not any(values):
         return "not informative", "0 % success for both at every FOV"
+    assert worst is not None  # values is not empty, so the loop ran and set it
     f, diff = worst
-    mean, lo, hi = t_interval(diff)
-    resolved = "" if lo is None or lo > 0 or hi < 0 else "; the interval includes 0"
+    mean, lo, hi = t_interval(diff)  # lo and hi are None together
+    resolved = "" if lo is None or hi is None or lo > 0 or hi < 0 else "; the interval includes 0"
     return ("holds" if mean >= 0 else "does not hold",
             f"smallest seed-mean difference at FOV {f:g} deg: {over_seeds(diff, True)}{resolved}")
 
@@ -263,7 +266,7 @@ def scene_claim(args: StudyArgs, data: dict[str, Any], b: str, v: str) -> tuple[
     if scenario == "encounter":
         d_c, d_b = mean("over_conservative", "min_distance_m"), mean("balanced", "min_distance_m")
         hit = mean("over_confident", "collision")
-        if None in (d_c, d_b, hit):
+        if d_c is None or d_b is None or hit is None:
             return "not measured", ""
         return ("holds" if encounter_holds(d_c, d_b, hit) else "does not hold",
                 f"over-conservative keeps {d_c:.2f} m vs balanced {d_b:.2f} m; over-confident "
@@ -272,14 +275,14 @@ def scene_claim(args: StudyArgs, data: dict[str, Any], b: str, v: str) -> tuple[
         c_b = mean("balanced", "clearance_noisy_m")
         c_oc = mean("over_confident", "clearance_noisy_m")
         reached = [mean(mode, "signed_mean_x_m") for mode in ("balanced", "over_confident")]
-        if None in (c_b, c_oc) or None in reached:
+        if c_b is None or c_oc is None or None in reached:
             return "not measured", "a mode never reached the corridor on some seed"
         return ("holds" if uncertain_corridor_holds(c_b, c_oc) else "does not hold",
                 f"clearance from the noisy pillars balanced {c_b:.2f} m vs over-confident "
                 f"{c_oc:.2f} m; mean x in the corridor, > 0 away from the noisy row: balanced "
                 f"{reached[0]:+.2f} m, over-confident {reached[1]:+.2f} m")
     arrived, entered = mean("balanced", "success"), mean("over_conservative", "entered_rate")
-    if None in (arrived, entered):
+    if arrived is None or entered is None:
         return "not measured", ""
     t_oc, t_b = mean("over_confident", "time_to_goal_s"), mean("balanced", "time_to_goal_s")
     ok = narrow_corridor_holds(t_oc, t_b, arrived, entered)

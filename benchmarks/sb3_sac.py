@@ -82,7 +82,6 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import json  # noqa: E402
 import math  # noqa: E402
-import platform  # noqa: E402
 import re  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -236,15 +235,13 @@ def _versions() -> dict[str, str]:
     import pettingzoo
     import stable_baselines3
     import supersuit
-    import torch
+    import torch  # noqa: F401  (loaded, so library_versions lists it)
 
-    import uncertain_crowd
+    from policies.atomic_io import library_versions
 
-    return {"stable_baselines3": stable_baselines3.__version__, "torch": str(torch.__version__),
+    return {**library_versions(), "stable_baselines3": stable_baselines3.__version__,
             "supersuit": getattr(supersuit, "__version__", "unknown"),
-            "pettingzoo": pettingzoo.__version__, "gymnasium": gymnasium.__version__,
-            "numpy": np.__version__, "uncertain_crowd": uncertain_crowd.__version__,
-            "python": platform.python_version()}
+            "pettingzoo": pettingzoo.__version__, "gymnasium": gymnasium.__version__}
 
 
 def _hyperparameters(model: Any) -> dict[str, Any]:

@@ -1,5 +1,6 @@
-"""Reading the project's self-describing checkpoints (policy files, SAC training checkpoints,
-predictor checkpoints) with one clear ValueError for each thing that can be wrong with them.
+"""Reading and writing the project's self-describing checkpoints (policy files, SAC training
+checkpoints, predictor checkpoints): :func:`save_checkpoint` writes one atomically, and the
+readers give one clear ValueError for each thing that can be wrong with one.
 
 A checkpoint is a dict with a ``format`` key (what it is) and usually a ``version`` key (which
 layout of that thing); :func:`load_checked` reads one from a file, :func:`check_format` checks a
@@ -12,6 +13,8 @@ from pathlib import Path
 from typing import Any
 
 import torch
+
+from policies.atomic_io import atomic_open
 
 
 def check_format(ckpt: Any, source: str, expected_format: str, kind: str,
@@ -60,4 +63,14 @@ def load_checked(path: str | Path, what: str, expected_format: str, kind: str,
     return check_format(ckpt, str(path), expected_format, kind, version, version_kind)
 
 
-__all__ = ["check_format", "load_checked"]
+def save_checkpoint(ckpt: dict[str, Any], path: str | Path) -> Path:
+    """Write ``ckpt`` with ``torch.save`` to ``path`` atomically (its folder made if missing;
+    see :func:`policies.atomic_io.atomic_open`); returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_open(path, "wb") as f:
+        torch.save(ckpt, f)
+    return path
+
+
+__all__ = ["check_format", "load_checked", "save_checkpoint"]

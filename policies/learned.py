@@ -23,8 +23,9 @@ import numpy as np
 import torch
 
 from policies.actors import SquashedGaussianActor, UncertaintyAwareActor, make_actor
+from policies.atomic_io import library_versions
 from policies.base import Policy, observation_fields
-from policies.checkpoint_io import load_checked
+from policies.checkpoint_io import load_checked, save_checkpoint
 from policies.observers import PredictorObserver, ScanStackObserver
 
 POLICY_FORMAT = "uncertain-crowd/sac-policy"
@@ -34,8 +35,6 @@ POLICY_VERSION = 1
 def policy_checkpoint(actor: SquashedGaussianActor, predictor: Any = None,
                       info: dict[str, Any] | None = None) -> dict[str, Any]:
     """The dict that :func:`save_policy` writes."""
-    import uncertain_crowd
-
     if isinstance(actor, UncertaintyAwareActor) and predictor is None:
         raise ValueError("an uncertainty-aware actor needs its predictor in the policy file")
     return {
@@ -43,8 +42,7 @@ def policy_checkpoint(actor: SquashedGaussianActor, predictor: Any = None,
         "config": actor.config(),
         "state_dict": {k: v.detach().cpu().clone() for k, v in actor.state_dict().items()},
         "predictor": None if predictor is None else predictor.checkpoint(),
-        "versions": {"torch": str(torch.__version__),
-                     "uncertain_crowd": uncertain_crowd.__version__},
+        "versions": library_versions(),
         "info": dict(info or {}),
     }
 
@@ -52,11 +50,7 @@ def policy_checkpoint(actor: SquashedGaussianActor, predictor: Any = None,
 def save_policy(path: str | Path, actor: SquashedGaussianActor, predictor: Any = None,
                 info: dict[str, Any] | None = None) -> Path:
     """Write a self-contained policy file (atomically)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(policy_checkpoint(actor, predictor, info), tmp)
-    tmp.replace(path)
-    return path
+    return save_checkpoint(policy_checkpoint(actor, predictor, info), path)
 
 
 def load_policy(path: str | Path, device: torch.device | str = "cpu"

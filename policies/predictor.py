@@ -40,7 +40,8 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from policies.checkpoint_io import check_format, load_checked
+from policies.atomic_io import library_versions
+from policies.checkpoint_io import check_format, load_checked, save_checkpoint
 from uncertain_crowd.validation import check_bool, check_int, check_interval, check_real
 from uncertain_crowd.wrappers import HistoryBuffer
 
@@ -175,26 +176,18 @@ class UncertaintyPredictor(nn.Module):
     # ------------------------------------------------------------------------------- checkpoints
     def checkpoint(self, train: dict[str, Any] | None = None) -> dict[str, Any]:
         """The checkpoint dict that :meth:`save` writes."""
-        import uncertain_crowd
-
         return {
             "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "config": self.config(),
             "state_dict": {k: v.detach().cpu().clone() for k, v in self.state_dict().items()},
             "calibration": {"sigma_lo": float(self.sigma_lo), "sigma_hi": float(self.sigma_hi),
                             "calibrated": self.calibrated},
-            "versions": {"torch": str(torch.__version__),
-                         "uncertain_crowd": uncertain_crowd.__version__},
+            "versions": library_versions(),
             "train": dict(self.train_info if train is None else train),
         }
 
     def save(self, path: str | Path, train: dict[str, Any] | None = None) -> Path:
         """Write the checkpoint (atomically: a temporary file, then a rename)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + ".tmp")
-        torch.save(self.checkpoint(train), tmp)
-        tmp.replace(path)
-        return path
+        return save_checkpoint(self.checkpoint(train), path)
 
     @classmethod
     def from_checkpoint(cls, ckpt: Any, source: str = "checkpoint",

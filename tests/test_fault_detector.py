@@ -92,6 +92,47 @@ def test_a_noisy_sector_builds_up_evidence_by_the_cusum():
     assert score[:, np.r_[0:60, 120:180]].max() < 0.3
 
 
+def test_lost_returns_between_returns_of_one_surface_are_holes():
+    from uncertain_crowd.core.fault_detector import HOLE_REACH, _is_hole
+
+    wall = wall_scan(0.0)  # beams 50-129 read the wall at 3 .. 4 m
+    delta = 0.15
+    # one lost return: beyond both neighbours
+    m = wall.copy()
+    m[90] = MAX_RANGE
+    assert _is_hole(m, 90, MAX_RANGE, delta)
+    # HOLE_REACH = 3 lost returns in a row: the nearest wall returns on each side are one surface
+    m = wall.copy()
+    m[90:90 + HOLE_REACH] = MAX_RANGE
+    assert all(_is_hole(m, j, MAX_RANGE, delta) for j in range(90, 90 + HOLE_REACH))
+    # 2 HOLE_REACH + 1 lost in a row: the middle beam has no return within reach
+    m = wall.copy()
+    m[90:91 + 2 * HOLE_REACH] = MAX_RANGE
+    assert not _is_hole(m, 90 + HOLE_REACH, MAX_RANGE, delta)
+    # a gap between two objects at different ranges is free space, not a hole
+    m = np.full(180, MAX_RANGE)
+    m[80:88], m[90:98] = 1.0, 2.5
+    assert not _is_hole(m, 88, MAX_RANGE, delta) and not _is_hole(m, 89, MAX_RANGE, delta)
+    # healthy beams never are
+    assert not any(_is_hole(wall, j, MAX_RANGE, delta) for j in range(180))
+
+
+def test_dropped_returns_build_up_evidence():
+    rng = np.random.default_rng(1)
+
+    def dropout(t, scan):
+        scan = scan.copy()
+        lost = rng.random(40) < 0.5
+        scan[70:110][lost] = MAX_RANGE
+        return scan
+
+    score = drive_at_wall(dropout)
+    # the lost returns between returns of the wall are holes (without the reach of
+    # HOLE_REACH beams, only those beside two returns were: a mean of 0.54 here)
+    assert score[10:, 70:110].mean() > 0.75
+    assert score[:, np.r_[0:60, 120:180]].max() < 0.3
+
+
 def test_each_signal_is_an_option():
     def fill(t, scan):
         scan = scan.copy()

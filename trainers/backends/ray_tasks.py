@@ -7,7 +7,7 @@ Each task declares its resources (one CPU; one GPU with ``--device cuda``) and i
 :data:`MAX_RETRIES` times when its worker or node is lost. A retry is safe because every task
 is idempotent (see :mod:`trainers.backends.task_graph`): a training resumes from its last
 checkpoint, a cell or probe whose marker file (``summary.json``, ``probe.json``) exists is kept,
-and those files are written atomically and last (:mod:`trainers.common.atomic_io`), so a killed
+and those files are written atomically and last (:mod:`policies.atomic_io`), so a killed
 task never leaves a file that looks finished.
 
 What goes over the network: the tasks' arguments (options and paths, a few kB) and their

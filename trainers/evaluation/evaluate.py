@@ -45,7 +45,6 @@ import contextlib
 import csv
 import json
 import math
-import platform
 import sys
 import time
 from collections.abc import Iterator
@@ -56,9 +55,9 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal, cast
 import numpy as np
 import tyro
 
+from policies.atomic_io import atomic_open, library_versions, write_text_atomic
 from policies.base import Policy
 from trainers.backends.task_graph import BackendArgs, check_backend
-from trainers.common.atomic_io import atomic_open, write_text_atomic
 from trainers.common.env_spec import EnvSpec, make_env
 from trainers.common.policy_loading import check_policy_fits, make_policy
 from trainers.evaluation.episodes import RobotOutcome, run_episode
@@ -280,16 +279,6 @@ def _worker_run(k: int) -> RepeatResult:
 
 
 # ------------------------------------------------------------------------------ summary
-def _versions() -> dict[str, str]:
-    import uncertain_crowd
-
-    out = {"uncertain_crowd": uncertain_crowd.__version__, "numpy": np.__version__,
-           "python": platform.python_version()}
-    if "torch" in sys.modules:
-        out["torch"] = str(sys.modules["torch"].__version__)
-    return out
-
-
 def default_out(args: EvaluateArgs, info: dict[str, Any]) -> Path:
     """``runs/eval/<scenario>-<policy>[-<mode>][-fov<F>]-seed<seed>-<time>``."""
     label = info["kind"] + (f"-{info['mode']}" if info.get("mode") else "")
@@ -409,7 +398,7 @@ def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
         "repeats": args.repeats, "seeds": [args.seed, args.seed + args.repeats - 1],
         **summarise(rows),
         "config": json.loads(json.dumps(asdict(args), default=str)),
-        "versions": _versions(),
+        "versions": library_versions(),
         "wall_s": time.perf_counter() - start,
     }
     out = Path(args.out) if args.out is not None else default_out(args, runner.info)

@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from trainers.common.atomic_io import atomic_open, write_text_atomic
+from policies.atomic_io import atomic_open, write_text_atomic
 from trainers.common.stats import auroc
 from trainers.evaluation.malfunctions import MALFUNCTIONS
 

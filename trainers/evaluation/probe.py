@@ -53,7 +53,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal, cast
 import numpy as np
 import tyro
 
-from trainers.common.atomic_io import write_text_atomic
+from policies.atomic_io import write_text_atomic
 from trainers.common.env_spec import EnvSpec, make_env
 from trainers.common.policy_loading import check_policy_fits, make_policy, policy_file
 from trainers.evaluation.sensitivity import (

@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from policies.checkpoint_io import save_checkpoint
 from policies.predictor import UncertaintyPredictor, heteroscedastic_loss
 from trainers.common.hardware import resolve_device
 from trainers.common.presets import apply_preset
@@ -99,12 +100,6 @@ def _tensors(batch: dict[str, np.ndarray], max_range: float,
              device: torch.device) -> tuple[torch.Tensor, ...]:
     return tuple(torch.from_numpy(a).to(device) for a in (
         batch["scans"], batch["velocities"], batch["target"] / np.float32(max_range)))
-
-
-def _save_state(path: Path, state: dict[str, Any]) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(state, tmp)
-    tmp.replace(path)
 
 
 def _read_resume_state(args: TrainPredictorArgs, hp: dict[str, Any], state_path: Path
@@ -306,12 +301,12 @@ class PredictorTraining:
             "calibration_windows": int(len(self.calib_idx)), "held_out_metrics": held_m,
             "settings": hp,
         })
-        _save_state(self.state_path, {
+        save_checkpoint({
             "config": hp, "optimizer": self.opt.state_dict(),
             "model": {k: v.cpu() for k, v in self.model.state_dict().items()},
             "epoch": epoch + 1, "step": self.step, "numpy_rng": self.rng.bit_generator.state,
             "history": self.history,
-        })
+        }, self.state_path)
         (self.out / "history.json").write_text(json.dumps(self.history, indent=1))
 
 

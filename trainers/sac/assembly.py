@@ -5,7 +5,6 @@ that turns observations into actor inputs, and the CSV logs of a run folder."""
 from __future__ import annotations
 
 import csv
-import platform
 import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -24,13 +23,6 @@ if TYPE_CHECKING:
 def episode_seed(seed: int, episode: int) -> int:
     """The env seed of training episode ``episode`` (a 32-bit hash of (seed, episode))."""
     return int(np.random.SeedSequence([int(seed), int(episode)]).generate_state(1)[0])
-
-
-def versions() -> dict[str, str]:
-    import uncertain_crowd
-
-    return {"torch": str(torch.__version__), "numpy": np.__version__,
-            "uncertain_crowd": uncertain_crowd.__version__, "python": platform.python_version()}
 
 
 def load_predictor(path: str | Path, env: Any) -> Any:
@@ -135,4 +127,4 @@ class CsvLog:
 
 
 __all__ = ["CsvLog", "build_learner", "episode_seed", "load_predictor", "make_observer",
-           "outcome_rates", "training_env", "versions"]
+           "outcome_rates", "training_env"]

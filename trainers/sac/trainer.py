@@ -53,8 +53,8 @@ from typing import Any, cast
 import numpy as np
 import torch
 
-from policies.checkpoint_io import load_checked
-from trainers.common.atomic_io import atomic_open, write_text_atomic
+from policies.atomic_io import atomic_open, library_versions, write_text_atomic
+from policies.checkpoint_io import load_checked, save_checkpoint
 from trainers.common.env_spec import make_env
 from trainers.common.hardware import resolve_device, resolve_precision
 from trainers.common.run_lock import RunLock
@@ -66,7 +66,6 @@ from trainers.sac.assembly import (
     make_observer,
     outcome_rates,
     training_env,
-    versions,
 )
 from trainers.sac.config import TrainConfig
 from trainers.sac.replay import ReplayBuffer
@@ -274,7 +273,7 @@ class Trainer:
             "best_eval": self.best_eval,
             "probe_states": self.probe_states,
             "probe_rng": self.probe_rng.bit_generator.state,
-            "versions": versions(),
+            "versions": library_versions(),
         }
 
     def save_checkpoint(self) -> Path:
@@ -291,8 +290,7 @@ class Trainer:
         save_policy(d / "policy.pt", self.sac.actor, self.predictor,
                     {"episode": self.episode, "updates": self.sac.updates,
                      "config": self.cfg.to_json(), "last_eval": self.last_eval})
-        with atomic_open(d / "checkpoint.pt", "wb") as f:
-            torch.save(self._state(), f)
+        save_checkpoint(self._state(), d / "checkpoint.pt")
         return d / "checkpoint.pt"
 
     def _keep_best(self) -> None:

@@ -41,8 +41,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from policies.atomic_io import write_text_atomic
 from trainers.backends.task_graph import Task, check_backend, run_graph
-from trainers.common.atomic_io import write_text_atomic
 from trainers.evaluation.malfunctions import MALFUNCTIONS
 from trainers.study.config import (
     BEHAVIOURS,

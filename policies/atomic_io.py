@@ -1,6 +1,9 @@
 """Files that are either whole or absent: write to a temporary name beside the target, then
 ``os.replace`` it (atomic on POSIX within one file system), so that a process killed mid-write
-never leaves a half-written file under the final name.
+never leaves a half-written file under the final name. Every file the project writes goes
+through :func:`atomic_open` (checkpoints through :func:`policies.checkpoint_io.save_checkpoint`);
+it lives in the lowest layer that writes files. :func:`library_versions` is what every
+checkpoint and summary records of the software that made it.
 
 Programs that skip work whose output exists (the study's cells and probes, a finished training)
 rely on it: the file that marks a piece of work as done (``summary.json``, ``probe.json``,
@@ -11,6 +14,8 @@ from __future__ import annotations
 
 import contextlib
 import os
+import platform
+import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -48,4 +53,17 @@ def write_text_atomic(path: str | Path, text: str) -> Path:
     return Path(path)
 
 
-__all__ = ["atomic_open", "write_text_atomic"]
+def library_versions() -> dict[str, str]:
+    """The versions of this project, numpy, Python and (when it is loaded) torch."""
+    import numpy as np
+
+    import uncertain_crowd
+
+    out = {"uncertain_crowd": uncertain_crowd.__version__, "numpy": np.__version__,
+           "python": platform.python_version()}
+    if "torch" in sys.modules:
+        out["torch"] = str(sys.modules["torch"].__version__)
+    return out
+
+
+__all__ = ["atomic_open", "library_versions", "write_text_atomic"]

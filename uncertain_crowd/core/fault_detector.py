@@ -15,8 +15,9 @@ effect, (v, w), which the simulator applies as: move ``v dt`` along the old head
   the robot's own motion. Every object moves at most ``object_speed`` (m/s) in one step, so a
   current return with no old return within ``delta = object_speed dt + SLACK_M`` (plus the beam
   spacing at its range) is *unexplained*, an old return with no current one near it while the beam
-  at its bearing reads beyond it has *vanished*, a beam that reads beyond both neighbours is a
-  *hole*, and a beam that reads through the old return at its bearing while a beam within two
+  at its bearing reads beyond it has *vanished*, a beam that reads beyond both neighbours, or
+  beyond the nearest returns within ``HOLE_REACH`` beams on each side when these lie on one
+  surface, is a *hole* (a lost return), and a beam that reads through the old return at its bearing while a beam within two
   still sees it reads *through* (weighted ``THROUGH_WEIGHT``). Returns of beams that were suspect
   at the last step vouch for nothing. These events are accumulated per beam by a CUSUM
   (``S = max(0, S + x - CUSUM_DRIFT)``), so isolated events (object edges, robots that end) fade
@@ -55,6 +56,8 @@ THROUGH_WEIGHT = 0.4     # a "through" event counts less (object edges make some
 SPREAD_KEEP = 0.98       # per beam along a still run of returns
 WEAK_SPREAD_CAP = 0.45   # at most this much spreads into still beams that read the maximum range
 SUSPECT = 0.5            # a beam scoring this much at the last step vouches for nothing
+HOLE_REACH = 3           # beams on each side within which a hole's surface is looked for
+HOLE_SLOPE_M = 0.05      # m of range difference allowed per beam across a hole
 MIN_MOTION = 0.03        # m or rad since STILL_STEPS ago that count as moving
 _EPS_M = 1e-3
 _SAME_M = 1e-5
@@ -103,6 +106,30 @@ def _project_last(last, src, dst, prev, angles, max_range, delta, ox, oy, orho, 
 
 
 @numba.njit(cache=True, nogil=True)
+def _is_hole(m, j, max_range, delta):
+    # beam j reads beyond both neighbours' returns, or beyond the nearest returns within
+    # HOLE_REACH beams on each side when those two lie on one surface (ranges within
+    # delta + HOLE_SLOPE_M per beam between them)
+    b = m.shape[0]
+    side = max(m[max(j - 1, 0)], m[min(j + 1, b - 1)])
+    if side < max_range - _EPS_M:
+        return m[j] > side + delta
+    left, right, kl, kr = np.inf, np.inf, 0, 0
+    for k in range(1, HOLE_REACH + 1):
+        if j - k >= 0 and m[j - k] < max_range - _EPS_M:
+            left, kl = m[j - k], k
+            break
+    for k in range(1, HOLE_REACH + 1):
+        if j + k < b and m[j + k] < max_range - _EPS_M:
+            right, kr = m[j + k], k
+            break
+    if not (np.isfinite(left) and np.isfinite(right)):
+        return False
+    return (abs(left - right) < delta + HOLE_SLOPE_M * (kl + kr)
+            and m[j] > max(left, right) + delta)
+
+
+@numba.njit(cache=True, nogil=True)
 def _motion_events(m, angles, max_range, delta, ox, oy, orho, oj, usable, x):
     # x[j]: this step's ego-motion events (unexplained, vanished, hole, through), in [0, 1]
     b = m.shape[0]
@@ -129,8 +156,7 @@ def _motion_events(m, angles, max_range, delta, ox, oy, orho, oj, usable, x):
             if not seen[i] and m[j] > orho[i] + delta:
                 x[j] = 1.0  # vanished
     for j in range(b):
-        side = max(m[max(j - 1, 0)], m[min(j + 1, b - 1)])
-        if side < max_range - _EPS_M and m[j] > side + delta:
+        if _is_hole(m, j, max_range, delta):
             x[j] = 1.0  # hole
         elif np.isfinite(expected[j]) and m[j] > expected[j] + delta:
             for k in (j - 2, j - 1, j + 1, j + 2):

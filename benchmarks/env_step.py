@@ -8,6 +8,14 @@ when fewer than 80% of its robots are still live.
 
     python benchmarks/env_step.py            # all N, both backends
     python benchmarks/env_step.py --n 20 --seconds 3
+
+``--crowd`` measures how the per-agent cost scales at constant density instead: ``random`` with
+``world_size`` = sqrt(N / 0.25) m (0.25 robots per m^2, walls around), N = 20, 100, 1,000 and
+10,000, every robot spinning in place (w = 1 rad/s, v = 0, so the density stays put), the
+project's kernel only; the last column is the agent-steps/s over N = 100's. Each N gets a few
+steps of warm-up; the reset (placing the robots) is timed apart.
+
+    python benchmarks/env_step.py --crowd
 """
 
 from __future__ import annotations
@@ -48,15 +56,58 @@ def measure(n_robots: int, backend: str, seconds: float, seed: int = 0) -> tuple
     return steps / elapsed, agent_steps / elapsed
 
 
+CROWD_DENSITY = 0.25  # robots per m^2
+DEFAULT_N = [5, 20, 50, 100]
+
+
+def crowd(n_robots: int, seconds: float, max_steps: int = 300) -> tuple[float, float]:
+    """(agent-steps/s, reset seconds) of N spinning robots at CROWD_DENSITY."""
+    side = float(np.sqrt(n_robots / CROWD_DENSITY))
+    env = uncertain_crowd.parallel_env(scenario="random", n_robots=n_robots, world_size=side,
+                                       max_cycles=10**9)
+    t = time.perf_counter()
+    env.reset(seed=0)
+    reset_s = time.perf_counter() - t
+    spin = np.array([0.0, 1.0], np.float32)
+    agent_steps, elapsed, steps = 0, 0.0, 0
+    while (elapsed < seconds and steps < max_steps) or steps < 6:
+        actions = {a: spin for a in env.agents}
+        t = time.perf_counter()
+        env.step(actions)
+        if steps >= 3:  # warm-up
+            elapsed += time.perf_counter() - t
+            agent_steps += len(actions)
+        steps += 1
+    return agent_steps / elapsed, reset_s
+
+
+def crowd_table(ns: list[int], seconds: float) -> None:
+    print("| N | world (m) | agent-steps/s | vs N = 100 | reset (s) |")
+    print("|---|---|---|---|---|")
+    crowd(20, 0.2)  # compile / load the kernel outside the timings
+    rates = {n: crowd(n, seconds) for n in ns}
+    ref = rates.get(100, rates[ns[0]])[0]
+    for n, (rate, reset_s) in rates.items():
+        print(f"| {n:,} | {np.sqrt(n / CROWD_DENSITY):.0f} | {rate:,.0f} | {rate / ref:.2f} | "
+              f"{reset_s:.2f} |", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--n", type=int, nargs="+", default=[5, 20, 50, 100],
+    parser.add_argument("--n", type=int, nargs="+", default=DEFAULT_N,
                         help="robot counts (default: 5 20 50 100)")
     parser.add_argument("--seconds", type=float, default=3.0,
                         help="timed seconds per (N, backend) for the kernel (default 3)")
     parser.add_argument("--reference-seconds", type=float, default=3.0,
                         help="timed seconds per N for the Box2D reference (default 3)")
+    parser.add_argument("--crowd", action="store_true",
+                        help="per-agent cost at constant density for N = 20 .. 10,000 instead")
     args = parser.parse_args()
+    if args.crowd:
+        print(f"# {time.strftime('%Y-%m-%d %H:%M')}  {platform.processor() or platform.machine()}"
+              f"  load {os.getloadavg()[0]:.1f}  crowd at {CROWD_DENSITY} robots / m^2")
+        crowd_table(args.n if args.n != DEFAULT_N else [20, 100, 1000, 10000], args.seconds)
+        return
     print(f"# {time.strftime('%Y-%m-%d')}  {platform.processor() or platform.machine()}  "
           f"{os.cpu_count()} cores  Python {platform.python_version()}  numpy {np.__version__}")
     print("| N | kernel env-steps/s | kernel agent-steps/s | Box2D RayCast env-steps/s | "

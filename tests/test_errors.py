@@ -38,7 +38,7 @@ def test_unknown_scenario_lists_the_registered_ones() -> None:
 @pytest.mark.parametrize("n_robots", [0, -3])
 def test_n_robots_below_one(n_robots: int) -> None:
     with pytest.raises(ValueError,
-                       match=rf"n_robots must be an integer in \[1, 1000\].*got {n_robots}"):
+                       match=rf"n_robots must be an integer in \[1, 10000\].*got {n_robots}"):
         uncertain_crowd.parallel_env(scenario="random", n_robots=n_robots)
 
 
@@ -78,7 +78,7 @@ def test_circle_scenario_without_room_for_its_robots() -> None:
      r"random: obstacle_size must be a \(min, max\) pair .* with min <= max, got \(0.6, 0.2\)"),
     ("random", "min_separation", float("nan"), r"random: min_separation must be .*got nan"),
     ("random", "min_separation", -1, r"random: min_separation must be .*got -1"),
-    ("circle", "n_robots", True, r"n_robots must be an integer in \[1, 1000\].*got True"),
+    ("circle", "n_robots", True, r"n_robots must be an integer in \[1, 10000\].*got True"),
     ("random", "walls", "no", r"random: walls must be True or False, got 'no'"),
     ("random", "max_cycles", 0, r"random: max_cycles must be an integer in \[1, 1000000000\]"),
 ])

@@ -262,3 +262,62 @@ def test_circle_behind_with_full_fov(n_beams, heading):
     assert hit[-1] and hit[1]  # the hit beams lie on both sides of the seam
     assert np.all(kind[0][hit] == HitKind.OBSTACLE) and np.all(owner[0][hit] == 0)
     assert np.all(kind[0][~hit] == HitKind.NONE)
+
+
+def _cast(world: World, robots, grid_pairs: int) -> tuple[np.ndarray, np.ndarray]:
+    from uncertain_crowd.core.lidar import cast_rays
+
+    robots = np.asarray(robots, dtype=np.int64)
+    b = world.lidar.n_beams
+    ranges, prim = np.empty((len(robots), b)), np.empty((len(robots), b), np.int64)
+    cast_rays(world.positions[robots], world.headings[robots], float(world._angles[0]),
+              world._da, b, float(world.lidar.max_range), world.static.segments,
+              world.circles(), world._circle_of_robot[robots], ranges, prim, grid_pairs)
+    return ranges, prim
+
+
+def test_the_grid_broad_phase_gives_the_all_pairs_scan_bit_for_bit():
+    # every random scene, and a 60 m crowd of 400 robots with long walls crossing many cells
+    worlds = [_random_scene(seed) for seed in range(N_SCENES)]
+    crowd = make_scenario("random", n_robots=400, world_size=40.0, n_obstacles=60)
+    layout = crowd.build(np.random.default_rng(3), RADIUS)
+    worlds.append((_world(layout, LidarConfig()), np.arange(400)))
+    for world, robots in worlds:
+        grid = _cast(world, robots, grid_pairs=0)           # always the grid
+        pairs = _cast(world, robots, grid_pairs=10**12)     # never
+        np.testing.assert_array_equal(grid[0], pairs[0])
+        np.testing.assert_array_equal(grid[1], pairs[1])
+    # the crowd's scans see robots, walls and obstacles: the grid found them all
+    hit = set(np.unique(grid[1]).tolist())
+    n_seg = world.static.segments.shape[0]
+    assert -1 in hit and any(0 <= p < n_seg for p in hit) and any(p >= n_seg for p in hit)
+
+
+def test_the_grid_lists_each_primitive_in_every_cell_it_overlaps():
+    from uncertain_crowd.core.lidar import build_grid
+
+    segments = np.array([[0.0, 0.0, 9.0, 0.0]])   # a 9 m wall along the x axis
+    circles = np.array([[4.1, 4.1, 0.2], [8.9, 8.9, 0.1]])
+    x0, y0, cell, nx, ny, start, items = build_grid(segments, circles, 4.0)
+    assert (x0, y0, cell, nx, ny) == (0.0, 0.0, 4.0, 3, 3)
+
+    def cell_items(ix, iy):
+        k = iy * nx + ix
+        return items[start[k]:start[k + 1]].tolist()
+
+    # the wall in the 3 cells of row 0; the first circle (index 1) straddles x = y = 4, so the
+    # cells (0..1) x (0..1) hold it; the second only its corner cell
+    assert [cell_items(ix, 0) for ix in range(3)] == [[0, 1], [0, 1], [0]]
+    assert cell_items(0, 1) == cell_items(1, 1) == [1] and cell_items(2, 1) == []
+    assert cell_items(2, 2) == [2]
+
+
+def test_ten_thousand_robots_at_crowd_density_are_placed_and_scanned():
+    # 0.25 robots per m^2 in a 200 m plane: the spawner places them, every robot gets a scan
+    env = make_scenario("random", n_robots=10_000, world_size=200.0)
+    layout = env.build(np.random.default_rng(0), RADIUS)
+    world = _world(layout, LidarConfig())
+    ranges, kind, _ = _scan(world, np.arange(0, 10_000, 97))
+    assert ranges.shape == (104, 180) and (kind == HitKind.ROBOT).any()
+    start = np.asarray(layout.starts)[:, :2]
+    assert len(start) == 10_000

@@ -67,7 +67,7 @@ option of the scenario (a misspelt
 option is an error that lists the valid ones). Every argument is checked by
 :mod:`uncertain_crowd.validation`: a bad value is a ``ValueError`` (a scenario's: a
 ``ScenarioError``) naming it and its valid range, e.g. ``dt`` in (0, 1] s, ``n_robots`` in
-[1, 1000], ``robot_radius`` in (0, 1000] m; bools are not numbers.
+[1, 10000], ``robot_radius`` in (0, 1000] m; bools are not numbers.
 
 Privileged state: :meth:`UncertainCrowdEnv.world_state` returns a read-only
 :class:`~uncertain_crowd.core.state.WorldState` (every robot's pose, velocity, goal and radius,

@@ -8,7 +8,7 @@ valid range or choices, and the value given::
 
     >>> check_int("n_robots", 0, low=1, high=MAX_ROBOTS)
     Traceback (most recent call last):
-    ValueError: n_robots must be an integer in [1, 1000], got 0
+    ValueError: n_robots must be an integer in [1, 10000], got 0
     >>> check_real("radius", float("nan"), low=0.0, context="circle")
     Traceback (most recent call last):
     ValueError: circle: radius must be a finite number >= 0, got nan
@@ -42,7 +42,7 @@ MAX_COORDINATE_M = 1.0e4
 #: half its linear slop (2.5 mm), so a smaller polygon degenerates.
 MIN_SIZE_M = 0.01
 #: The most robots a scenario may hold.
-MAX_ROBOTS = 1000
+MAX_ROBOTS = 10_000
 #: The most items (obstacles, pillars) a scenario option may ask for.
 MAX_COUNT = 10_000
 #: The longest time limit (control steps).

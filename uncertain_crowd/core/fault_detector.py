@@ -11,15 +11,15 @@ effect, (v, w), which the simulator applies as: move ``v dt`` along the old head
 - **still while moving**: a return (below the maximum range) bit-identical to the beam's reading
   ``STILL_STEPS`` steps ago while the robot moved or turned since (a real return changes when the
   robot moves); held.
-- **inconsistent with ego-motion**: the last scan's returns are moved into the current frame by
-  the robot's own motion. Every object moves at most ``object_speed`` (m/s) in one step, so a
-  current return with no old return within ``delta = object_speed dt + SLACK_M`` (plus the beam
-  spacing at its range) is *unexplained*, an old return with no current one near it while the beam
-  at its bearing reads beyond it has *vanished*, a beam that reads beyond both neighbours, or
-  beyond the nearest returns within ``HOLE_REACH`` beams on each side when these lie on one
-  surface, is a *hole* (a lost return), and a beam that reads through the old return at its bearing while a beam within two
-  still sees it reads *through* (weighted ``THROUGH_WEIGHT``). Returns of beams that were suspect
-  at the last step vouch for nothing. These events are accumulated per beam by a CUSUM
+- **inconsistent with ego-motion**: the last scan's returns are moved into the current frame by the
+  robot's own motion. Every object moves at most ``object_speed`` (m/s) in one step, so a current
+  return with no old return within ``delta = object_speed dt + SLACK_M`` (plus the beam spacing at
+  its range) is *unexplained*, an old return with no current one near it while the beam at its
+  bearing reads beyond it has *vanished*, a beam that reads beyond both neighbours, or beyond the
+  nearest returns within ``HOLE_REACH`` beams on each side when these lie on one surface, is a
+  *hole* (a lost return), and a beam that reads through the old return at its bearing while a beam
+  within two still sees it reads *through* (weighted ``THROUGH_WEIGHT``). Returns of beams that
+  were suspect at the last step vouch for nothing. These events are accumulated per beam by a CUSUM
   (``S = max(0, S + x - CUSUM_DRIFT)``), so isolated events (object edges, robots that end) fade
   and repeated ones build up.
 - **spread along a still run**: a beam that has not changed since ``STILL_STEPS`` ago, beside a

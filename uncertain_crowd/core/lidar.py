@@ -11,12 +11,13 @@ Ranges are measured from the robot's centre, in metres, and clipped to ``max_ran
 that hits nothing reads ``max_range``). Each beam also reports what it hit as a
 (:class:`HitKind`, owner index) pair.
 
-The kernel (:func:`cast_rays`) does a broad phase per robot: a primitive farther than the
-maximum range is skipped, and a near one is tested only against the beams inside the angular
-interval it subtends. It follows Box2D's conventions: a circle that contains the ray's origin is
-not hit (so a robot never sees itself) and segments are two-sided. :func:`reference_scan` casts
-the same beams with Box2D's ``b2World.RayCast`` and stays in the code base for tests and for the
-benchmark.
+The kernel (:func:`cast_rays`) does a broad phase per robot: only the primitives listed in the
+cells of a uniform grid (cells of the maximum range) near the robot are looked at, when the scene
+is large enough for the grid to pay; a primitive farther than the maximum range is skipped, and a
+near one is tested only against the beams inside the angular interval it subtends. It follows
+Box2D's conventions: a circle that contains the ray's origin is not hit (so a robot never sees
+itself) and segments are two-sided. :func:`reference_scan` casts the same beams with Box2D's
+``b2World.RayCast`` and stays in the code base for tests and for the benchmark.
 """
 
 from __future__ import annotations
@@ -68,6 +69,10 @@ class LidarConfig:
 
 
 _TWO_PI = 2.0 * np.pi
+#: robot-primitive pairs above which :func:`cast_rays` finds each robot's primitives on a grid
+GRID_PAIRS = 20_000
+#: at most this many grid cells (the cell grows for a scene that would need more)
+GRID_MAX_CELLS = 1 << 20
 
 
 @numba.njit(cache=True, fastmath=False, nogil=True)
@@ -133,6 +138,77 @@ def _wrap(a):
 
 
 @numba.njit(cache=True, nogil=True)
+def _bounds(segments, circles, i):
+    # the axis-aligned box of primitive i (segments first, then circles)
+    n_seg = segments.shape[0]
+    if i < n_seg:
+        return (min(segments[i, 0], segments[i, 2]), min(segments[i, 1], segments[i, 3]),
+                max(segments[i, 0], segments[i, 2]), max(segments[i, 1], segments[i, 3]))
+    c = i - n_seg
+    r = circles[c, 2]
+    return circles[c, 0] - r, circles[c, 1] - r, circles[c, 0] + r, circles[c, 1] + r
+
+
+@numba.njit(cache=True, nogil=True)
+def build_grid(segments, circles, cell):
+    """A uniform grid over every primitive (segments, then circles, one index space): each
+    primitive is listed in every cell its bounding box overlaps. Returns ``(x0, y0, cell, nx,
+    ny, start, items)``: cell ``(ix, iy)`` holds ``items[start[k]:start[k + 1]]``, ``k = iy nx
+    + ix``. ``cell`` grows when the scene would need more than ``GRID_MAX_CELLS`` cells."""
+    m = segments.shape[0] + circles.shape[0]
+    x0, y0, x1, y1 = np.inf, np.inf, -np.inf, -np.inf
+    for i in range(m):
+        a, b, c, d = _bounds(segments, circles, i)
+        x0, y0, x1, y1 = min(x0, a), min(y0, b), max(x1, c), max(y1, d)
+    if m == 0:
+        x0 = y0 = 0.0
+        x1 = y1 = 1.0
+    while (int((x1 - x0) / cell) + 1) * (int((y1 - y0) / cell) + 1) > GRID_MAX_CELLS:
+        cell *= 2.0
+    nx, ny = int((x1 - x0) / cell) + 1, int((y1 - y0) / cell) + 1
+    start = np.zeros(nx * ny + 1, np.int64)
+    for i in range(m):  # count
+        a, b, c, d = _bounds(segments, circles, i)
+        for iy in range(int((b - y0) / cell), int((d - y0) / cell) + 1):
+            for ix in range(int((a - x0) / cell), int((c - x0) / cell) + 1):
+                start[iy * nx + ix + 1] += 1
+    for k in range(nx * ny):
+        start[k + 1] += start[k]
+    items = np.empty(start[-1], np.int64)
+    fill = start[:-1].copy()
+    for i in range(m):  # fill, in ascending index
+        a, b, c, d = _bounds(segments, circles, i)
+        for iy in range(int((b - y0) / cell), int((d - y0) / cell) + 1):
+            for ix in range(int((a - x0) / cell), int((c - x0) / cell) + 1):
+                k = iy * nx + ix
+                items[fill[k]] = i
+                fill[k] += 1
+    return x0, y0, cell, nx, ny, start, items
+
+
+@numba.njit(cache=True, nogil=True)
+def _near(ox, oy, max_range, x0, y0, cell, nx, ny, start, items, stamp, n, found):
+    # the primitives listed in the cells that the square of half-side max_range about the
+    # origin overlaps, each once (stamp), in ascending index: the order of the all-pairs pass
+    count = 0
+    ix0 = max(0, int((ox - max_range - x0) // cell))
+    ix1 = min(nx - 1, int((ox + max_range - x0) // cell))
+    iy0 = max(0, int((oy - max_range - y0) // cell))
+    iy1 = min(ny - 1, int((oy + max_range - y0) // cell))
+    for iy in range(iy0, iy1 + 1):
+        for ix in range(ix0, ix1 + 1):
+            k = iy * nx + ix
+            for q in range(start[k], start[k + 1]):
+                i = items[q]
+                if stamp[i] != n:
+                    stamp[i] = n
+                    found[count] = i
+                    count += 1
+    found[:count].sort()
+    return count
+
+
+@numba.njit(cache=True, nogil=True)
 def cast_rays(
     origins,
     headings,
@@ -145,19 +221,31 @@ def cast_rays(
     self_circle,
     out_range,
     out_prim,
+    grid_pairs=GRID_PAIRS,
 ):
     """Cast ``n_beams`` beams from every origin; fill ``out_range`` (N, B) and ``out_prim`` (N, B).
 
     Beam ``i`` of robot ``n`` points at ``headings[n] + a0 + i * da``. ``out_prim`` gets the index
     of the primitive hit: ``0..M-1`` for segments, ``M..M+K-1`` for circles, ``-1`` for none.
     ``self_circle[n]`` is the index in ``circles`` of robot ``n``'s own body (skipped), or -1.
+    With more than ``grid_pairs`` robot-primitive pairs (default :data:`GRID_PAIRS`), the
+    primitives near each robot come from a uniform grid (:func:`build_grid`) instead of all of
+    them; they are tested in the same order, so the result is the same bit for bit.
     """
     n_rob = origins.shape[0]
     n_seg = segments.shape[0]
-    n_circ = circles.shape[0]
+    m = n_seg + circles.shape[0]
     windows = np.empty((2, 2), dtype=np.int64)
     cos_b = np.empty(n_beams)
     sin_b = np.empty(n_beams)
+    gridded = n_rob * m > grid_pairs
+    if gridded:
+        x0, y0, cell, nx, ny, start, items = build_grid(segments, circles, max(max_range, 0.5))
+        stamp = np.full(m, -1, np.int64)
+        found = np.empty(m, np.int64)
+    else:
+        x0, y0, cell, nx, ny = 0.0, 0.0, 1.0, 1, 1
+        start = items = stamp = found = np.zeros(0, np.int64)
     for n in range(n_rob):
         ox = origins[n, 0]
         oy = origins[n, 1]
@@ -168,43 +256,50 @@ def cast_rays(
             sin_b[i] = np.sin(a)
             out_range[n, i] = max_range
             out_prim[n, i] = -1
-        for s in range(n_seg):
-            x1 = segments[s, 0]
-            y1 = segments[s, 1]
-            x2 = segments[s, 2]
-            y2 = segments[s, 3]
-            # distance from the origin to the segment
-            ex = x2 - x1
-            ey = y2 - y1
-            ll = ex * ex + ey * ey
-            u = 0.0
-            if ll > 0.0:
-                u = ((ox - x1) * ex + (oy - y1) * ey) / ll
-                u = min(1.0, max(0.0, u))
-            px = x1 + u * ex - ox
-            py = y1 + u * ey - oy
-            dist = np.sqrt(px * px + py * py)
-            if dist > max_range:
+        count = m
+        if gridded:
+            count = _near(ox, oy, max_range, x0, y0, cell, nx, ny, start, items, stamp, n, found)
+        for q in range(count):  # ascending index: segments, then circles
+            i = found[q] if gridded else q
+            if i < n_seg:
+                x1 = segments[i, 0]
+                y1 = segments[i, 1]
+                x2 = segments[i, 2]
+                y2 = segments[i, 3]
+                # distance from the origin to the segment
+                ex = x2 - x1
+                ey = y2 - y1
+                ll = ex * ex + ey * ey
+                u = 0.0
+                if ll > 0.0:
+                    u = ((ox - x1) * ex + (oy - y1) * ey) / ll
+                    u = min(1.0, max(0.0, u))
+                px = x1 + u * ex - ox
+                py = y1 + u * ey - oy
+                dist = np.sqrt(px * px + py * py)
+                if dist > max_range:
+                    continue
+                if dist < 1e-9:
+                    count_w = 1
+                    windows[0, 0] = 0
+                    windows[0, 1] = n_beams
+                else:
+                    a1 = _wrap(np.arctan2(y1 - oy, x1 - ox) - h)
+                    a2 = _wrap(np.arctan2(y2 - oy, x2 - ox) - h)
+                    lo = min(a1, a2)
+                    hi = max(a1, a2)
+                    if hi - lo > np.pi:  # the segment subtends the arc through +-pi
+                        lo, hi = hi, lo + _TWO_PI
+                    count_w = _beam_window(lo - 1e-7, hi + 1e-7, a0, da, n_beams, windows)
+                for w in range(count_w):
+                    for b in range(windows[w, 0], windows[w, 1]):
+                        t = _segment_hit(ox, oy, cos_b[b], sin_b[b], x1, y1, x2, y2,
+                                         out_range[n, b])
+                        if t < out_range[n, b]:
+                            out_range[n, b] = t
+                            out_prim[n, b] = i
                 continue
-            if dist < 1e-9:
-                count = 1
-                windows[0, 0] = 0
-                windows[0, 1] = n_beams
-            else:
-                a1 = _wrap(np.arctan2(y1 - oy, x1 - ox) - h)
-                a2 = _wrap(np.arctan2(y2 - oy, x2 - ox) - h)
-                lo = min(a1, a2)
-                hi = max(a1, a2)
-                if hi - lo > np.pi:  # the segment subtends the arc through +-pi
-                    lo, hi = hi, lo + _TWO_PI
-                count = _beam_window(lo - 1e-7, hi + 1e-7, a0, da, n_beams, windows)
-            for w in range(count):
-                for i in range(windows[w, 0], windows[w, 1]):
-                    t = _segment_hit(ox, oy, cos_b[i], sin_b[i], x1, y1, x2, y2, out_range[n, i])
-                    if t < out_range[n, i]:
-                        out_range[n, i] = t
-                        out_prim[n, i] = s
-        for c in range(n_circ):
+            c = i - n_seg
             if c == self_circle[n]:
                 continue
             cx = circles[c, 0]
@@ -219,13 +314,13 @@ def cast_rays(
             lo = mid - half
             if lo <= -np.pi:
                 lo += _TWO_PI
-            count = _beam_window(lo - 1e-7, lo + 2.0 * half + 1e-7, a0, da, n_beams, windows)
-            for w in range(count):
-                for i in range(windows[w, 0], windows[w, 1]):
-                    t = _circle_hit(ox, oy, cos_b[i], sin_b[i], cx, cy, r, out_range[n, i])
-                    if t < out_range[n, i]:
-                        out_range[n, i] = t
-                        out_prim[n, i] = n_seg + c
+            count_w = _beam_window(lo - 1e-7, lo + 2.0 * half + 1e-7, a0, da, n_beams, windows)
+            for w in range(count_w):
+                for b in range(windows[w, 0], windows[w, 1]):
+                    t = _circle_hit(ox, oy, cos_b[b], sin_b[b], cx, cy, r, out_range[n, b])
+                    if t < out_range[n, b]:
+                        out_range[n, b] = t
+                        out_prim[n, b] = i
 
 
 def reference_scan(

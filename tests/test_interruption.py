@@ -46,3 +46,54 @@ def test_a_stopped_run_says_what_it_keeps_and_resumes_from_there(tmp_path, sig):
     assert again.returncode == 0, again.stderr[-2000:]
     assert f"Resuming {run} from episode {kept} (its last checkpoint)" in again.stdout
     assert f"{kept + 1} episodes, finished." in again.stdout
+
+
+STUDY = ["study", "--variants", "baseline", "--seeds", "0", "1", "--preset", "quick",
+         "--episodes", "6", "--extra-train", "max_cycles", "40", "learning_starts", "50",
+         "random_transitions", "50", "checkpoint_every", "1", "eval_episodes", "0",
+         "--malfunctions", "stuck", "--fovs-deg", "90", "--repeats", "1", "--sweep-repeats", "1",
+         "--n-robots", "3", "--behaviours", "--no-probe", "--generalisation", "--workers", "2"]
+
+
+# Box2D's SWIG wrappers print this from a destructor at a worker's exit when the interrupt lands
+# while it builds a world; nothing of ours raised it
+SWIG_EXIT_NOISE = re.compile(
+    r"Exception ignored in: <function b2\w+\.__del__.*?TypeError: [^\n]*\n", re.S)
+
+
+@pytest.mark.parametrize("group", [True, False], ids=["ctrl-c-to-the-group", "sigterm"])
+def test_a_stopped_study_stops_its_workers_says_what_it_keeps_and_continues(tmp_path, group):
+    import os
+
+    cmd = STUDY + ["--out", str(tmp_path / "s")]
+    # Ctrl-C in a terminal reaches the whole process group (the workers too); SIGTERM the parent
+    proc = subprocess.Popen([sys.executable, "-m", "trainers.cli", *cmd], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 150
+    while not list(tmp_path.glob("s/*/checkpoint.pt")) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert list(tmp_path.glob("s/*/checkpoint.pt")), "no checkpoint within 150 s"
+    if group:
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err[-2000:]
+    assert "Traceback" not in SWIG_EXIT_NOISE.sub("", err), err[-2000:]
+    line = err.strip().splitlines()[-1]
+    assert line.startswith("interrupted: the study folder keeps every finished training"), line
+    assert line.endswith("continue with: uncertain-crowd " + " ".join(cmd)), line
+    # no worker outlives it (multiprocessing's resource tracker ends a moment after)
+    for _ in range(50):
+        left = subprocess.run(["pgrep", "-a", "-s", str(proc.pid)], capture_output=True,
+                              text=True).stdout.strip()
+        if not left:
+            break
+        time.sleep(0.2)
+    assert left == "", left
+    again = subprocess.run([sys.executable, "-m", "trainers.cli", *cmd], capture_output=True,
+                           text=True, timeout=300)
+    assert again.returncode == 0, again.stderr[-2000:]
+    for seed in (0, 1):
+        assert (tmp_path / "s" / "cells" / f"baseline-seed{seed}" / "stuck-fov90"
+                / "summary.json").is_file()

@@ -4,17 +4,20 @@
 an animation and a table of outcomes to a run folder. ``uncertain-crowd <command> --help``
 explains every option. A bad argument, a missing or corrupt file, or a run folder in use ends the
 command with one line, ``error: ...``, and exit status 2; set UNCERTAIN_CROWD_DEBUG=1 for the
-traceback.
+traceback. Ctrl-C or SIGTERM stops a command with one line saying what it keeps and the exact
+command that continues it, and exit status 130 (``train`` says which episode it keeps).
 """
 
 from __future__ import annotations
 
 import importlib
 import os
+import shlex
 import sys
 
 import tyro
 
+from trainers.common.interruption import terminate_as_interrupt
 from trainers.common.run_lock import RunFolderLocked
 from trainers.common.scenario_listing import ScenariosArgs
 from trainers.evaluation.evaluate import EvaluateArgs
@@ -49,6 +52,16 @@ ENVIRONMENT = {"train": {"OMP_WAIT_POLICY": "PASSIVE"}, "study": {"OMP_WAIT_POLI
 USER_ERRORS = (ValueError, FileNotFoundError, NotADirectoryError, IsADirectoryError,
                RunFolderLocked)
 DEBUG_VARIABLE = "UNCERTAIN_CROWD_DEBUG"
+#: what a command stopped by Ctrl-C or SIGTERM keeps (``train`` says it itself); each of these
+#: continues when the same command is run again (with RESUME_FLAG's flag added)
+KEEPS = {
+    "study": "the study folder keeps every finished training, probe and cell, and each "
+             "unfinished training its last checkpoint",
+    "collect": "the dataset folder keeps every finished shard",
+    "detect-faults": "the output folder keeps every finished cell",
+    "train-predictor": "the output folder keeps the last finished epoch",
+}
+RESUME_FLAG = {"train-predictor": "--resume"}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -60,7 +73,18 @@ def main(argv: list[str] | None = None) -> None:
             for key, value in ENVIRONMENT.get(name, {}).items():
                 os.environ.setdefault(key, value)
             try:
-                importlib.import_module(module).main(args)
+                with terminate_as_interrupt():
+                    importlib.import_module(module).main(args)
+            except KeyboardInterrupt:
+                if name == "train":  # it said what it keeps and exited itself; not reached
+                    raise
+                said = list(sys.argv[1:] if argv is None else argv)
+                if name in RESUME_FLAG and RESUME_FLAG[name] not in said:
+                    said.append(RESUME_FLAG[name])
+                kept = KEEPS.get(name, "what it wrote so far may be incomplete")
+                print(f"\ninterrupted: {kept}; continue with: uncertain-crowd "
+                      f"{shlex.join(said)}", file=sys.stderr)
+                raise SystemExit(130) from None
             except USER_ERRORS as err:
                 if os.environ.get(DEBUG_VARIABLE):
                     raise

@@ -11,14 +11,12 @@ continues and how many recorded episodes it discards.
 from __future__ import annotations
 
 import csv
-import signal
 import sys
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
 
+from trainers.common.interruption import terminate_as_interrupt
 from trainers.sac.config import TrainArgs, TrainConfig
 from trainers.sac.trainer import TrainResult, read_checkpoint, resume, train
 
@@ -27,19 +25,6 @@ def run_name(cfg: TrainConfig) -> str:
     """The default run folder name: ``<policy>-<scenario>-<preset>-seed<seed>-<time>``."""
     stamp = time.strftime("%Y%m%d-%H%M%S")
     return f"{cfg.policy}-{cfg.scenario}-{cfg.preset}-seed{cfg.seed}-{stamp}"
-
-
-@contextmanager
-def terminate_as_interrupt() -> Iterator[None]:
-    """SIGTERM (what a scheduler or ``kill`` sends) stops the block as Ctrl-C does."""
-    def interrupt(signum: int, frame: object) -> None:
-        raise KeyboardInterrupt(signal.Signals(signum).name)
-
-    old = signal.signal(signal.SIGTERM, interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, old)
 
 
 def checkpointed_episodes(run_dir: Path) -> int:
@@ -101,5 +86,4 @@ def main(args: TrainArgs) -> TrainResult:
     return result
 
 
-__all__ = ["checkpointed_episodes", "main", "recorded_after", "run_name",
-           "terminate_as_interrupt"]
+__all__ = ["checkpointed_episodes", "main", "recorded_after", "run_name"]

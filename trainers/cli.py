@@ -1,11 +1,16 @@
 """The ``uncertain-crowd`` command line: one program, one subcommand per job.
 
-``uncertain-crowd rollout`` runs a controller on a scenario for a few seeded episodes and writes
-an animation and a table of outcomes to a run folder. ``uncertain-crowd <command> --help``
-explains every option. A bad argument, a missing or corrupt file, or a run folder in use ends the
-command with one line, ``error: ...``, and exit status 2; set UNCERTAIN_CROWD_DEBUG=1 for the
-traceback. Ctrl-C or SIGTERM stops a command with one line saying what it keeps and the exact
-command that continues it, and exit status 130 (``train`` says which episode it keeps).
+The jobs, in the order a reproduction runs them: ``scenarios`` lists the scenes and their options;
+``rollout`` animates a controller in one; ``collect``, ``train-predictor`` and ``eval-predictor``
+make the uncertainty predictor; ``train`` trains a shared SAC policy and ``evaluate`` measures it
+(under a sensor malfunction with ``--effective-fov-deg``); ``probe`` measures how its actions
+follow the uncertainty; ``detect-faults`` measures the per-beam fault evidence; ``study`` trains
+and evaluates variants over training seeds; ``reproduce`` runs the paper's section V.
+``uncertain-crowd <command> --help`` explains every option. A bad argument, a missing or corrupt
+file, or a run folder in use ends the command with one line, ``error: ...``, and exit status 2; set
+UNCERTAIN_CROWD_DEBUG=1 for the traceback. Ctrl-C or SIGTERM stops a command with one line saying
+what it keeps and the exact command that continues it, and exit status 130 (``train`` says which
+episode it keeps).
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ log-determinant of the squashing.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 from torch import Tensor, nn
@@ -30,6 +30,9 @@ from policies.mapping import mapped_uncertainty, speed_cap, uncertainty_mapping
 from policies.trunk import LongTrunk
 from uncertain_crowd.validation import check_bool, check_real
 
+if TYPE_CHECKING:
+    from policies.predictor import UncertaintyPredictor
+
 NEGATIVE_ALPHA = ("gaussian", "action")
 
 
@@ -37,7 +40,12 @@ class SquashedGaussianActor(nn.Module):
     """Common part: the action bounds, sampling and deterministic actions."""
 
     kind: str = ""
-    inputs: nn.Module
+    # submodules and buffers, declared for mypy (it reads them through Module.__getattr__ as
+    # Tensor | Module); set in __init__
+    inputs: ScanStackInput | UncertaintyInput
+    trunk: LongTrunk
+    action_low: Tensor
+    action_high: Tensor
     #: what a negative temperature acts on (see :func:`trainers.sac.learner.entropy_log_prob`)
     negative_alpha: str = "action"
 
@@ -132,6 +140,7 @@ class UncertaintyAwareActor(SquashedGaussianActor):
     """
 
     kind = "uncertainty"
+    inputs: UncertaintyInput
 
     def __init__(self, n_beams: int = 180, max_range: float = 4.0, sigma_lo: float = 0.0,
                  sigma_hi: float = 1.0, log_std_min: float = -2.0, log_std_max: float = 2.0,
@@ -154,7 +163,8 @@ class UncertaintyAwareActor(SquashedGaussianActor):
         self.trunk = LongTrunk(n_channels, n_beams, 4, 2, 1, conv_channels, fc_sizes, generator)
 
     @classmethod
-    def from_predictor(cls, predictor: nn.Module, **kwargs: Any) -> UncertaintyAwareActor:
+    def from_predictor(cls, predictor: UncertaintyPredictor, **kwargs: Any
+                       ) -> UncertaintyAwareActor:
         """An actor for ``predictor``'s beams, max range and calibration (``sigma_lo/hi``)."""
         return cls(n_beams=predictor.n_beams, max_range=predictor.max_range,
                    sigma_lo=float(predictor.sigma_lo), sigma_hi=float(predictor.sigma_hi),
@@ -171,6 +181,7 @@ class UncertaintyAwareActor(SquashedGaussianActor):
     def distribution_from(self, inputs: NetworkInputs) -> tuple[Tensor, Tensor]:
         channels = inputs.channels if self.mean_reads_uncertainty else inputs.channels[:, :2]
         mean = self.trunk(channels, inputs.extras)[0]
+        assert inputs.sigma is not None  # UncertaintyInput always gives the sigma
         log_std = uncertainty_mapping(inputs.scan_norm, inputs.sigma, self.inputs.sigma_lo,
                                       self.inputs.sigma_hi, self.log_std_min, self.log_std_max)
         return mean, log_std.unsqueeze(-1).expand_as(mean)
@@ -178,6 +189,7 @@ class UncertaintyAwareActor(SquashedGaussianActor):
     def action_bounds(self, inputs: NetworkInputs) -> tuple[Tensor, Tensor]:
         if self.speed_cap_gain == 0.0:
             return self.action_low, self.action_high
+        assert inputs.sigma is not None  # UncertaintyInput always gives the sigma
         sigma_bar_a = mapped_uncertainty(inputs.scan_norm, inputs.sigma, self.inputs.sigma_lo,
                                          self.inputs.sigma_hi)
         cap = speed_cap(sigma_bar_a, self.speed_cap_gain)
@@ -204,6 +216,7 @@ class GaussianActor(SquashedGaussianActor):
     """
 
     kind = "baseline"
+    inputs: ScanStackInput
 
     def __init__(self, n_beams: int = 180, max_range: float = 4.0, n_frames: int = 3,
                  log_std_min: float = -2.0, log_std_max: float = 2.0, conv_channels: int = 32,

@@ -13,12 +13,16 @@ action joins, so that the actor's loss can take the observation part without gra
 from __future__ import annotations
 
 import copy
+from typing import TYPE_CHECKING
 
 import torch
 from torch import Tensor, nn
 
-from policies.inputs import NetworkInputs
+from policies.inputs import NetworkInputs, ScanStackInput, UncertaintyInput
 from policies.trunk import LongTrunk
+
+if TYPE_CHECKING:
+    from policies.actors import SquashedGaussianActor
 
 
 class TwinQCritic(nn.Module):
@@ -32,8 +36,12 @@ class TwinQCritic(nn.Module):
         generator: for the initial weights.
     """
 
-    def __init__(self, inputs: nn.Module, action_dim: int = 2, conv_channels: int = 32,
-                 fc_sizes: tuple[int, int] = (256, 128),
+    # submodules, declared for mypy (it reads them through Module.__getattr__ as Tensor | Module)
+    inputs: ScanStackInput | UncertaintyInput
+    trunk: LongTrunk
+
+    def __init__(self, inputs: ScanStackInput | UncertaintyInput, action_dim: int = 2,
+                 conv_channels: int = 32, fc_sizes: tuple[int, int] = (256, 128),
                  generator: torch.Generator | None = None):
         super().__init__()
         self.inputs = inputs
@@ -44,7 +52,7 @@ class TwinQCritic(nn.Module):
                                fc_sizes, generator)
 
     @classmethod
-    def for_actor(cls, actor: nn.Module, generator: torch.Generator | None = None
+    def for_actor(cls, actor: SquashedGaussianActor, generator: torch.Generator | None = None
                   ) -> TwinQCritic:
         """Critics reading what ``actor`` reads, with the actor's trunk widths."""
         return cls(copy.deepcopy(actor.inputs), 2, actor.trunk.conv_channels,

@@ -72,6 +72,9 @@ class UncertaintyInput(nn.Module):
     :data:`MODES`.
     """
 
+    sigma_lo: Tensor  # buffers (declared for mypy, which reads them as Tensor | Module)
+    sigma_hi: Tensor
+
     def __init__(self, n_beams: int, max_range: float, sigma_lo: float, sigma_hi: float,
                  mode: str = "balanced"):
         super().__init__()

@@ -122,7 +122,7 @@ class LearnedPolicy(Policy):
     def reset(self, env: Any, seed: int | None = None) -> None:
         base = env.unwrapped
         n_beams, max_range = base.lidar.n_beams, base.lidar.max_range
-        inputs: Any = self.actor.inputs  # an nn.Module attribute: mypy sees Tensor | Module
+        inputs: Any = self.actor.inputs  # n_frames below: only the scan stack's inputs have it
         if (inputs.n_beams, inputs.max_range) != (n_beams, max_range):
             raise ValueError(
                 f"the policy was trained for {inputs.n_beams} beams of {inputs.max_range} m; the "

@@ -54,9 +54,9 @@ class LongTrunk(nn.Module):
         e, c, k = members, conv_channels, conv_channels
         self.members, self.in_channels, self.n_beams = e, in_channels, n_beams
         self.extra_dim, self.out_dim, self.conv_channels = extra_dim, out_dim, conv_channels
-        self.fc_sizes = tuple(fc_sizes)
+        h1, h2 = fc_sizes
+        self.fc_sizes = (h1, h2)
         flat = c * conv_output_length(n_beams)
-        h1, h2 = self.fc_sizes
         self.conv1_weight = nn.Parameter(torch.empty(e * c, in_channels, 5))
         self.conv1_bias = nn.Parameter(torch.empty(e * c))
         self.conv2_weight = nn.Parameter(torch.empty(e * k, c, 3))

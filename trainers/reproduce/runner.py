@@ -35,7 +35,7 @@ import shlex
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Annotated, Any, Literal, cast
+from typing import Annotated, Any, Literal
 
 import tyro
 
@@ -236,8 +236,7 @@ def _n_beams_of(path: Path) -> int:
     from policies.learned import load_policy
 
     actor, _ = load_policy(path)
-    # a plain int attribute of the inputs module, which torch types as `Tensor | Module`
-    return int(cast(int, actor.inputs.n_beams))
+    return int(actor.inputs.n_beams)
 
 
 # ------------------------------------------------------------------------------ evaluation

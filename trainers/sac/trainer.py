@@ -142,9 +142,8 @@ class Trainer:
         self.last_eval: dict[str, float] | None = None
         self.best_eval: dict[str, float] | None = None
         self.eval_env = None
-        # registered buffers, which torch types as `Tensor | Module`
-        self.low = cast(torch.Tensor, self.sac.actor.action_low)
-        self.high = cast(torch.Tensor, self.sac.actor.action_high)
+        self.low = self.sac.actor.action_low
+        self.high = self.sac.actor.action_high
         if state is not None:
             self._load_state(state)
         self.run_dir.mkdir(parents=True, exist_ok=True)

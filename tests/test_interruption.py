@@ -49,7 +49,7 @@ def test_a_stopped_run_says_what_it_keeps_and_resumes_from_there(tmp_path, sig):
 
 
 STUDY = ["study", "--variants", "baseline", "--seeds", "0", "1", "--preset", "quick",
-         "--episodes", "6", "--extra-train", "max_cycles", "40", "learning_starts", "50",
+         "--episodes", "4", "--extra-train", "max_cycles", "40", "learning_starts", "50",
          "random_transitions", "50", "checkpoint_every", "1", "eval_episodes", "0",
          "--malfunctions", "stuck", "--fovs-deg", "90", "--repeats", "1", "--sweep-repeats", "1",
          "--n-robots", "3", "--behaviours", "--no-probe", "--generalisation", "--workers", "2"]

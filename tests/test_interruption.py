@@ -97,3 +97,20 @@ def test_a_stopped_study_stops_its_workers_says_what_it_keeps_and_continues(tmp_
     for seed in (0, 1):
         assert (tmp_path / "s" / "cells" / f"baseline-seed{seed}" / "stuck-fov90"
                 / "summary.json").is_file()
+
+
+def test_a_signal_during_the_checkpoint_writes_waits_until_they_are_done():
+    import os
+
+    from trainers.common.interruption import signals_deferred, terminate_as_interrupt
+
+    done = []
+    with pytest.raises(KeyboardInterrupt), terminate_as_interrupt():
+        with signals_deferred():
+            os.kill(os.getpid(), signal.SIGTERM)   # arrives while the files are written
+            time.sleep(0.05)
+            done.append("buffer")
+            os.kill(os.getpid(), signal.SIGINT)
+            done.append("checkpoint")
+        done.append("after")                       # not reached: it raises on leaving the block
+    assert done == ["buffer", "checkpoint"]

@@ -57,6 +57,7 @@ from policies.atomic_io import atomic_open, library_versions, write_text_atomic
 from policies.checkpoint_io import load_checked, save_checkpoint
 from trainers.common.env_spec import make_env
 from trainers.common.hardware import resolve_device, resolve_precision
+from trainers.common.interruption import signals_deferred
 from trainers.common.run_lock import RunLock
 from trainers.sac.assembly import (
     CsvLog,
@@ -280,16 +281,17 @@ class Trainer:
         from policies.learned import save_policy
 
         d = self.run_dir
-        if self.cfg.save_buffer:
-            with atomic_open(d / "replay_buffer.npz", "wb") as f:
-                self.buffer.save(f)
-        # the policy before the checkpoint: a checkpoint that says "finished" (what the study
-        # takes as done) always has its final policy.pt beside it, even if the process dies
-        # between the two writes
-        save_policy(d / "policy.pt", self.sac.actor, self.predictor,
-                    {"episode": self.episode, "updates": self.sac.updates,
-                     "config": self.cfg.to_json(), "last_eval": self.last_eval})
-        save_checkpoint(self._state(), d / "checkpoint.pt")
+        with signals_deferred():  # Ctrl-C or SIGTERM waits until the three files agree
+            if self.cfg.save_buffer:
+                with atomic_open(d / "replay_buffer.npz", "wb") as f:
+                    self.buffer.save(f)
+            # the policy before the checkpoint: a checkpoint that says "finished" (what the
+            # study takes as done) always has its final policy.pt beside it, even if the
+            # process dies between the two writes
+            save_policy(d / "policy.pt", self.sac.actor, self.predictor,
+                        {"episode": self.episode, "updates": self.sac.updates,
+                         "config": self.cfg.to_json(), "last_eval": self.last_eval})
+            save_checkpoint(self._state(), d / "checkpoint.pt")
         return d / "checkpoint.pt"
 
     def _keep_best(self) -> None:

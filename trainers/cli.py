@@ -80,9 +80,7 @@ def main(argv: list[str] | None = None) -> None:
             try:
                 with terminate_as_interrupt():
                     importlib.import_module(module).main(args)
-            except KeyboardInterrupt:
-                if name == "train":  # it said what it keeps and exited itself; not reached
-                    raise
+            except KeyboardInterrupt:  # train says what it keeps itself (SystemExit 130)
                 said = list(sys.argv[1:] if argv is None else argv)
                 if name in RESUME_FLAG and RESUME_FLAG[name] not in said:
                     said.append(RESUME_FLAG[name])

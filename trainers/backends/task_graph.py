@@ -74,41 +74,36 @@ def run_graph(roots: list[Task], followers: Callable[[Task], list[Task]], worker
     bar = tqdm(desc=desc, unit="task", total=len(roots))
     queue = list(roots)
     done = 0
+
+    def finished(task: Task) -> None:  # depth first: its followers before the roots left
+        nonlocal done
+        done += 1
+        more = followers(task)
+        queue[:0] = more
+        bar.total += len(more)
+        bar.update(1)
+
     if workers == 1:
         while queue:
             task = queue.pop(0)
             call(task)
-            done += 1
-            more = followers(task)
-            queue = more + queue
-            bar.total += len(more)
-            bar.update(1)
+            finished(task)
         bar.close()
         return done
-    import multiprocessing as mp
-    import os
     from concurrent.futures import FIRST_COMPLETED, wait
 
-    # a stopped worker leaves the semaphores of its queues to multiprocessing's resource
-    # tracker, which removes them and says so at exit: a warning about nothing left behind
-    os.environ["PYTHONWARNINGS"] = ",".join(
-        w for w in (os.environ.get("PYTHONWARNINGS"), QUIET_TRACKER) if w)
-    pool = ProcessPoolExecutor(workers, mp.get_context("spawn"), initializer=_interruptible)
+    pool = _pool(workers)
     pending: dict[Any, Task] = {}
     try:
         while queue or pending:
             while queue and len(pending) < workers:
                 task = queue.pop(0)
                 pending[pool.submit(call, task)] = task
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for future in finished:
+            ready, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in ready:
                 task = pending.pop(future)
                 future.result()  # re-raises a task's error here
-                done += 1
-                more = followers(task)
-                queue = more + queue
-                bar.total += len(more)
-                bar.update(1)
+                finished(task)
     except BaseException as err:
         # Ctrl-C in a terminal (a KeyboardInterrupt without arguments) reached the workers too;
         # SIGTERM, turned into KeyboardInterrupt("SIGTERM"), or an error reached only this one
@@ -119,6 +114,24 @@ def run_graph(roots: list[Task], followers: Callable[[Task], list[Task]], worker
     pool.shutdown()
     bar.close()
     return done
+
+def _pool(workers: int) -> ProcessPoolExecutor:
+    """``workers`` spawned processes whose tasks SIGINT interrupts (see :func:`_stop`)."""
+    import multiprocessing as mp
+    import os
+
+    # a stopped worker leaves the semaphores of its queues to multiprocessing's resource
+    # tracker (started with the pool), which removes them and says so at exit: a warning about
+    # nothing left behind, silenced in the tracker only
+    said = os.environ.get("PYTHONWARNINGS")
+    os.environ["PYTHONWARNINGS"] = ",".join(w for w in (said, QUIET_TRACKER) if w)
+    try:
+        return ProcessPoolExecutor(workers, mp.get_context("spawn"), initializer=_interruptible)
+    finally:
+        if said is None:
+            del os.environ["PYTHONWARNINGS"]
+        else:
+            os.environ["PYTHONWARNINGS"] = said
 
 
 def _stop(pool: ProcessPoolExecutor, pending: dict[Any, Task], workers_interrupted: bool

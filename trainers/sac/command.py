@@ -16,7 +16,6 @@ import time
 from functools import partial
 from pathlib import Path
 
-from trainers.common.interruption import terminate_as_interrupt
 from trainers.sac.config import TrainArgs, TrainConfig
 from trainers.sac.trainer import TrainResult, read_checkpoint, resume, train
 
@@ -67,9 +66,8 @@ def main(args: TrainArgs) -> TrainResult:
         cfg = args.config.resolved()
         run_dir = args.out / (args.run_name or run_name(cfg))
         start = partial(train, cfg, run_dir, args.max_minutes, args.progress)
-    try:
-        with terminate_as_interrupt():
-            result = start()
+    try:  # SIGTERM arrives as KeyboardInterrupt too (trainers.cli's terminate_as_interrupt)
+        result = start()
     except KeyboardInterrupt:
         kept = checkpointed_episodes(run_dir)
         print(f"\ninterrupted: {run_dir} keeps {kept} episode(s), its last checkpoint; "

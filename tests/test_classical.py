@@ -66,7 +66,7 @@ def test_orca_brings_one_robot_to_its_goal_about_as_fast_as_a_straight_line() ->
         obs, _ = env.reset(seed=seed)
         policy.reset(env, seed)
         world = env.unwrapped.world
-        distance = float(np.hypot(*(world.goals[0] - world.positions[0])))
+        distance = float(np.hypot(*(world.robots.goals[0] - world.robots.positions[0])))
         steps = 0
         while env.agents:
             obs, _, _, _, infos = env.step(policy.act(obs, env))

@@ -57,7 +57,7 @@ def test_robot_into_wall_collides_on_contact_step(layout_env, x0, heading, v):
     assert k in (k_star, k_star + 1), (k, k_star)
     assert outcome_name(infos["robot_0"]["outcome_code"]) == "collision"
     assert rewards["robot_0"] == -20.0
-    assert env.world.collided_with[0] == (HitKind.WALL, 0)
+    assert env.world.robots.collided_with[0] == (HitKind.WALL, 0)
     assert env.agents == []
 
 
@@ -75,9 +75,10 @@ def test_head_on_robots_collide_together(layout_env):
     assert rewards["robot_0"] == rewards["robot_1"] == -20.0
     assert infos["robot_2"]["outcome_code"] == 0 and rewards["robot_2"] == 0.0
     assert env.agents == ["robot_2"]
-    assert env.world.collided_with[0] == (HitKind.ROBOT, 1)
-    assert env.world.collided_with[1] == (HitKind.ROBOT, 0)
-    assert not env.world.present[0] and not env.world.present[1]  # bodies removed ("remove")
+    assert env.world.robots.collided_with[0] == (HitKind.ROBOT, 1)
+    assert env.world.robots.collided_with[1] == (HitKind.ROBOT, 0)
+    present = env.world.robots.present
+    assert not present[0] and not present[1]  # bodies removed ("remove")
 
 
 @pytest.mark.parametrize("speed", [1.0, 0.5])
@@ -99,7 +100,7 @@ def test_standing_robot_hit_by_dynamic_obstacle(layout_env, speed):
     assert k in (k_star, k_star + 1), (k, k_star)
     assert outcome_name(infos["robot_0"]["outcome_code"]) == "collision"
     assert rewards["robot_0"] == -20.0
-    assert env.world.collided_with[0] == (HitKind.DYNAMIC, 0)
+    assert env.world.robots.collided_with[0] == (HitKind.DYNAMIC, 0)
 
 
 def test_no_collision_while_clear(layout_env):
@@ -112,7 +113,7 @@ def test_no_collision_while_clear(layout_env):
         _, rewards, terms, _, infos = env.step({"robot_0": np.array([1.0, 0.0], np.float32)})
         assert not terms["robot_0"] and infos["robot_0"]["reward_collision"] == 0.0
         assert rewards["robot_0"] == pytest.approx(2.5 * 0.1, abs=1e-5)  # progress only
-    assert env.world.positions[0, 0] == pytest.approx(2.0, abs=1e-3)
+    assert env.world.robots.positions[0, 0] == pytest.approx(2.0, abs=1e-3)
 
 
 @pytest.mark.parametrize("final_gap, collides",
@@ -124,6 +125,6 @@ def test_wall_skin_counts_as_contact(layout_env, final_gap, collides):
                     walls=[Wall((WALL_X, -20.0), (WALL_X, 20.0))])
     env = layout_env(layout, robot_radius=RADIUS, dt=DT)
     _, _, terms, _, infos = env.step({"robot_0": np.array([1.0, 0.0], np.float32)})
-    assert WALL_X - env.world.positions[0, 0] == pytest.approx(final_gap, abs=1e-5)
+    assert WALL_X - env.world.robots.positions[0, 0] == pytest.approx(final_gap, abs=1e-5)
     assert terms["robot_0"] is collides
     assert (outcome_name(infos["robot_0"]["outcome_code"]) == "collision") is collides

@@ -274,7 +274,8 @@ def test_finite_out_of_range_actions_are_clipped() -> None:
     # robot_1 had v clipped to 0: it turned on the spot
     start = uncertain_crowd.parallel_env(scenario="circle", n_robots=3)
     start.reset(seed=0)
-    np.testing.assert_allclose(wild.world.positions[1], start.world.positions[1], atol=1e-9)
+    np.testing.assert_allclose(wild.world.robots.positions[1], start.world.robots.positions[1],
+                               atol=1e-9)
     # robot_0 moved at most v_max * dt per step
-    travelled = np.hypot(*(wild.world.positions[0] - start.world.positions[0]))
+    travelled = np.hypot(*(wild.world.robots.positions[0] - start.world.robots.positions[0]))
     assert 0.0 < travelled <= 5 * 1.0 * wild.dt + 1e-9

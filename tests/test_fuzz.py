@@ -292,10 +292,10 @@ def test_every_bad_action_is_a_value_error_naming_the_robot(env, action, who: in
     env.reset(seed=0)
     actions = {a: np.array([0.5, 0.0], np.float32) for a in env.agents}
     actions[f"robot_{who}"] = action
-    before = env.unwrapped.world.positions.copy()
+    before = env.unwrapped.world.robots.positions.copy()
     with pytest.raises(ValueError, match=rf"action for 'robot_{who}'"):
         env.step(actions)
-    np.testing.assert_array_equal(env.unwrapped.world.positions, before)  # nothing moved
+    np.testing.assert_array_equal(env.unwrapped.world.robots.positions, before)  # nothing moved
 
 
 @FUZZ

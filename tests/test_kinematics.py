@@ -19,11 +19,11 @@ def _open_plane(heading: float, start=(0.5, -1.0)) -> Layout:
 def _drive(env, action, steps: int = STEPS) -> tuple[np.ndarray, np.ndarray]:
     """Apply one action for ``steps`` steps; returns positions (steps+1, 2) and headings."""
     w = env.world
-    pos, head = [w.positions[0].copy()], [w.headings[0]]
+    pos, head = [w.robots.positions[0].copy()], [w.robots.headings[0]]
     for _ in range(steps):
         env.step({"robot_0": np.asarray(action, dtype=np.float32)})
-        pos.append(w.positions[0].copy())
-        head.append(w.headings[0])
+        pos.append(w.robots.positions[0].copy())
+        head.append(w.robots.headings[0])
     assert env.agents == ["robot_0"]
     return np.array(pos), np.array(head)
 

@@ -38,7 +38,7 @@ def _reference(world: World, robots) -> tuple[np.ndarray, np.ndarray, np.ndarray
     """Box2D ranges, hit kinds and owners for ``robots`` (each ignoring its own body)."""
     robots = np.asarray(robots, dtype=np.int64)
     ranges, hits = reference_scan(
-        world.b2, world.positions[robots], world.headings[robots], world.lidar.angles,
+        world.b2, world.robots.positions[robots], world.robots.headings[robots], world.lidar.angles,
         world.lidar.max_range, ignore=[world.robot_bodies[i] for i in robots],
     )
     kind = np.array([[HitKind.NONE if h is None else h[0] for h in row] for row in hits])
@@ -58,10 +58,10 @@ def _grazing(world: World, robots) -> np.ndarray:
     robots = np.asarray(robots, dtype=np.int64)
     mask = np.zeros((len(robots), world.lidar.n_beams), dtype=bool)
     for k, i in enumerate(robots):
-        a = world.headings[i] + world.lidar.angles
+        a = world.robots.headings[i] + world.lidar.angles
         d = np.stack([np.cos(a), np.sin(a)], axis=1)  # (B, 2)
         for cx, cy, r in world.circles():
-            rel = np.array([cx, cy]) - world.positions[i]
+            rel = np.array([cx, cy]) - world.robots.positions[i]
             if np.hypot(*rel) <= r:  # contains the origin (the robot's own disc): never hit
                 continue
             along = d @ rel
@@ -115,7 +115,7 @@ def _random_scene(seed: int) -> tuple[World, np.ndarray]:
         world.step(commands)
     if seed % 3:
         world.end_robot(0)
-    return world, np.flatnonzero(world.active)
+    return world, np.flatnonzero(world.robots.active)
 
 
 def test_kernel_matches_box2d_raycast_on_random_scenes():
@@ -270,7 +270,8 @@ def _cast(world: World, robots, grid_pairs: int) -> tuple[np.ndarray, np.ndarray
     robots = np.asarray(robots, dtype=np.int64)
     b = world.lidar.n_beams
     ranges, prim = np.empty((len(robots), b)), np.empty((len(robots), b), np.int64)
-    cast_rays(world.positions[robots], world.headings[robots], float(world._angles[0]),
+    state = world.robots
+    cast_rays(state.positions[robots], state.headings[robots], float(world._angles[0]),
               world._da, b, float(world.lidar.max_range), world.static.segments,
               world.circles(), world._circle_of_robot[robots], ranges, prim, grid_pairs)
     return ranges, prim

@@ -196,8 +196,8 @@ def test_obs_layout_against_world_state() -> None:
     w = env.world
     for a, o in obs.items():
         i = env.possible_agents.index(a)
-        delta = w.goals[i] - w.positions[i]
-        bearing = np.arctan2(delta[1], delta[0]) - w.headings[i]
+        delta = w.robots.goals[i] - w.robots.positions[i]
+        bearing = np.arctan2(delta[1], delta[0]) - w.robots.headings[i]
         bearing = (bearing + np.pi) % (2 * np.pi) - np.pi
         np.testing.assert_allclose(o[layout["goal"]], [np.hypot(*delta), bearing], atol=1e-5)
         assert o[layout["goal"]][0] == pytest.approx(infos[a]["distance_to_goal"], abs=1e-5)
@@ -251,7 +251,7 @@ def test_bounds_are_finite_and_hold_every_layout(scenario: str) -> None:
         env.reset(seed=seed)
         bx0, by0, bx1, by1 = env.layout.bounds
         assert xmin <= bx0 and ymin <= by0 and bx1 <= xmax and by1 <= ymax
-        d = np.hypot(*(env.world.goals - env.world.positions).T)
+        d = np.hypot(*(env.world.robots.goals - env.world.robots.positions).T)
         assert np.all(d <= env.max_goal_distance)
 
 
@@ -263,8 +263,9 @@ def test_goal_distance_reads_the_cap_outside_an_open_region() -> None:
     obs, _ = env.reset(seed=0)
     cap = env.max_goal_distance
     assert cap == pytest.approx(np.hypot(14.0, 4.0))
-    env.world.positions[0] = env.world.goals[0] - [cap + 2.0, 0.0]  # put it past the cap
-    obs = env._observe(np.array([0]), env._goal_polar(np.array([0])))
+    robots = env.world.robots
+    robots.positions[0] = robots.goals[0] - [cap + 2.0, 0.0]  # put it past the cap
+    obs = env._observe(np.array([0]), env.world.robots.goal_polar(np.array([0])))
     assert obs["robot_0"][env.obs_layout["goal"]][0] == np.float32(cap)
     assert env.observation_space("robot_0").contains(obs["robot_0"])
 

@@ -259,9 +259,9 @@ def test_collect_states_acts_as_the_learned_policy(tiny):
     env = uncertain_crowd.parallel_env(scenario="circle", n_robots=3, max_cycles=15,
                                        n_beams=N_BEAMS, radius=1.2)
     states = collect_states(env, actor, predictor, [7])
-    after_probe = env.unwrapped.world.positions.copy()
+    after_probe = env.unwrapped.world.robots.positions.copy()
     result = run_episode(env, LearnedPolicy(actor, predictor), 7)
-    np.testing.assert_array_equal(env.unwrapped.world.positions, after_probe)
+    np.testing.assert_array_equal(env.unwrapped.world.robots.positions, after_probe)
     assert len(states) == sum(r.steps for r in result.robots)   # every live robot, every step
     assert states.shape[1] == actor.obs_dim
     env.close()

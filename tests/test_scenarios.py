@@ -301,7 +301,7 @@ def test_encounter_obstacle_hits_a_robot_standing_still() -> None:
         _, _, _, _, infos = env.step({"robot_0": np.zeros(2, np.float32)})
         steps += 1
     assert outcome_name(infos["robot_0"]["outcome_code"]) == "collision"
-    assert env.world.collided_with[0][0] == HitKind.DYNAMIC
+    assert env.world.robots.collided_with[0][0] == HitKind.DYNAMIC
     assert abs(steps * env.dt - (6.0 - 0.32) / 0.5) <= 2 * env.dt
 
 

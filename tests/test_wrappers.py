@@ -54,7 +54,8 @@ def lockstep(raw, wrapped, seed: int, n_steps: int):
         actions = actions_for(raw, rng)
         obs_r, *_ = raw.step(actions)
         obs_w, *_ = wrapped.step(actions)
-        assert np.array_equal(raw.unwrapped.world.positions, wrapped.unwrapped.world.positions)
+        assert np.array_equal(raw.unwrapped.world.robots.positions,
+                              wrapped.unwrapped.world.robots.positions)
         yield obs_r, obs_w
 
 

@@ -1,5 +1,10 @@
 """The PettingZoo ``ParallelEnv``: a thin adapter over :class:`~uncertain_crowd.core.world.World`.
 
+The adapter keeps the agents' names and the episode's clock; the physics and sensing are the
+core's (:mod:`uncertain_crowd.core.world`, the robots' state :mod:`uncertain_crowd.core.robots`),
+the observation is :mod:`uncertain_crowd.observation`, the action checks
+:mod:`uncertain_crowd.actions`, the reward :mod:`uncertain_crowd.reward`.
+
 Agents ``robot_0 … robot_{N-1}`` are differential-drive discs with a 2D LiDAR navigating to goals.
 
 =====================  =============================================================================
@@ -92,11 +97,13 @@ import numpy as np
 from gymnasium.utils import EzPickle, seeding
 from pettingzoo import ParallelEnv
 
+from uncertain_crowd.actions import action_space, commands_from
 from uncertain_crowd.core.geometry import GeometryError
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.core.lidar import LidarConfig
 from uncertain_crowd.core.state import WorldState
 from uncertain_crowd.core.world import ENDED_ROBOTS, LIDAR_BACKENDS, World
+from uncertain_crowd.observation import OBS_FORMATS, ObservationSpec
 from uncertain_crowd.outcomes import (  # noqa: F401 (OUTCOME_NAMES, INFO_KEYS: the env's names)
     INFO_KEYS,
     INFO_SCHEMAS,
@@ -116,17 +123,9 @@ from uncertain_crowd.validation import (
     check_choice,
     check_int,
     check_real,
-    shown,
 )
 
-OBS_FORMATS = ("flat", "dict")
-NUMERIC_KINDS = "iuf"  # numpy dtype kinds an action may have: integers and reals
 RENDER_MODES = ("human", "rgb_array")
-V_MAX, W_MAX = 1.0, 1.0
-
-
-def _wrap_angle(a: np.ndarray) -> np.ndarray:
-    return np.arctan2(np.sin(a), np.cos(a))
 
 
 class UncertainCrowdEnv(ParallelEnv, EzPickle):
@@ -216,33 +215,12 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
 
     # ---------------------------------------------------------------------------------- spaces
     def _build_spaces(self) -> None:
-        b = self.lidar.n_beams
-        self.obs_layout = {"scan": slice(0, b), "goal": slice(b, b + 2),
-                           "velocity": slice(b + 2, b + 4)}
-        # what one unit of the observation is: metres, metres and radians, or 1 when normalised
-        self._scan_unit = self.lidar.max_range if self.normalize_obs else 1.0
-        self._goal_unit = ((self.max_goal_distance, np.pi) if self.normalize_obs else (1.0, 1.0))
-        scan_space = gymnasium.spaces.Box(0.0, self.lidar.max_range / self._scan_unit, (b,),
-                                          np.float32)
-        d_hi, bearing_hi = self.max_goal_distance / self._goal_unit[0], np.pi / self._goal_unit[1]
-        goal_space = gymnasium.spaces.Box(
-            np.array([0.0, -bearing_hi], np.float32), np.array([d_hi, bearing_hi], np.float32),
-            dtype=np.float32)
-        vel_space = gymnasium.spaces.Box(
-            np.array([0.0, -W_MAX], np.float32), np.array([V_MAX, W_MAX], np.float32),
-            dtype=np.float32)
-        self._obs_space: gymnasium.Space
-        if self.obs_format == "flat":
-            self._obs_space = gymnasium.spaces.Box(
-                np.concatenate([scan_space.low, goal_space.low, vel_space.low]),
-                np.concatenate([scan_space.high, goal_space.high, vel_space.high]),
-                dtype=np.float32)
-        else:
-            self._obs_space = gymnasium.spaces.Dict(
-                {"scan": scan_space, "goal": goal_space, "velocity": vel_space})
-        self._act_space = gymnasium.spaces.Box(
-            np.array([0.0, -W_MAX], np.float32), np.array([V_MAX, W_MAX], np.float32),
-            dtype=np.float32)
+        self._observation = ObservationSpec(self.lidar, self.obs_format, self.normalize_obs,
+                                            self.max_goal_distance)
+        #: The slices of the flat observation: ``scan``, ``goal``, ``velocity``.
+        self.obs_layout = self._observation.layout
+        self._obs_space = self._observation.space
+        self._act_space = action_space()
         self.observation_spaces = dict.fromkeys(self.possible_agents, self._obs_space)
         self.action_spaces = dict.fromkeys(self.possible_agents, self._act_space)
 
@@ -278,7 +256,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self.episode += 1
         self.agents = list(self.possible_agents)
         idx = np.arange(len(self.agents))
-        self._distance, self._bearing = self._goal_polar(idx)
+        self._distance, self._bearing = self.world.robots.goal_polar(idx)
         obs = self._observe(idx, (self._distance, self._bearing))
         zero = np.zeros(len(idx))
         infos = self._infos(self.agents, zero, zero, zero, zero, zero, self._distance,
@@ -292,7 +270,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
     def step(self, actions: dict[str, Any]):
         if self.world is None:
             raise RuntimeError("step() called before reset(); call env.reset(seed=...) first")
-        commands = self._validate_actions(actions)
+        commands = commands_from(actions, self.agents, self._index)
         if not self.agents:  # every robot has ended: nothing moves (RLlib, black_death_v3)
             return {}, {}, {}, {}, {}
         world = self.world
@@ -301,7 +279,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self.num_cycles += 1
 
         collided = world.collisions()[alive]
-        d, bearing = self._goal_polar(alive)
+        d, bearing = world.robots.goal_polar(alive)
         arrived = (d < self.goal_tolerance) & ~collided
         parts = navigation_reward(self._distance[alive], d, arrived, collided,  # paper eq. (3)
                                   commands[alive, 1], self.rotation_penalty,
@@ -336,60 +314,6 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         keys = INFO_SCHEMAS[self.infos]
         picked = [c.tolist() for k, c in zip(INFO_KEYS, columns) if k in keys]
         return {a: dict(zip(keys, row)) for a, row in zip(names, zip(*picked))}
-
-    def _validate_actions(self, actions: dict[str, Any]) -> np.ndarray:
-        if not isinstance(actions, dict):
-            raise TypeError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
-        for a in actions:  # an ended robot's action is ignored; an unknown name is an error
-            if a not in self._index:
-                raise KeyError(
-                    f"action for agent {a!r}, which does not exist; valid agents: {self.agents} "
-                    f"(live) of robot_0 … robot_{len(self.possible_agents) - 1}"
-                )
-        missing = [a for a in self.agents if a not in actions]
-        if missing:
-            raise KeyError(f"no action for live agent(s) {missing}; every live agent must act")
-        live = self.agents
-        rows = [actions[a] for a in live]
-        acts = None
-        # fast path: numeric arrays that stack to (n, 2) finite values; else check one by one
-        if all(type(r) is np.ndarray and r.dtype.kind in NUMERIC_KINDS for r in rows):
-            try:
-                acts = np.asarray(rows)
-            except ValueError:  # ragged
-                acts = None
-        if acts is None or acts.shape != (len(live), 2) or not np.isfinite(acts).all():
-            acts = np.stack([self._check_action(a, r) for a, r in zip(live, rows)]) if live \
-                else acts
-        commands = np.zeros((len(self.possible_agents), 2))
-        if live:
-            commands[[self._index[a] for a in live]] = acts
-        np.clip(commands[:, 0], 0.0, V_MAX, out=commands[:, 0])
-        np.clip(commands[:, 1], -W_MAX, W_MAX, out=commands[:, 1])
-        return commands
-
-    @staticmethod
-    def _check_action(agent: str, action: Any) -> np.ndarray:
-        try:
-            act = np.asarray(action)
-        except (ValueError, TypeError) as err:
-            act = np.asarray(None)  # ragged
-            cause: Exception | None = err
-        else:
-            cause = None
-        if act.dtype.kind not in NUMERIC_KINDS:  # strings, bools, objects, complex numbers
-            raise ValueError(
-                f"action for {agent!r} is not a numeric (v, w) pair: {shown(action)}"
-            ) from cause
-        act = act.astype(np.float64)
-        if act.size != 2:
-            raise ValueError(
-                f"action for {agent!r} must have shape (2,) = (v, w), got shape {act.shape}"
-            )
-        act = act.reshape(2)
-        if not np.all(np.isfinite(act)):
-            raise ValueError(f"action for {agent!r} is not finite: {act.tolist()}")
-        return act
 
     def _make_scenario(self, scenario: str, n_robots: int | None,
                        max_goal_distance: float | None, options: dict[str, Any]) -> None:
@@ -439,31 +363,10 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
                              self.num_cycles, member, scan)
 
     # ---------------------------------------------------------------------------- observations
-    def _goal_polar(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Each robot's goal: distance (m) and bearing in the robot's frame (rad)."""
-        w = cast(World, self.world)  # after reset
-        delta = w.goals[idx] - w.positions[idx]
-        return (np.hypot(delta[:, 0], delta[:, 1]),
-                _wrap_angle(np.arctan2(delta[:, 1], delta[:, 0]) - w.headings[idx]))
-
     def _observe(self, idx: np.ndarray, polar: tuple[np.ndarray, np.ndarray]) -> dict[str, Any]:
-        """The robots' observations; ``polar``: their goals' (distance, bearing) at the current
-        poses (:meth:`_goal_polar`, which the step needs for the reward too)."""
-        w = cast(World, self.world)  # after reset
-        scans, _, _ = w.scan(idx)
-        distance, bearing = polar
-        distance = np.minimum(distance, self.max_goal_distance)
-        goal = np.column_stack([distance / self._goal_unit[0], bearing / self._goal_unit[1]])
-        goal = goal.astype(np.float32)
-        if self.normalize_obs:
-            scans = (scans / self._scan_unit).astype(np.float32)
-        vel = w.commands[idx].astype(np.float32)
-        names = [self.possible_agents[i] for i in idx]
-        if self.obs_format == "flat":
-            flat = np.concatenate([scans, goal, vel], axis=1)
-            return dict(zip(names, flat))
-        return {a: {"scan": scans[k], "goal": goal[k], "velocity": vel[k]}
-                for k, a in enumerate(names)}
+        """Robots ``idx``'s observations by name (:meth:`ObservationSpec.build`)."""
+        obs = self._observation.build(cast(World, self.world), idx, polar)
+        return dict(zip((self.possible_agents[i] for i in idx), obs))
 
     # ------------------------------------------------------------------------------- rendering
     def render(self):

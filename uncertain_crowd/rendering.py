@@ -2,8 +2,9 @@
 
 Drawn: walls and static obstacles (black; noisy ones red), dynamic obstacles (purple), goals
 (crosses in each robot's colour), robots (discs with a heading tick), optional LiDAR rays
-(``render_rays``) and trails (``render_trails``). Ended robots that were removed are not drawn;
-parked ones are drawn grey.
+(``render_rays``) and trails (``render_trails``). A robot whose episode ended is drawn where it
+ended: a ring in its colour once its body was removed (``ended_robots="remove"``), a grey disc
+when parked; so a frame taken after the episode still shows every robot's end.
 
 Rendering reads the env and changes nothing in it: the rays are the scan the robots last observed
 (``world.last_scan``, perception noise included), never a new scan, so an episode is the same
@@ -64,6 +65,7 @@ class Renderer:
     def render(self):
         pg, env, surf = self.pg, self.env, self.surface
         w = env.world
+        r = w.robots
         surf.fill(BACKGROUND)
         # one-metre grid
         xmin, ymin, xmax, ymax = env.layout.bounds
@@ -90,23 +92,24 @@ class Renderer:
         r_px = max(2, int(env.robot_radius * self.scale))
         for i in range(w.n_robots):
             color = PALETTE[i % len(PALETTE)]
-            g = self.px(w.goals[i])
+            g = self.px(r.goals[i])
             pg.draw.line(surf, color, (g[0] - 5, g[1] - 5), (g[0] + 5, g[1] + 5), 2)
             pg.draw.line(surf, color, (g[0] - 5, g[1] + 5), (g[0] + 5, g[1] - 5), 2)
-            if w.active[i]:
-                self.trails[i].append(self.px(w.positions[i]))
+            if r.active[i]:
+                self.trails[i].append(self.px(r.positions[i]))
             if env.render_trails and len(self.trails[i]) > 1:
                 pg.draw.lines(surf, color, False, self.trails[i], 1)
         if env.render_rays and len(env.agents) and w.last_scan is not None:
             self._draw_rays()
         for i in range(w.n_robots):
-            if not w.present[i]:
+            color = PALETTE[i % len(PALETTE)] if r.active[i] or not r.present[i] else PARKED
+            c = self.px(r.positions[i])
+            if not r.present[i]:  # removed at its end: a ring where it ended
+                pg.draw.circle(surf, color, c, r_px, 2)
                 continue
-            color = PALETTE[i % len(PALETTE)] if w.active[i] else PARKED
-            c = self.px(w.positions[i])
             pg.draw.circle(surf, color, c, r_px)
-            tip = w.positions[i] + 1.6 * env.robot_radius * np.array(
-                [np.cos(w.headings[i]), np.sin(w.headings[i])])
+            tip = r.positions[i] + 1.6 * env.robot_radius * np.array(
+                [np.cos(r.headings[i]), np.sin(r.headings[i])])
             pg.draw.line(surf, PLAIN, c, self.px(tip), 2)
         if self.mode == "human":
             self.screen.blit(surf, (0, 0))
@@ -121,15 +124,16 @@ class Renderer:
         # the scan the robots observed: scanning again would draw perception noise from the
         # env's generator and change the episode
         pg, env, surf, w = self.pg, self.env, self.surface, self.env.world
+        r = w.robots
         idx, ranges = w.last_scan.robots, w.last_scan.ranges
         angles = env.lidar.angles
         for k, i in enumerate(idx):
-            if not w.active[i]:
+            if not r.active[i]:
                 continue
-            a = w.headings[i] + angles
-            ends = w.positions[i] + ranges[k][:, None] * np.column_stack([np.cos(a), np.sin(a)])
+            a = r.headings[i] + angles
+            ends = r.positions[i] + ranges[k][:, None] * np.column_stack([np.cos(a), np.sin(a)])
             for e in ends[::3]:
-                pg.draw.line(surf, (255, 200, 200), self.px(w.positions[i]), self.px(e), 1)
+                pg.draw.line(surf, (255, 200, 200), self.px(r.positions[i]), self.px(e), 1)
 
     def close(self) -> None:
         if self.mode == "human":

@@ -201,7 +201,7 @@ def train_chain(args: ReproduceArgs, budget: Budget, out: Path,
                                   seed=args.seed, device=args.device, **opts),
                       out=out, run_name=policy, progress=args.progress)
         commands.append(command("train", t))
-        result = train(t.config.resolved(), out / policy, progress=args.progress)
+        result = train(t.config, out / policy, progress=args.progress)
         files[policy] = Path(result.run_dir) / "policy.pt"
     return files
 

@@ -1,20 +1,26 @@
-"""The pieces a SAC run is built from (:mod:`trainers.sac.trainer` puts them together): the
-episode seeds, the frozen predictor, the learner (actor, twin critics, temperature), the observer
-that turns observations into actor inputs, and the CSV logs of a run folder."""
+"""Building a SAC run from its configuration, in one place (:func:`assemble_run`): the device
+and precision, the training env, the frozen predictor, the learner (actor, twin critics,
+temperature), the observer that turns observations into actor inputs, the replay buffer, the
+learning-rate schedule and the random streams; plus the episode seeds and the CSV logs of a run
+folder. :class:`trainers.sac.trainer.Trainer` runs what this builds."""
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 
+from trainers.common.hardware import resolve_device, resolve_precision
 from trainers.sac.config import TrainConfig
 from trainers.sac.learner import SoftActorCritic
-from trainers.sac.schedules import TemperatureSchedule
+from trainers.sac.replay import ReplayBuffer
+from trainers.sac.schedules import LearningRateSchedule, TemperatureSchedule
 
 if TYPE_CHECKING:
     from policies.actors import SquashedGaussianActor
@@ -99,6 +105,66 @@ def make_observer(cfg: TrainConfig, predictor: Any, env: Any) -> Any:
     return ScanStackObserver(n_robots, env.unwrapped.lidar.n_beams)
 
 
+@dataclass
+class RunParts:
+    """Everything a SAC run is made of, before any episode (:func:`assemble_run`)."""
+
+    cfg: TrainConfig  # resolved, with the precision resolved for the device
+    device: torch.device
+    env: Any  # the training env (inside RandomSensorFaults with fault_augmentation)
+    predictor: Any  # the frozen predictor of the uncertainty-aware policy, else None
+    sac: SoftActorCritic
+    observer: Any
+    buffer: ReplayBuffer
+    lr_schedule: LearningRateSchedule
+    act_gen: torch.Generator  # actions
+    update_gen: torch.Generator  # gradient updates
+    replay_rng: np.random.Generator  # replay sampling
+    probe_rng: np.random.Generator  # the in-training uncertainty probe's states
+
+
+def _seeded(seed: int, stream: int, n: int = 1) -> list[int]:
+    return [int(x) for x in np.random.SeedSequence([seed, stream]).generate_state(n)]
+
+
+def assemble_run(cfg: TrainConfig) -> RunParts:
+    """Build a run from a resolved configuration (:meth:`TrainConfig.resolved`, or one saved in
+    a run folder); ValueError naming the options still unset otherwise.
+
+    The device and the precision are resolved here, once, and the precision is kept in the
+    returned ``cfg`` (saved with the run, so a resumed run keeps it). Every random stream is
+    seeded from ``cfg.seed``: the initial weights (stream 1), actions, updates and replay
+    sampling (stream 2), the probe states (stream 3).
+    """
+    unset = cfg.unresolved()
+    if unset:
+        raise ValueError(f"a run needs a resolved configuration (TrainConfig.resolved()); "
+                         f"options still unset: {unset}")
+    assert cfg.device is not None and cfg.precision is not None  # not unresolved
+    device = resolve_device(cfg.device)
+    cfg = dataclasses.replace(cfg, precision=resolve_precision(cfg.precision, device))
+    assert cfg.seed is not None and cfg.torch_threads is not None and cfg.buffer_size is not None
+    assert cfg.lr is not None and cfg.lr_after is not None and cfg.lr_drop_episode is not None
+    torch.set_num_threads(cfg.torch_threads)
+    env = training_env(cfg)
+    # validate() requires --predictor for the uncertainty policy
+    predictor = (load_predictor(str(cfg.predictor), env).to(device)
+                 if cfg.policy == "uncertainty" else None)
+    base = env.unwrapped
+    init = torch.Generator().manual_seed(_seeded(cfg.seed, 1)[0])
+    sac = build_learner(cfg, base.lidar.n_beams, base.lidar.max_range, predictor, init, device)
+    act, update, replay = _seeded(cfg.seed, 2, 3)
+    return RunParts(
+        cfg=cfg, device=device, env=env, predictor=predictor, sac=sac,
+        observer=make_observer(cfg, predictor, env),
+        buffer=ReplayBuffer(cfg.buffer_size, sac.actor.obs_dim),
+        lr_schedule=LearningRateSchedule(cfg.lr, cfg.lr_after, cfg.lr_drop_episode),
+        act_gen=torch.Generator().manual_seed(act),
+        update_gen=torch.Generator().manual_seed(update),
+        replay_rng=np.random.default_rng(replay),
+        probe_rng=np.random.default_rng(_seeded(cfg.seed, 3)[0]))
+
+
 def outcome_rates(outcomes: list[str]) -> dict[str, float]:
     n = max(len(outcomes), 1)
     return {f"{k}_rate": outcomes.count(k) / n for k in ("success", "collision", "stuck")}
@@ -126,5 +192,5 @@ class CsvLog:
         self._write([{k: row.get(k, "") for k in self.fields}], "a")
 
 
-__all__ = ["CsvLog", "build_learner", "episode_seed", "load_predictor", "make_observer",
-           "outcome_rates", "training_env"]
+__all__ = ["CsvLog", "RunParts", "assemble_run", "build_learner", "episode_seed",
+           "load_predictor", "make_observer", "outcome_rates", "training_env"]

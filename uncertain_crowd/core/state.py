@@ -34,7 +34,7 @@ def static_arrays(world: World) -> dict[str, np.ndarray]:
     if cached is None:
         obstacles, dynamic = world.layout.obstacles, world.layout.dynamic_obstacles
         cached = {
-            "radii": _frozen(np.full(world.n_robots, world.robot_radius)),
+            "radii": _frozen(np.full(world.n_robots, world.robots.radius)),
             "segments": _frozen(world.static.segments),
             "circles": _frozen(world.static.circles),
             "obstacle_centers": _frozen(np.array([o.center for o in obstacles],
@@ -113,8 +113,7 @@ class WorldState:
     def of(cls, world: World, agents: tuple[str, ...], episode: int, num_cycles: int,
            scenario: str, scan: bool = False) -> WorldState:
         """A snapshot of ``world`` (copies)."""
-        heading = world.headings
-        velocity = world.commands[:, :1] * np.column_stack([np.cos(heading), np.sin(heading)])
+        robots = world.robots
         reading = None
         if scan and world.last_scan is not None:
             r = world.last_scan
@@ -122,10 +121,10 @@ class WorldState:
         return cls(
             agents=tuple(agents), episode=int(episode), num_cycles=int(num_cycles),
             dt=float(world.dt), scenario=str(scenario),
-            positions=_frozen(world.positions), headings=_frozen(heading),
-            commands=_frozen(world.commands), velocities=_frozen(velocity),
-            goals=_frozen(world.goals), active=_frozen(world.active),
-            present=_frozen(world.present), dynamic_positions=_frozen(world.dynamic_positions),
+            positions=_frozen(robots.positions), headings=_frozen(robots.headings),
+            commands=_frozen(robots.commands), velocities=_frozen(robots.velocities()),
+            goals=_frozen(robots.goals), active=_frozen(robots.active),
+            present=_frozen(robots.present), dynamic_positions=_frozen(world.dynamic_positions),
             dynamic_velocities=_frozen(world.dynamic_velocities), scan=reading,
             **static_arrays(world),
         )

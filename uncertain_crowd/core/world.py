@@ -19,6 +19,7 @@ from uncertain_crowd.core.dynamic import DynamicScript
 from uncertain_crowd.core.geometry import CircleObstacle, GeometryError, static_primitives
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.core.lidar import HitKind, LidarConfig, cast_rays, reference_scan
+from uncertain_crowd.core.robots import RobotState
 
 ENDED_ROBOTS = ("remove", "park")
 LIDAR_BACKENDS = ("numba", "box2d")
@@ -75,32 +76,28 @@ class World:
             )
         self.lidar_backend = lidar_backend
         self.layout = layout
-        self.robot_radius = float(robot_radius)
         self.lidar = lidar
         self.dt = float(dt)
         self.ended_robots = ended_robots
         self.rng = rng
         self.n_robots = layout.n_robots
-        self.goals = layout.goals.copy()
-        self.positions = layout.starts[:, :2].copy()
-        self.headings = layout.starts[:, 2].copy()
-        self.commands = np.zeros((self.n_robots, 2))
-        self.active = np.ones(self.n_robots, dtype=bool)  # still in its episode
-        self.present = np.ones(self.n_robots, dtype=bool)  # has a body in the world
-        self.collided_with = [None] * self.n_robots  # (HitKind, owner) of the last contact
+        #: Every robot's pose, goal, command and status (:class:`RobotState`), kept in step
+        #: with the Box2D bodies.
+        self.robots = RobotState.at_start(layout, robot_radius)
 
         self.b2 = b2World(gravity=(0, 0), doSleep=False)
         self._build_static()
         self.robot_bodies = []
         for i, (x, y, th) in enumerate(layout.starts):
             body = self.b2.CreateDynamicBody(position=(x, y), angle=th, fixedRotation=False)
-            body.CreateCircleFixture(radius=self.robot_radius, density=1.0, friction=0.0)
+            body.CreateCircleFixture(radius=self.robots.radius, density=1.0, friction=0.0)
             body.userData = (HitKind.ROBOT, i)
             self.robot_bodies.append(body)
         # read the poses back: Box2D stores them in float32, and every later step reads them
-        self.positions = np.array([(b.position.x, b.position.y) for b in self.robot_bodies],
-                                  dtype=np.float64).reshape(-1, 2)
-        self.headings = np.array([b.angle for b in self.robot_bodies], dtype=np.float64)
+        self.robots.positions[:] = np.array(
+            [(b.position.x, b.position.y) for b in self.robot_bodies],
+            dtype=np.float64).reshape(-1, 2)
+        self.robots.headings[:] = [b.angle for b in self.robot_bodies]
         self._build_dynamic(rng)
         self._angles = lidar.angles
         self._da = float(self._angles[1] - self._angles[0]) if lidar.n_beams > 1 else 1.0
@@ -160,7 +157,7 @@ class World:
     def _rebuild_lookup(self) -> None:
         # primitive index -> (kind, owner); the last entry stands for "nothing hit"
         st = self.static
-        robots = np.flatnonzero(self.present)
+        robots = np.flatnonzero(self.robots.present)
         n_dyn = len(self.dynamic_bodies)
         self._present_robots = robots
         kinds = np.concatenate([
@@ -179,9 +176,9 @@ class World:
     # ------------------------------------------------------------------------------- dynamics
     def step(self, commands: np.ndarray) -> None:
         """Apply (v, w) commands (N, 2) to the active robots and advance one control step."""
-        self.commands[self.active] = commands[self.active]
-        active = np.flatnonzero(self.active)
-        th = self.headings[active]
+        self.robots.commands[self.robots.active] = commands[self.robots.active]
+        active = np.flatnonzero(self.robots.active)
+        th = self.robots.headings[active]
         vel = np.column_stack([commands[active, 0] * np.cos(th), commands[active, 0] * np.sin(th),
                                commands[active, 1]]).tolist()
         bodies = self.robot_bodies
@@ -196,8 +193,8 @@ class World:
         read = [(b.position.x, b.position.y, b.angle) for b in (bodies[i] for i in active)]
         if read:
             poses = np.asarray(read)
-            self.positions[active] = poses[:, :2]
-            self.headings[active] = poses[:, 2]
+            self.robots.positions[active] = poses[:, :2]
+            self.robots.headings[active] = poses[:, 2]
         for j, body in enumerate(self.dynamic_bodies):
             p, v = body.position, body.linearVelocity
             self.dynamic_positions[j] = p.x, p.y
@@ -212,20 +209,19 @@ class World:
             a = contact.fixtureA.body.userData
             b = contact.fixtureB.body.userData
             for me, other in ((a, b), (b, a)):
-                if me[0] == HitKind.ROBOT and self.active[me[1]]:
+                if me[0] == HitKind.ROBOT and self.robots.active[me[1]]:
                     hit[me[1]] = True
-                    self.collided_with[me[1]] = other
+                    self.robots.collided_with[me[1]] = other
         return hit
 
     def end_robot(self, i: int) -> None:
         """End robot ``i``'s episode: remove its body or park it, as ``ended_robots`` says."""
-        self.active[i] = False
-        self.commands[i] = 0.0
+        self.robots.end(i)
         body = self.robot_bodies[i]
         if self.ended_robots == "remove":
             self.b2.DestroyBody(body)
             self.robot_bodies[i] = None
-            self.present[i] = False
+            self.robots.present[i] = False
             self._rebuild_lookup()
         else:
             body.linearVelocity = (0, 0)
@@ -237,8 +233,8 @@ class World:
         """All discs for this step's scans: static circles, present robots, dynamic obstacles."""
         robots = self._present_robots
         r = np.empty((len(robots), 3))
-        r[:, :2] = self.positions[robots]
-        r[:, 2] = self.robot_radius
+        r[:, :2] = self.robots.positions[robots]
+        r[:, 2] = self.robots.radius
         d = np.empty((len(self.dynamic_bodies), 3))
         d[:, :2] = self.dynamic_positions
         d[:, 2] = self.dynamic_radii
@@ -252,9 +248,10 @@ class World:
         is also kept (copied) in :attr:`last_scan`.
         """
         n, b = len(robots), self.lidar.n_beams
+        state = self.robots
         if self.lidar_backend == "box2d":
             ranges, hits = reference_scan(
-                self.b2, self.positions[robots], self.headings[robots], self._angles,
+                self.b2, state.positions[robots], state.headings[robots], self._angles,
                 self.lidar.max_range, ignore=[self.robot_bodies[i] for i in robots])
             kind = np.array([[h[0] if h else HitKind.NONE for h in row] for row in hits],
                             dtype=np.int8).reshape(n, b)
@@ -264,7 +261,7 @@ class World:
             ranges = np.empty((n, b), dtype=np.float64)
             prim = np.empty((n, b), dtype=np.int64)
             cast_rays(
-                self.positions[robots], self.headings[robots], float(self._angles[0]), self._da,
+                state.positions[robots], state.headings[robots], float(self._angles[0]), self._da,
                 b, float(self.lidar.max_range), self.static.segments, self.circles(),
                 self._circle_of_robot[robots], ranges, prim,
             )

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from policies.base import Policy
+from trainers.evaluation.evaluate import seed_range
 from uncertain_crowd.wrappers.observation_history import ObservationHistory, observation_format
 
 
@@ -164,10 +165,11 @@ def comparison_table(baseline_summary: Path, sb3_summary: Path,
     tr = json.loads(train_path.read_text()) if train_path.is_file() else {}
     b = _baseline_training(run)
 
+    first, last = seed_range(ours)
     header = ("| policy | training min | updates | transitions stored | torch threads | success | "
               "collision | stuck | robot-episodes |")
     lines = [f"Evaluation: {ours['scenario']}, {ours['n_robots']} robots, {ours['repeats']} "
-             f"repeats (seeds {ours['seeds'][0]}..{ours['seeds'][1]}), deterministic actions; "
+             f"repeats (seeds {first}..{last}), deterministic actions; "
              f"rates per robot-episode with 95 % Wilson intervals.", "", header,
              "|---|---|---|---|---|---|---|---|---|"]
 
@@ -177,10 +179,13 @@ def comparison_table(baseline_summary: Path, sb3_summary: Path,
     lines.append(_row("SB3 SAC MlpPolicy via SuperSuit (final)", sb3, minutes, tr.get("updates"),
                      tr.get("transitions"), tr.get("torch_threads")))
     lines += [_snapshot_row(Path(path), tr) for path in snapshot_summaries or []]
-    for key in ("scenario", "n_robots", "repeats", "seeds"):
-        if ours.get(key) != sb3.get(key):
-            lines.append(f"\nWARNING: the evaluations differ in {key}: ours {ours.get(key)!r}, "
-                         f"SB3 {sb3.get(key)!r}: not the same evaluation.")
+    mine = {k: ours.get(k) for k in ("scenario", "n_robots", "repeats")}
+    theirs = {k: sb3.get(k) for k in ("scenario", "n_robots", "repeats")}
+    mine["seeds"], theirs["seeds"] = seed_range(ours), seed_range(sb3)
+    for key in mine:
+        if mine[key] != theirs[key]:
+            lines.append(f"\nWARNING: the evaluations differ in {key}: ours {mine[key]!r}, "
+                         f"SB3 {theirs[key]!r}: not the same evaluation.")
     o, s_ = ours["rates"]["success"], sb3["rates"]["success"]
     overlap = o["ci95"][0] <= s_["ci95"][1] and s_["ci95"][0] <= o["ci95"][1]
     verdict = "yes" if o["rate"] >= s_["rate"] else "NO"

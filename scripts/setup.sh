@@ -1,17 +1,31 @@
 #!/usr/bin/env bash
 # Set up (or update) the project's virtual environment in .venv with one extra of pyproject.toml:
-# `train` (what the main job needs), `notebooks`, `interop` (TorchRL, RLlib, SuperSuit,
-# Stable-Baselines3), `ray`, `vmas` (the simulator benchmarks/vs_vmas.py compares with), or `test`
-# (the default: everything the whole test suite needs).
+# `train` (what the main job needs), `notebooks` (train, the notebook kernel and JupyterLab),
+# `light` (SuperSuit, for the light MARL clients: no torch, Ray or RLlib), `interop` (TorchRL,
+# RLlib, SuperSuit, Stable-Baselines3), `ray`, `vmas` (the simulator benchmarks/vs_vmas.py
+# compares with), or `test` (the default: everything the whole test suite needs). The valid
+# extras are read from pyproject.toml's [project.optional-dependencies].
 # torch==2.13.0 (CPU) goes in first, so that the project's torch range installs nothing more.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 EXTRA=${1:-test}
-EXTRAS="train notebooks interop ray vmas test"
-case " $EXTRAS " in
-    *" $EXTRA "*) ;;
-    *) echo "scripts/setup.sh: unknown extra '$EXTRA'; valid extras: ${EXTRAS// /, }" >&2; exit 2 ;;
-esac
+# the names of the tables' `name = [` lines in [project.optional-dependencies]
+EXTRAS=$(awk '/^\[/ { section = ($0 == "[project.optional-dependencies]") }
+              section && /^[A-Za-z0-9_-]+ *= *\[/ { sub(/ *=.*/, ""); printf "%s ", $0 }' \
+             pyproject.toml)
+EXTRAS=${EXTRAS% }
+if [ -z "$EXTRAS" ]; then
+    echo "scripts/setup.sh: no extras found in pyproject.toml's [project.optional-dependencies]" >&2
+    exit 2
+fi
+KNOWN=0
+for NAME in $EXTRAS; do
+    if [ "$NAME" = "$EXTRA" ]; then KNOWN=1; fi
+done
+if [ "$KNOWN" = 0 ]; then
+    echo "scripts/setup.sh: unknown extra '$EXTRA'; valid extras: ${EXTRAS// /, }" >&2
+    exit 2
+fi
 PYTHON=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
     "$PYTHON" -m venv .venv

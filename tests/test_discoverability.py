@@ -1,10 +1,13 @@
 """What a newcomer finds without reading the source: help() of the env functions shows the
 argument table, each scenario's options and defaults are listed, in Python and on the command
-line."""
+line; the results index names every folder that holds a policy file, and the result pages link
+only to files that exist."""
 
 from __future__ import annotations
 
 import pydoc
+import re
+from pathlib import Path
 
 import pytest
 
@@ -51,3 +54,29 @@ def test_evaluate_says_which_file_and_actor_it_loaded(tmp_path, capsys):
     out = capsys.readouterr().out
     assert (f"Policy file: {policy} (baseline, the best in-training evaluation's: the actor "
             f"after episode ") in out
+
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULT_PAGES = ["README.md", "results/README.md", "results/study/README.md",
+                "results/study/HISTORY.md"]
+
+
+@pytest.mark.parametrize("page", RESULT_PAGES)
+def test_a_result_page_links_only_to_files_that_exist(page: str) -> None:
+    path = ROOT / page
+    for target in re.findall(r"\]\(([^)\s]+)\)", path.read_text()):
+        file = target.partition("#")[0]
+        if file and not target.startswith(("http://", "https://")):
+            assert (path.parent / file).exists(), f"{page} links to {target}"
+
+
+def test_the_results_index_names_the_folder_of_every_policy_file() -> None:
+    """Every .pt under results/ lies in a folder that results/README.md names (a study's
+    version folder, or a top-level folder), so a newcomer learns what each one is."""
+    index = (ROOT / "results/README.md").read_text()
+    files = sorted((ROOT / "results").rglob("*.pt"))
+    assert files
+    for file in files:
+        parts = file.relative_to(ROOT / "results").parts
+        folder = "/".join(parts[:2]) if parts[0] == "study" else parts[0]
+        assert f"`{folder}/" in index, f"results/README.md does not name {folder}/ ({file.name})"

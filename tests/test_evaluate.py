@@ -20,7 +20,7 @@ from policies.base import Policy
 from trainers.cli import main
 from trainers.common.env_spec import EnvSpec
 from trainers.common.stats import wilson_interval
-from trainers.evaluation.evaluate import EvaluateArgs, evaluate, make_eval_env
+from trainers.evaluation.evaluate import EvaluateArgs, evaluate, make_eval_env, seed_range
 from uncertain_crowd.core.geometry import Wall
 from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.scenarios import Scenario, register_scenario
@@ -183,6 +183,7 @@ def test_evaluation_is_deterministic_and_two_workers_give_the_serial_numbers(tmp
     _assert_same(serial, again)
     _assert_same(serial, parallel)
     assert [r["seed"] for r in serial.rows] == [11] * 4 + [12] * 4 + [13] * 4
+    assert serial.summary["seed_range"] == {"first": 11, "last": 13}  # the rows' seeds
     assert serial.summary["robot_episodes"] == 12
     assert sum(v["count"] for v in serial.summary["rates"].values()) == 12
     # another seed gives other episodes
@@ -248,13 +249,24 @@ def test_cli_runs_end_to_end(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "6 robot-episodes (2 repeats x 3 robots)" in proc.stdout
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["effective_fov_deg"] == 90.0 and summary["seeds"] == [0, 1]
+    assert summary["effective_fov_deg"] == 90.0
+    assert summary["seed_range"] == {"first": 0, "last": 1} and "seeds" not in summary
     assert summary["config"]["workers"] == 2
     assert sum(v["rate"] for v in summary["rates"].values()) == pytest.approx(1.0)
     with open(out / "robot_episodes.csv") as f:
         assert len(list(csv.DictReader(f))) == 6
     assert sorted(p.name for p in (out / "poses").iterdir()) == ["seed_0.npz", "seed_1.npz"]
     assert (out / "outcome_rates.png").is_file()
+
+
+def test_the_seed_range_names_the_first_and_last_seeds_of_new_and_old_summaries():
+    # repeat k has seed `seed + k`: 50 repeats from 10000 are seeds 10000..10049
+    assert seed_range({"repeats": 50, "seed_range": {"first": 10000, "last": 10049}}) == (
+        10000, 10049)
+    assert seed_range({"repeats": 50, "seeds": [10000, 10049]}) == (10000, 10049)  # older files
+    assert seed_range({"repeats": 1, "seeds": [3, 3]}) == (3, 3)
+    with pytest.raises(ValueError, match=r"no seed_range .*its keys: \['repeats'\]"):
+        seed_range({"repeats": 2})
 
 
 def test_the_wrapper_stack_is_the_one_asked_for():

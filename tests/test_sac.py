@@ -5,6 +5,7 @@ bit-for-bit resume, the CLI, and the errors."""
 from __future__ import annotations
 
 import copy
+import csv
 import dataclasses
 import json
 import math
@@ -19,7 +20,7 @@ import torch
 
 from policies.actors import GaussianActor, UncertaintyAwareActor
 from policies.critics import TwinQCritic
-from trainers.sac.config import TrainConfig, resolve_config
+from trainers.sac.config import PRESETS, TrainConfig, resolve_config
 from trainers.sac.learner import (
     SoftActorCritic,
     actor_loss,
@@ -117,6 +118,22 @@ def test_negative_alpha_on_the_squashed_action_rewards_saturation(negative_alpha
         assert losses[0] < losses[1] < losses[2]              # saturation costs
 
 
+def test_a_run_is_built_only_from_a_resolved_configuration(tmp_path):
+    """Trainer (and assemble_run) take a resolved configuration and name what is unset;
+    train() resolves a configuration that is not yet, and saves the resolved one."""
+    from trainers.sac.trainer import Trainer, train
+
+    raw = TrainConfig(policy="baseline", episodes=1, scenario="random", n_robots=2,
+                      max_cycles=5, eval_every=1, eval_episodes=1, learning_starts=1_000,
+                      random_transitions=1_000)
+    assert "batch_size" in raw.unresolved() and "policy" not in raw.unresolved()
+    with pytest.raises(ValueError, match=r"resolved configuration .*unset: \[.*'batch_size'"):
+        Trainer(raw, tmp_path / "raw")
+    result = train(raw, tmp_path / "run", progress=False)
+    saved = TrainConfig.from_json(json.loads((result.run_dir / "config.json").read_text()))
+    assert saved.unresolved() == [] and saved.batch_size == raw.resolved().batch_size
+
+
 def test_every_preset_sets_every_option_and_the_help_shows_the_table(capsys):
     from trainers.cli import main
     from trainers.sac.config import PRESETS
@@ -128,6 +145,7 @@ def test_every_preset_sets_every_option_and_the_help_shows_the_table(capsys):
         unset = {n for n in names if getattr(cfg, n) is None}
         assert unset <= {"predictor", "n_robots", "max_cycles", "eval_scenario"}, preset
         assert cfg.resolved() == cfg                               # resolving is idempotent
+        assert cfg.unresolved() == []
     # --help takes each preset's value from the table (it once said "quick 64" for 128)
     with pytest.raises(SystemExit):
         main(["train", "--help"])
@@ -225,7 +243,8 @@ def tiny_config(policy: str, predictor: Path | None = None, **kw) -> TrainConfig
                    env_options={"n_beams": N_BEAMS, "radius": 1.2}, buffer_size=5000,
                    batch_size=16, utd=0.2, learning_starts=30, random_transitions=30,
                    conv_channels=4, fc_sizes=(16, 8), eval_every=2, eval_episodes=1,
-                   checkpoint_every=1, lr_drop_episode=2, torch_threads=1, v_decay=1e-3)
+                   checkpoint_every=1, lr_drop_episode=2, torch_threads=1, v_decay=1e-3,
+                   save_buffer=True)  # the bit-for-bit resumes below need the buffer saved
     options.update(kw)
     return resolve_config("quick", policy=policy,
                           predictor=str(predictor) if predictor else None, **options)
@@ -369,6 +388,42 @@ def test_tiny_run_trains_checkpoints_and_resumes_bit_for_bit(policy, predictor_f
     assert list((tmp_path / "split" / "tb").glob("events.out.tfevents.*"))
 
 
+def test_the_buffer_is_saved_only_when_asked_and_a_resume_without_it_refills_it(tmp_path):
+    import inspect
+
+    from trainers.sac.replay import FIELDS, ReplayBuffer
+    from trainers.sac.trainer import read_checkpoint, resume, train
+
+    assert not any(resolve_config(p, policy="baseline").save_buffer for p in PRESETS)
+    # the size the option's help states: 438 MB per 100k transitions at the default 180 beams
+    said = re.search(r"off by default: (\d+) MB per 100k transitions with the default (\d+) "
+                     r"beams", " ".join(inspect.getsource(TrainConfig).split()))
+    assert said, "the help of save_buffer states the buffer's size"
+    buf = ReplayBuffer(1, 3 * int(said.group(2)) + 4)
+    per_transition = sum(getattr(buf, f).nbytes for f in FIELDS)
+    assert int(said.group(1)) == round(per_transition * 100_000 / 1e6)
+    # left at the preset's: no replay_buffer.npz; the resume warns, starts empty and refills
+    cfg = tiny_config("baseline", save_buffer=None)
+    assert cfg.save_buffer is False
+    train(cfg, tmp_path / "run", max_minutes=0.0, progress=False)
+    assert not (tmp_path / "run" / "replay_buffer.npz").exists()
+    first = read_checkpoint(tmp_path / "run")
+    assert first["buffer_saved"] is False and first["episode"] == 1
+    with pytest.warns(UserWarning, match="without its replay buffer"):
+        done = resume(tmp_path / "run", episodes=3, progress=False)
+    assert done.finished and done.episodes_done == 3
+    last = read_checkpoint(tmp_path / "run")
+    assert last["transitions"] > first["transitions"]
+    assert last["learner"]["updates"] > first["learner"]["updates"]
+    assert not (tmp_path / "run" / "replay_buffer.npz").exists()
+    # the updates wait for the refill: none before learning_starts new transitions are stored
+    with open(tmp_path / "run" / "metrics.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    new = int(rows[1]["transitions"]) - int(first["transitions"])
+    made = int(rows[1]["updates"]) - int(first["learner"]["updates"])
+    assert new > cfg.learning_starts and 0 < made <= cfg.utd * (new - cfg.learning_starts) + 1
+
+
 def test_cli_trains_resumes_and_writes_a_usable_policy(predictor_file, tmp_path, capsys):
     from trainers.cli import main
     from trainers.sac.trainer import read_checkpoint, train
@@ -378,7 +433,7 @@ def test_cli_trains_resumes_and_writes_a_usable_policy(predictor_file, tmp_path,
               "--env-options", "n_beams", str(N_BEAMS), "radius", "1.0",
               "--batch-size", "8", "--learning-starts", "10", "--random-transitions", "10",
               "--conv-channels", "4", "--fc-sizes", "8", "8", "--eval-every", "1",
-              "--eval-episodes", "1", "--torch-threads", "1"]
+              "--eval-episodes", "1", "--torch-threads", "1", "--save-buffer", "True"]
     run = tmp_path / "runs" / "cli"
     first = subprocess.run(base + ["--policy", "uncertainty", "--predictor", str(predictor_file),
                                    "--out", str(tmp_path / "runs"), "--no-progress",
@@ -396,7 +451,7 @@ def test_cli_trains_resumes_and_writes_a_usable_policy(predictor_file, tmp_path,
                          env_options={"n_beams": N_BEAMS, "radius": 1.0}, batch_size=8,
                          learning_starts=10, random_transitions=10, conv_channels=4,
                          fc_sizes=(8, 8), eval_every=1, eval_episodes=1, torch_threads=1,
-                         episodes=2)
+                         episodes=2, save_buffer=True)
     saved = TrainConfig.from_json(json.loads((run / "config.json").read_text()))
     # config.json holds the precision that --precision auto resolved to on this machine
     from trainers.common.hardware import resolve_precision

@@ -205,7 +205,7 @@ def test_evaluation_through_our_evaluator(trained, tmp_path) -> None:
     summary = sb3_sac.evaluate_model(args, out / "model.zip", tmp_path / "eval")
     saved = json.loads((tmp_path / "eval" / "summary.json").read_text())
     assert saved == json.loads(json.dumps(summary, default=str))
-    assert saved["robot_episodes"] == 2 * 3 and saved["seeds"] == [0, 1]
+    assert saved["robot_episodes"] == 2 * 3 and saved["seed_range"] == {"first": 0, "last": 1}
     assert saved["scenario"] == "circle" and saved["n_robots"] == 3
     assert saved["policy_kind"] == "SB3Policy" and saved["policy_file"] == str(out / "model.zip")
     assert sum(r["rate"] for r in saved["rates"].values()) == pytest.approx(1.0)
@@ -217,7 +217,8 @@ def _summary(success: int, collision: int, stuck: int, **extra) -> dict:
     rows = ([{"outcome": "success", "time_s": 1.0}] * success
             + [{"outcome": "collision", "time_s": 1.0}] * collision
             + [{"outcome": "stuck", "time_s": 1.0}] * stuck)
-    return {"scenario": "sensor_malfunction", "n_robots": 20, "repeats": 50, "seeds": [0, 49],
+    return {"scenario": "sensor_malfunction", "n_robots": 20, "repeats": 50,
+            "seed_range": {"first": 0, "last": 49},
             **summarise(rows), **extra}
 
 

@@ -56,7 +56,7 @@ def test_the_study_evaluates_the_generalisation_set_and_aggregates_it(tiny_study
     # the crowd scene healthy and under stuck beams, from its fixed test seeds
     g = summary(args, "baseline-seed1", "gen-crowd-stuck-fov90")
     assert g["malfunction"] == "stuck" and g["effective_fov_deg"] == 90.0
-    assert g["robot_episodes"] == 24 and g["seeds"][0] == 900_000
+    assert g["robot_episodes"] == 24 and g["seed_range"]["first"] == 900_000
     assert summary(args, "uncertainty-seed0", "gen-crowd")["effective_fov_deg"] is None
     text = report.read_text()
     assert "## Resilience over training seeds (rliable)" in text
@@ -73,7 +73,7 @@ def test_the_study_trains_probes_evaluates_and_reports_every_cell(tiny_study):
     assert not (args.out / "baseline-seed0" / "probe").exists()
     s = summary(args, "uncertainty-seed1", "stuck-fov90")
     assert s["malfunction"] == "stuck" and s["effective_fov_deg"] == 90.0
-    assert s["robot_episodes"] == 3 and s["seeds"] == [0, 0]
+    assert s["robot_episodes"] == 3 and s["seed_range"] == {"first": 0, "last": 0}
     assert summary(args, "baseline-seed0", "full")["effective_fov_deg"] is None
     with open(args.out / "cells.csv", newline="") as f:
         rows = list(csv.DictReader(f))

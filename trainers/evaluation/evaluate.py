@@ -30,7 +30,9 @@ Protocol (``uncertain-crowd evaluate``, see :class:`EvaluateArgs`):
 
 Output folder:
 
-- ``summary.json``: the config, counts, rates with intervals, time to goal, versions.
+- ``summary.json``: the config, counts, rates with intervals, time to goal, versions;
+  ``seed_range`` ``{"first", "last"}``, the seeds of the first and last repeats
+  (:func:`seed_range` also reads the ``seeds`` pair of older summaries).
 - ``robot_episodes.csv``: one row per robot-episode (repeat, seed, agent, outcome, steps,
   time_s, total_reward).
 - ``outcome_rates.png``: the three rates with their Wilson intervals.
@@ -395,7 +397,8 @@ def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
         "malfunction": check_malfunction(args),
         "malfunction_fill_m": malfunction_fill(args) if args.malfunction == "fill" else None,
         "lidar_noise_std": args.lidar_noise_std, "lidar_dropout": args.lidar_dropout,
-        "repeats": args.repeats, "seeds": [args.seed, args.seed + args.repeats - 1],
+        "repeats": args.repeats,
+        "seed_range": {"first": args.seed, "last": args.seed + args.repeats - 1},
         **summarise(rows),
         "config": json.loads(json.dumps(asdict(args), default=str)),
         "versions": library_versions(),
@@ -404,6 +407,18 @@ def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
     out = Path(args.out) if args.out is not None else default_out(args, runner.info)
     _write(out, summary, rows, repeats, args.save_poses)
     return Evaluation(summary, rows, repeats, out)
+
+
+def seed_range(summary: dict[str, Any]) -> tuple[int, int]:
+    """The first and last episode seeds of a ``summary.json`` (repeat k has seed first + k):
+    its ``seed_range``, or the ``seeds`` pair [first, last] of summaries written before it."""
+    if "seed_range" in summary:
+        return int(summary["seed_range"]["first"]), int(summary["seed_range"]["last"])
+    if "seeds" in summary:
+        first, last = summary["seeds"]
+        return int(first), int(last)
+    raise ValueError(f"the summary has no seed_range (nor the older seeds); its keys: "
+                     f"{sorted(summary)}")
 
 
 def main(args: EvaluateArgs) -> Evaluation:
@@ -434,4 +449,4 @@ def main(args: EvaluateArgs) -> Evaluation:
 __all__ = ["OUTCOMES", "EvaluateArgs", "Evaluation", "RepeatResult", "check_effective_fov",
            "check_malfunction",
            "evaluate", "main", "make_eval_env", "malfunction_fill", "plot_outcome_rates",
-           "summarise"]
+           "seed_range", "summarise"]

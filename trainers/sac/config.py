@@ -75,7 +75,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "fault_evidence": False, "fault_augmentation": (),
         "conv_channels": 32,
         "fc_sizes": (256, 128), "eval_every": 25, "eval_episodes": 5, "eval_scenario": None,
-        "eval_seed": 1_000_000, "checkpoint_every": 10, "save_buffer": True, "torch_threads": 2,
+        "eval_seed": 1_000_000, "checkpoint_every": 10, "save_buffer": False, "torch_threads": 2,
         "device": "auto", "precision": "auto",
     },
 }
@@ -187,7 +187,10 @@ class TrainConfig:
     checkpoint_every: int | None = None
     """Episodes between checkpoints."""
     save_buffer: bool | None = None
-    """Save the replay buffer with each checkpoint, needed for a bit-for-bit resume."""
+    """`--save-buffer True` keeps the replay buffer (replay_buffer.npz, written with each
+    checkpoint) for an exact, bit-for-bit --resume; off by default: 438 MB per 100k transitions
+    with the default 180 beams (8 (3 n_beams + 4) + 24 bytes per transition). Without it,
+    --resume starts from an empty buffer that refills with new transitions."""
     torch_threads: int | None = None
     """torch CPU threads; the env is single-threaded."""
     device: Literal["auto", "cpu", "cuda"] | None = None
@@ -204,6 +207,12 @@ class TrainConfig:
         return resolve_config(self.preset, **{f.name: getattr(self, f.name)
                                               for f in dataclasses.fields(self)
                                               if f.name != "preset"})
+
+    def unresolved(self) -> list[str]:
+        """The options still at None that the preset fills: empty once :meth:`resolved` (and
+        for a configuration saved in a run folder)."""
+        return [name for name, value in PRESETS[BASE_PRESET].items()
+                if value is not None and getattr(self, name) is None]
 
     def env_spec(self, scenario: str | None = None) -> EnvSpec:
         """The training env (or, with ``scenario``, the evaluation env) of this configuration.
@@ -251,6 +260,7 @@ class TrainConfig:
                              f"['gaussian', 'action']")
         if len(self.fc_sizes) != 2 or min(self.fc_sizes) < 1:
             raise ValueError(f"fc_sizes must be two widths >= 1, got {self.fc_sizes!r}")
+        check_bool("save_buffer", self.save_buffer)
         self._validate_policy_options()
 
     def _validate_policy_options(self) -> None:
@@ -337,15 +347,16 @@ class TrainArgs:
     (three stacked scans, learned std, automatic temperature). Options left at None take the
     preset's value: `quick` (a small policy in minutes), `study` (for multi-seed studies) or
     `paper` (the paper's schedule: 500 episodes of multi_scenario). The run folder gets
-    config.json, checkpoint.pt, replay_buffer.npz, policy.pt, metrics.csv, eval.csv and tb/
-    (TensorBoard)."""
+    config.json, checkpoint.pt, policy.pt, metrics.csv, eval.csv and tb/ (TensorBoard), and
+    replay_buffer.npz with --save-buffer True."""
 
     config: Annotated[TrainConfig, tyro.conf.OmitArgPrefixes] = field(
         default_factory=TrainConfig)
     """The run's configuration."""
     resume: Path | None = None
-    """Continue the run in this folder (or its checkpoint.pt) with its saved config, bit for bit;
-    only --episodes, --max-minutes and --progress may be given with it."""
+    """Continue the run in this folder (or its checkpoint.pt) with its saved config (bit for bit
+    if it was trained with --save-buffer True); only --episodes, --max-minutes and --progress
+    may be given with it."""
     max_minutes: float | None = None
     """Wall-clock budget of this invocation: after the episode that passes it, checkpoint and stop
     (continue with --resume)."""

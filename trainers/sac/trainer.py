@@ -26,7 +26,8 @@ Evaluation every ``eval_every`` episodes: ``eval_episodes`` episodes on held-out
 stuck rates per robot-episode.
 
 A run folder holds ``config.json``, ``checkpoint.pt`` (actor, critics, targets, optimisers,
-temperature, schedule state, RNG states, config, versions), ``replay_buffer.npz``, ``policy.pt``
+temperature, schedule state, RNG states, config, versions), ``replay_buffer.npz`` (only with
+``save_buffer``: an exact resume), ``policy.pt``
 (the actor, and the predictor for the uncertainty-aware policy: :class:`policies.learned.
 LearnedPolicy`), ``best_policy.pt`` (the same at the evaluation with the highest success rate so
 far), ``metrics.csv`` (one row per episode), ``eval.csv`` and ``tb/`` (TensorBoard).
@@ -42,13 +43,12 @@ the ``multi_scenario`` member drawn. ``eval.csv`` / ``eval/*``: the evaluations.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 import torch
@@ -56,21 +56,10 @@ import torch
 from policies.atomic_io import atomic_open, library_versions, write_text_atomic
 from policies.checkpoint_io import load_checked, save_checkpoint
 from trainers.common.env_spec import make_env
-from trainers.common.hardware import resolve_device, resolve_precision
 from trainers.common.interruption import signals_deferred
 from trainers.common.run_lock import RunLock
-from trainers.sac.assembly import (
-    CsvLog,
-    build_learner,
-    episode_seed,
-    load_predictor,
-    make_observer,
-    outcome_rates,
-    training_env,
-)
+from trainers.sac.assembly import CsvLog, assemble_run, episode_seed, outcome_rates
 from trainers.sac.config import TrainConfig
-from trainers.sac.replay import ReplayBuffer
-from trainers.sac.schedules import LearningRateSchedule
 from uncertain_crowd.env import outcome_name
 
 CHECKPOINT_FORMAT = "uncertain-crowd/sac-checkpoint"
@@ -103,39 +92,21 @@ class Trainer:
     """One SAC run: the env, the learner, the buffer, the RNGs and the run folder."""
 
     def __init__(self, cfg: TrainConfig, run_dir: Path, state: dict[str, Any] | None = None):
-        cfg = cfg.resolved()
-        assert cfg.device is not None and cfg.precision is not None  # resolved: a preset's
-        self.device = resolve_device(cfg.device)
-        # the precision is resolved once and saved, so a resumed run keeps it
-        cfg = dataclasses.replace(cfg, precision=resolve_precision(cfg.precision, self.device))
-        # options every preset sets: not None in a resolved configuration
-        assert cfg.torch_threads is not None and cfg.seed is not None
-        assert cfg.buffer_size is not None and cfg.lr is not None and cfg.lr_after is not None
-        assert cfg.lr_drop_episode is not None
-        self.cfg, self.run_dir = cfg, Path(run_dir)
-        torch.set_num_threads(cfg.torch_threads)
-        self.env = training_env(cfg)
-        base = self.env.unwrapped
-        self.n_robots = len(base.possible_agents)
-        self.n_beams, self.max_range = base.lidar.n_beams, base.lidar.max_range
-        # validate() requires --predictor for the uncertainty policy
-        self.predictor = (load_predictor(cast(str, cfg.predictor), self.env).to(self.device)
-                          if cfg.policy == "uncertainty" else None)
-        init = torch.Generator().manual_seed(int(np.random.SeedSequence([cfg.seed, 1])
-                                                 .generate_state(1)[0]))
-        self.sac = build_learner(cfg, self.n_beams, self.max_range, self.predictor, init,
-                                 self.device)
-        self.observer = make_observer(cfg, self.predictor, self.env)
-        self.buffer = ReplayBuffer(cfg.buffer_size, self.sac.actor.obs_dim)
-        self.lr_schedule = LearningRateSchedule(cfg.lr, cfg.lr_after, cfg.lr_drop_episode)
-        seeds = np.random.SeedSequence([cfg.seed, 2]).generate_state(3)
-        self.act_gen = torch.Generator().manual_seed(int(seeds[0]))
-        self.update_gen = torch.Generator().manual_seed(int(seeds[1]))
-        self.replay_rng = np.random.default_rng(int(seeds[2]))
-        # the in-training uncertainty probe's fixed states: drawn once from the buffer with a
-        # generator of their own (training's random streams stay as they are), checkpointed
-        self.probe_rng = np.random.default_rng(int(np.random.SeedSequence([cfg.seed, 3])
-                                                   .generate_state(1)[0]))
+        """``cfg``: a resolved configuration (:func:`~trainers.sac.assembly.assemble_run` builds
+        the run from it); ``state``: a checkpoint to continue from."""
+        parts = assemble_run(cfg)
+        cfg = parts.cfg
+        self.cfg, self.run_dir, self.device = cfg, Path(run_dir), parts.device
+        self.env, self.predictor, self.sac = parts.env, parts.predictor, parts.sac
+        self.observer, self.buffer, self.lr_schedule = (parts.observer, parts.buffer,
+                                                        parts.lr_schedule)
+        self.act_gen, self.update_gen = parts.act_gen, parts.update_gen
+        self.replay_rng, self.probe_rng = parts.replay_rng, parts.probe_rng
+        self.n_robots = len(self.env.unwrapped.possible_agents)
+        self.n_beams = self.env.unwrapped.lidar.n_beams
+        self.max_range = self.env.unwrapped.lidar.max_range
+        # the in-training uncertainty probe's fixed states: drawn once from the buffer with
+        # probe_rng (training's random streams stay as they are), checkpointed
         self.probe_states: torch.Tensor | None = None
         self.episode = 0
         self.credit = 0.0
@@ -193,7 +164,10 @@ class Trainer:
                          if terms[names[i]] or truncs[names[i]]]
             steps += 1
             transitions += len(live)
-            if buf.added >= cfg.learning_starts:
+            # the second test holds whenever the first does, unless the run resumed without
+            # its buffer: then the updates wait until it holds learning_starts transitions again
+            if buf.added >= cfg.learning_starts and \
+                    len(buf) >= min(cfg.learning_starts, buf.capacity):
                 tu = time.perf_counter()
                 updates += self._learn(len(live), stats)
                 update_time += time.perf_counter() - tu
@@ -332,9 +306,11 @@ class Trainer:
                     f"{buffer_file} holds {self.buffer.added} transitions, the checkpoint expects "
                     f"{state['transitions']}: the two files come from different moments")
         else:
-            warnings.warn(f"resuming {self.run_dir} without its replay buffer: training goes on "
-                          f"from an empty buffer, so it will not match an uninterrupted run",
-                          stacklevel=2)
+            warnings.warn(f"resuming {self.run_dir} without its replay buffer (train with "
+                          f"--save-buffer True to keep it): the buffer refills with the current "
+                          f"policy's transitions from this episode on and the updates resume "
+                          f"once it holds learning_starts ({self.cfg.learning_starts}) again, so "
+                          f"the run will not match an uninterrupted one", stacklevel=2)
             self.buffer.added = int(state["transitions"])
 
     # ------------------------------------------------------------------------------ loop
@@ -451,8 +427,11 @@ def _run_to_end(trainer: Trainer, max_minutes: float | None, progress: bool) -> 
 
 def train(cfg: TrainConfig, run_dir: str | Path, max_minutes: float | None = None,
           progress: bool = True) -> TrainResult:
-    """Start a new run in ``run_dir`` (which must not hold a checkpoint yet)."""
+    """Start a new run in ``run_dir`` (which must not hold a checkpoint yet). ``cfg`` is
+    resolved here (:meth:`TrainConfig.resolved`) unless it already is."""
     run_dir = Path(run_dir)
+    if cfg.unresolved():
+        cfg = cfg.resolved()
     with RunLock(run_dir):  # one program per run folder; RunFolderLocked names the holder
         if (run_dir / "checkpoint.pt").exists():
             raise ValueError(f"{run_dir} already holds a run; continue it with --resume "

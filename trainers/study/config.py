@@ -138,7 +138,9 @@ class StudyArgs(BackendArgs):
     cells to cells_best/, its probes to <run>/probe_best/ and its report to REPORT_best.md
     (cells_best.csv, sweep_best.png), beside those of `last`."""
     extra_train: dict[str, str] = field(default_factory=dict)
-    """Extra training options for every run, KEY VALUE (values parsed as JSON when possible)."""
+    """Extra training options for every run, KEY VALUE (values parsed as JSON when possible).
+    Each training saves its replay buffer (`save_buffer true`), so that an interrupted study
+    resumes to the numbers of an uninterrupted one; `save_buffer false` saves the disk."""
 
 
 def run_name(variant: str, seed: int) -> str:

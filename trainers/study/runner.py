@@ -81,8 +81,11 @@ def train_task(args: StudyArgs, variant: str, seed: int) -> dict[str, Any]:
         if int(state["episode"]) < int(state["config"]["episodes"]):
             resume(run_dir, progress=False)
     else:
+        # the buffer is saved: an interrupted training resumes to the numbers of an
+        # uninterrupted one (--extra-train save_buffer false trades that for disk)
         options = {**VARIANTS[variant], "seed": seed, "torch_threads": 1, "device": args.device,
-                   "episodes": args.episodes, **parse_env_options(args.extra_train)}
+                   "episodes": args.episodes, "save_buffer": True,
+                   **parse_env_options(args.extra_train)}
         if options["policy"] == "uncertainty":
             options["predictor"] = str(args.predictor)
         train(resolve_config(args.preset, **options), run_dir, progress=False)

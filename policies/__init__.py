@@ -1,5 +1,8 @@
 """Policies: the controllers that map observations (and env state) to actions for all robots.
 
+The layer between the env and the programs: it imports ``uncertain_crowd``, never ``trainers``
+(ARCHITECTURE.md at the repository's root).
+
 ``import policies`` loads only the interface and the heuristic controller. The classical
 baselines (navground) and the learned networks (torch) come with the ``train`` extra and are
 imported on first access (``policies.ORCA``, ``policies.UncertaintyAwareActor``) or by importing

@@ -125,6 +125,24 @@ def test_nothing_imports_the_command_line_table():
     assert users == [], f"{users} import trainers.cli; it only maps commands to programs"
 
 
+#: what the simulator core may import of the package it is in (ARCHITECTURE.md)
+CORE_MAY_IMPORT = ("uncertain_crowd.core", "uncertain_crowd.validation")
+
+
+def test_the_core_imports_only_the_core_and_the_argument_checks():
+    """The core is free of the env, the wrappers, the scenarios and of PettingZoo/Gymnasium."""
+    graph = import_graph()
+    core = [m for m in graph if m.startswith("uncertain_crowd.core")]
+    assert "uncertain_crowd.core.robots" in core and "uncertain_crowd.core.world" in core
+    wrong = sorted(f"{m} imports {d}" for m in core for d in graph[m]
+                   if not d.startswith(CORE_MAY_IMPORT))
+    assert wrong == [], "\n".join(wrong)
+    foreign = sorted(p.name for p in (ROOT / "uncertain_crowd" / "core").glob("*.py")
+                     if any(f"import {lib}" in p.read_text() or f"from {lib}" in p.read_text()
+                            for lib in ("pettingzoo", "gymnasium")))
+    assert foreign == [], f"{foreign} import PettingZoo or Gymnasium"
+
+
 #: trainers/ by job (ARCHITECTURE.md): folder -> the folders of trainers/ it may import
 TRAINER_FOLDERS = {
     "common": set(),

@@ -1,5 +1,8 @@
 """Programs: run scenarios, collect data, train, evaluate, report; the ``uncertain-crowd`` CLI.
 
+Folders by job (``common``, ``backends``, ``predictor``, ``sac``, ``evaluation``, ``study``,
+``reproduce``) and what each may import: ARCHITECTURE.md at the repository's root.
+
 Importing it checks that the ``policies`` package found is this project's: the top-level names
 ``policies`` and ``trainers`` are generic, and another installed distribution that provides one
 would otherwise fail later with a confusing error.

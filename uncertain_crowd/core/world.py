@@ -1,5 +1,9 @@
 """The simulator core, free of PettingZoo: a Box2D world of differential-drive robots.
 
+The core imports only the core and :mod:`uncertain_crowd.validation`, neither PettingZoo nor
+Gymnasium (ARCHITECTURE.md at the repository's root: layers, where to add a scenario or a
+wrapper).
+
 Robots are dynamic Box2D discs. Every control step the command (v, w) of each robot is applied
 as its body velocity (v along the heading, w about its centre) and the world advances ``dt``
 seconds; Box2D integrates the motion and resolves contacts. A collision is a touching Box2D

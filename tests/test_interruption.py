@@ -27,13 +27,18 @@ def test_a_stopped_run_says_what_it_keeps_and_resumes_from_there(tmp_path, sig):
     proc = subprocess.Popen(base + TINY + ["--episodes", "100000", "--out",
                                            str(tmp_path / "runs"), "--run-name", "r"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 150
-    while not (run / "checkpoint.pt").is_file() and time.monotonic() < deadline:
-        time.sleep(0.2)
-    assert (run / "checkpoint.pt").is_file(), "no checkpoint within 150 s"
-    time.sleep(1.0)  # a few more episodes
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
+    try:
+        deadline = time.monotonic() + 150
+        while not (run / "checkpoint.pt").is_file() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert (run / "checkpoint.pt").is_file(), "no checkpoint within 150 s"
+        time.sleep(1.0)  # a few more episodes
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+    finally:  # a failed check must not leave a training of 100,000 episodes running
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
     assert proc.returncode == 130, err[-2000:]
     assert "Traceback" not in err, err[-2000:]
     line = err.strip().splitlines()[-1]
@@ -69,15 +74,20 @@ def test_a_stopped_study_stops_its_workers_says_what_it_keeps_and_continues(tmp_
     # Ctrl-C in a terminal reaches the whole process group (the workers too); SIGTERM the parent
     proc = subprocess.Popen([sys.executable, "-m", "trainers.cli", *cmd], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
-    deadline = time.monotonic() + 150
-    while not list(tmp_path.glob("s/*/checkpoint.pt")) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    assert list(tmp_path.glob("s/*/checkpoint.pt")), "no checkpoint within 150 s"
-    if group:
-        os.killpg(proc.pid, signal.SIGINT)
-    else:
-        proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=60)
+    try:
+        deadline = time.monotonic() + 150
+        while not list(tmp_path.glob("s/*/checkpoint.pt")) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert list(tmp_path.glob("s/*/checkpoint.pt")), "no checkpoint within 150 s"
+        if group:
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:  # a failed check must not leave the study and its workers running
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
     assert proc.returncode == 130, err[-2000:]
     assert "Traceback" not in SWIG_EXIT_NOISE.sub("", err), err[-2000:]
     line = err.strip().splitlines()[-1]
@@ -114,3 +124,38 @@ def test_a_signal_during_the_checkpoint_writes_waits_until_they_are_done():
             done.append("checkpoint")
         done.append("after")                       # not reached: it raises on leaving the block
     assert done == ["buffer", "checkpoint"]
+
+
+def test_a_signal_while_a_training_logs_an_episode_stops_it_after_the_logs(tmp_path,
+                                                                            monkeypatch):
+    """Ctrl-C inside the episode's logging (TensorBoard's event queue, the CSV files) waits for
+    them: the interrupted run's metrics row is whole, and the run stops right after."""
+    import csv
+    import os
+
+    from trainers.sac.config import resolve_config
+    from trainers.sac.trainer import Trainer
+
+    cfg = resolve_config("quick", policy="baseline", scenario="circle", n_robots=2, max_cycles=10,
+                         episodes=50, env_options={"n_beams": 24, "radius": 1.0},
+                         batch_size=8, learning_starts=10, random_transitions=10,
+                         conv_channels=4, fc_sizes=(8, 8), eval_every=50, eval_episodes=0,
+                         checkpoint_every=50, torch_threads=1)
+    trainer = Trainer(cfg, tmp_path / "run")
+    log_episode = Trainer._log_episode
+
+    def interrupted(self, row):
+        if row["episode"] == 2:
+            os.kill(os.getpid(), signal.SIGINT)  # in the middle of the logs
+        log_episode(self, row)
+
+    monkeypatch.setattr(Trainer, "_log_episode", interrupted)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            trainer.run(progress=False)
+    finally:
+        trainer.close()
+    with open(tmp_path / "run" / "metrics.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r["episode"]) for r in rows] == [0, 1, 2] and rows[-1]["success_rate"] != ""
+    assert trainer.episode == 3

@@ -333,15 +333,14 @@ class Trainer:
                 t = time.perf_counter()
                 row = self.run_episode()
                 ep = row["episode"]
-                if (ep + 1) % cfg.eval_every == 0 or self.episode == cfg.episodes:
-                    if cfg.eval_episodes:
-                        self.last_eval = self.evaluate()
-                        self._log_eval(ep)
-                        self._keep_best()
-                    self._log_sensitivity(ep)
-                self.elapsed_s += time.perf_counter() - t
-                row["wall_s"] = self.elapsed_s
-                self._log_episode(row)
+                due = (ep + 1) % cfg.eval_every == 0 or self.episode == cfg.episodes
+                if due and cfg.eval_episodes:
+                    self.last_eval = self.evaluate()
+                # the logs are written with Ctrl-C and SIGTERM held: an interrupt inside
+                # TensorBoard's event queue can leave its writer thread waiting forever, and the
+                # final flush with it
+                with signals_deferred():
+                    self._log(row, due, t)
                 recent = (recent + [row["success_rate"]])[-10:]
                 bar.update(1)
                 bar.set_postfix(success=f"{np.mean(recent):.2f}", alpha=f"{row['alpha']:.3f}",
@@ -358,6 +357,19 @@ class Trainer:
             self.writer.flush()
         finished = self.episode >= cfg.episodes
         return TrainResult(self.run_dir, self.episode, finished, self.last_eval)
+
+    def _log(self, row: dict[str, Any], evaluated: bool, started: float) -> None:
+        """An episode's logs, and those of the evaluation that followed it (``started``: the
+        episode's start, ``time.perf_counter()``)."""
+        ep = row["episode"]
+        if evaluated:
+            if self.cfg.eval_episodes:
+                self._log_eval(ep)
+                self._keep_best()
+            self._log_sensitivity(ep)
+        self.elapsed_s += time.perf_counter() - started
+        row["wall_s"] = self.elapsed_s
+        self._log_episode(row)
 
     def _log_episode(self, row: dict[str, Any]) -> None:
         self.metrics.add(row)

@@ -22,6 +22,7 @@ snapshots of 100 robot-episodes every 5 min read 9, 0, 0, 2, 3, 2, 1, 93, 50 %
 
 from __future__ import annotations
 
+import inspect
 import json
 import time
 from collections import Counter
@@ -41,6 +42,12 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 import uncertain_crowd
+
+# TorchRL 0.15 registers the policy's transforms on the env unless told not to; 0.11
+# (BenchMARL's) has no such option
+COLLECTOR_OPTIONS = ({"auto_register_policy_transforms": False}
+                     if "auto_register_policy_transforms" in inspect.signature(Collector).parameters
+                     else {})
 
 GOAL_SCALE_M = 17.0  # one goal-distance scale for every scene (sensor_malfunction: 16.97 m)
 ROBOT = "robot"  # the group TorchRL puts robot_0 ... robot_{N-1} in
@@ -191,7 +198,7 @@ def main(args: Args) -> None:
     optimizer = torch.optim.Adam(loss.parameters(), lr=args.lr)
     collector = Collector(env, actor, frames_per_batch=args.frames_per_batch,
                           total_frames=args.frames_per_batch * args.iterations,
-                          auto_register_policy_transforms=False)
+                          **COLLECTOR_OPTIONS)
     clock, curve = Clock(), []
     for it, batch in enumerate(collector):
         with torch.no_grad():

@@ -22,7 +22,12 @@ TINY = {
     "rllib_shared.py": ["--iterations", "1", "--batch-size", "60", "--minibatch-size", "30",
                         "--epochs", "1", "--hidden", "16", "--eval-episodes", "1",
                         "--num-cpus", "1"],
+    "benchmarl_masac.py": ["--iterations", "1", "--frames-per-batch", "40", "--n-envs", "2",
+                           "--random-frames", "20", "--optimizer-steps", "2", "--batch-size",
+                           "16", "--hidden", "16", "--eval-episodes", "1"],
 }
+#: modules of examples/ that the scripts import (no script of their own)
+MODULES = ("benchmarl_task.py",)
 RLLIB_SAC = ["--algo", "sac", "--iterations", "1", "--sac-steps-per-iteration", "40",
              "--learning-starts", "20", "--sac-batch-size", "32", "--hidden", "16",
              "--eval-episodes", "1", "--num-cpus", "1"]  # rllib_shared.py's SAC path
@@ -31,7 +36,7 @@ RESULT = re.compile(r"sensor_malfunction over 20 robot-episodes: success \d+\.\d
 
 
 def test_every_example_has_a_smoke_test() -> None:
-    assert sorted(p.name for p in EXAMPLES.glob("*.py")) == sorted(TINY)
+    assert sorted(p.name for p in EXAMPLES.glob("*.py") if p.name not in MODULES) == sorted(TINY)
 
 
 MEASURED = re.compile(r"Measured \((results/[\w/.-]+\.json)\): ([\d.]+) % success in\s+"

@@ -10,6 +10,8 @@ be one numeric schema (``outcome_code``, no strings).
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 import pytest
 import torch
@@ -20,6 +22,12 @@ from torchrl.envs.utils import check_env_specs
 
 import uncertain_crowd
 from uncertain_crowd.env import INFO_KEYS, OUTCOME_CODES
+
+# TorchRL 0.15 registers the policy's transforms on the env unless told not to; 0.11
+# (BenchMARL's) has no such option
+COLLECTOR_OPTIONS = ({"auto_register_policy_transforms": False}
+                     if "auto_register_policy_transforms" in inspect.signature(Collector).parameters
+                     else {})
 
 # three robots on a 2 m circle, goals antipodal, no robot on another's path: robot_0 drives at
 # 1 m/s and arrives after ~4 m (step 39), robot_1 at 0.5 m/s (step 79), robot_2 stands still and
@@ -115,7 +123,7 @@ def test_collector_with_a_shared_policy() -> None:
     policy = TensorDictModule(net, in_keys=[("robot", "observation")],
                               out_keys=[("robot", "action")])
     collector = Collector(env, policy, frames_per_batch=50, total_frames=150,
-                          auto_register_policy_transforms=False)
+                          **COLLECTOR_OPTIONS)
     batches = list(collector)
     collector.shutdown()
     assert len(batches) == 3

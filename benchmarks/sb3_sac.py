@@ -1,5 +1,5 @@
 """Side by side: Stable-Baselines3 SAC (its default MLP) through SuperSuit on our env, against our
-baseline SAC, with the same scenario, wall-clock budget and evaluation (issue 5).
+baseline SAC, with the same scenario, wall-clock budget and evaluation.
 
 What it measures: the success / collision / stuck rates per robot-episode (95 % Wilson intervals)
 on ``sensor_malfunction`` (20 robots, seeds 0..49, deterministic actions) of an SB3 SAC policy

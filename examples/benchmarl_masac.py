@@ -11,7 +11,9 @@ robot's observation and action of a world copy), ISAC's reads one robot's. Bench
 The policy acts for each robot from its own observation only, so the evaluation applies it
 to sensor_malfunction's 20 robots in chunks of the training group's size.
 
-Success in sensor_malfunction: not yet measured.
+Measured (results/libraries/benchmarl_masac_seed0.json): 0.0 % success in
+sensor_malfunction after 60 min of training on one core (MASAC, the defaults below, seed 0:
+the robots learn to stand still; ISAC and heading shaping not yet measured).
 
 Needs a venv with the benchmarl extra (``pip install 'uncertain-crowd[benchmarl]'``):
 

@@ -1,4 +1,4 @@
-"""The epistemic option (issue 11 part 4): an ensemble of predictors whose disagreement adds to
+"""The epistemic option: an ensemble of predictors whose disagreement adds to
 the policy's predictor's sigma, checked against a hand calculation and against the single
 predictor it extends."""
 

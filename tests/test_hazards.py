@@ -1,4 +1,4 @@
-"""Issue 11's training hazards: random walkers that do not give way, the doorway, and the
+"""The training hazards: random walkers that do not give way, the doorway, and the
 ``hazards`` training set of ``multi_scenario`` (with ``paper``, the plain set, as its ablation).
 
 Geometry is checked with the point-to-segment distance of ``tests/test_scenarios.py``, not with

@@ -1,4 +1,4 @@
-"""The Ray backend (issue 15): the tiny study gives the local backend's numbers on a Ray started
+"""The Ray backend: the tiny study gives the local backend's numbers on a Ray started
 for the command, and on a local multi-node cluster that loses a worker node in the middle of a
 training; without Ray, asking for it is an error naming the extra.
 

@@ -1,4 +1,4 @@
-"""The epistemic option on the malfunction sweep (issue 11 part 4): the study's
+"""The epistemic option on the malfunction sweep: the study's
 uncertainty-aware policies evaluated with an ensemble of predictors (`evaluate --ensemble`),
 cell for cell as `uncertain-crowd study` evaluates them without it, and the table against the
 study's committed cells (`--study-cells`, by default `results/study/seeds/cells.csv`).

@@ -1,5 +1,5 @@
-"""How far the over-confident and over-conservative modes' inputs lie outside training (issue
-11 part 7): the uncertainty channel sigma_bar (eq. 6) at c = 0, 1, 2 on states of the training
+"""How far the over-confident and over-conservative modes' inputs lie outside training:
+the uncertainty channel sigma_bar (eq. 6) at c = 0, 1, 2 on states of the training
 scenario, against the balanced (c = 1) distribution, which is what training saw.
 
     python results/study/mode_inputs.py --policy runs/study/uncertainty-seed0 \

@@ -43,8 +43,8 @@ class MultiScenario(Scenario):
     ``training_set`` names the members and their options (:data:`TRAINING_SETS`): ``"paper"``
     (default) is the training set of Long et al. 2018 that the paper uses, in equal parts:
     ``random``, ``random_obstacles``, ``circle``, ``crossing``, ``corridor`` (no dynamic obstacle,
-    no perception noise). ``"hazards"`` is a set in which uncertainty goes with danger (issue
-    11): ``random`` with 4 non-reactive random walkers, ``random_obstacles`` with perception
+    no perception noise). ``"hazards"`` is a set in which uncertainty goes with danger:
+    ``random`` with 4 non-reactive random walkers, ``random_obstacles`` with perception
     noise (std 0.3 m), ``circle``, ``crossing``, ``corridor`` and ``doorway`` (a door 0.5-1.0 m
     wide), in equal parts. Neither holds the encounter's straight-line obstacle, so the
     encounter stays unseen in training.

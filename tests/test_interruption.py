@@ -20,13 +20,21 @@ TINY = ["--policy", "baseline", "--preset", "quick", "--scenario", "circle", "--
         "--no-progress"]
 
 
+def _sigint_as_in_a_terminal() -> None:
+    """A command started from a terminal gets Ctrl-C; one started in the background of a script
+    (``cmd &``, ``nohup``) inherits SIGINT ignored, and Python then keeps ignoring it. The suite
+    may run that way: the commands under test get SIGINT as a terminal gives it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_a_stopped_run_says_what_it_keeps_and_resumes_from_there(tmp_path, sig):
     base = [sys.executable, "-m", "trainers.cli", "train"]
     run = tmp_path / "runs" / "r"
     proc = subprocess.Popen(base + TINY + ["--episodes", "100000", "--out",
                                            str(tmp_path / "runs"), "--run-name", "r"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_sigint_as_in_a_terminal)
     try:
         deadline = time.monotonic() + 150
         while not (run / "checkpoint.pt").is_file() and time.monotonic() < deadline:
@@ -73,7 +81,8 @@ def test_a_stopped_study_stops_its_workers_says_what_it_keeps_and_continues(tmp_
     cmd = STUDY + ["--out", str(tmp_path / "s")]
     # Ctrl-C in a terminal reaches the whole process group (the workers too); SIGTERM the parent
     proc = subprocess.Popen([sys.executable, "-m", "trainers.cli", *cmd], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=_sigint_as_in_a_terminal)
     try:
         deadline = time.monotonic() + 150
         while not list(tmp_path.glob("s/*/checkpoint.pt")) and time.monotonic() < deadline:
@@ -150,11 +159,14 @@ def test_a_signal_while_a_training_logs_an_episode_stops_it_after_the_logs(tmp_p
         log_episode(self, row)
 
     monkeypatch.setattr(Trainer, "_log_episode", interrupted)
+    # Ctrl-C's handler, also when the suite runs with SIGINT ignored (see above)
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         with pytest.raises(KeyboardInterrupt):
             trainer.run(progress=False)
     finally:
         trainer.close()
+        signal.signal(signal.SIGINT, before)
     with open(tmp_path / "run" / "metrics.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert [int(r["episode"]) for r in rows] == [0, 1, 2] and rows[-1]["success_rate"] != ""

@@ -349,11 +349,13 @@ def _run_repeats(args: EvaluateArgs, runner: _Runner, policy: Policy | None
     else:
         import multiprocessing as mp
 
-        # a process forked after CUDA is initialised cannot use it: spawn for a GPU policy
-        # a learned policy (one with an actor) is a LearnedPolicy
+        # workers forked from forkserver's clean process, never from this one: a fork copies
+        # the locks that this process's other threads (torch's, Ray's, TensorBoard's) hold, and
+        # a worker that waits on one never ends (nor does the pool's shutdown); spawn for a GPU
+        # policy (a learned policy, one with an actor, is a LearnedPolicy)
         on_gpu = learned and next(cast("LearnedPolicy", runner.policy).actor.parameters()).is_cuda
-        fork = "fork" in mp.get_all_start_methods() and not on_gpu
-        context = mp.get_context("fork" if fork else "spawn")
+        server = "forkserver" in mp.get_all_start_methods() and not on_gpu
+        context = mp.get_context("forkserver" if server else "spawn")
         with context.Pool(n_workers, _worker_init, (args, policy)) as pool:
             for result in pool.imap_unordered(_worker_run, range(args.repeats)):
                 repeats.append(result)

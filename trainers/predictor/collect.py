@@ -353,7 +353,9 @@ def collect(args: CollectArgs) -> Path:
     else:
         import multiprocessing as mp
 
-        context = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+        # forkserver, not fork: a fork copies the locks this process's threads hold
+        methods = mp.get_all_start_methods()
+        context = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
         with context.Pool(min(args.workers, len(chunks)), _worker_init, (args,)) as pool:
             for n_episodes, n_steps in pool.imap_unordered(_worker_run, chunks):
                 steps += n_steps

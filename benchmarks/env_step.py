@@ -34,11 +34,18 @@ def measure(n_robots: int, backend: str, seconds: float, seed: int = 0) -> tuple
     env = uncertain_crowd.parallel_env(
         scenario="random", n_robots=n_robots, world_size=12.0, n_obstacles=10,
         obstacle_shapes=("box",), max_cycles=10**9, lidar_backend=backend)
+    return random_steps(env, n_robots, seconds, seed, warmup=20)
+
+
+def random_steps(env, n_robots: int, seconds: float, seed: int = 0,
+                 warmup: int = 20) -> tuple[float, float]:
+    """(env-steps/s, agent-steps/s) of ``env.step`` with random slow actions for ``seconds`` of
+    timed steps after ``warmup`` untimed ones; a reset whenever fewer than 80 % of the robots
+    are live."""
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     steps = agent_steps = 0
     elapsed = 0.0
-    warmup = 20
     while elapsed < seconds:
         if len(env.agents) < 0.8 * n_robots:
             env.reset(seed=int(rng.integers(2**31)))

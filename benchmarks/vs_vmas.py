@@ -28,12 +28,17 @@ import argparse
 import os
 import platform
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
 
 import uncertain_crowd
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # its sibling modules, as a script
+from env_step import random_steps  # noqa: E402
 
 DENSITY = 0.25  # robots per m^2
 RAYS, RANGE = 180, 4.0
@@ -69,22 +74,7 @@ def our_rate(n: int, seconds: float) -> float:
     env = uncertain_crowd.parallel_env(scenario="random", n_robots=n, world_size=side_of(n),
                                        min_start_goal_distance=min(3.0, side_of(n) / 2),
                                        max_cycles=10**9)
-    rng = np.random.default_rng(0)
-    env.reset(seed=0)
-    agent_steps, elapsed, steps = 0, 0.0, 0
-    while elapsed < seconds or steps < 3:
-        if len(env.agents) < 0.8 * n:
-            env.reset(seed=int(rng.integers(2**31)))
-        live = env.agents
-        a = np.column_stack([rng.uniform(0, 0.3, len(live)), rng.uniform(-1, 1, len(live))])
-        actions = dict(zip(live, a.astype(np.float32)))
-        t = time.perf_counter()
-        env.step(actions)
-        if steps >= 2:
-            elapsed += time.perf_counter() - t
-            agent_steps += len(live)
-        steps += 1
-    return agent_steps / elapsed
+    return random_steps(env, n, seconds, seed=0, warmup=2)[1]
 
 
 def main() -> None:

@@ -48,3 +48,14 @@ def layout_env() -> Iterator[Callable[..., UncertainCrowdEnv]]:
     yield make
     for env in envs:
         env.close()
+
+
+@pytest.fixture
+def one_torch_thread():
+    """torch on one thread for the test, as the MARL clients are run (restored after)."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

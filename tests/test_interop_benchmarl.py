@@ -41,14 +41,7 @@ def bt() -> ModuleType:
     return load_task_module()
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    import torch
-
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
 
 
 def test_without_benchmarl_the_error_names_the_extra(monkeypatch) -> None:

@@ -36,12 +36,7 @@ CIRCLE = {"scenario": "circle", "n_robots": 3, "max_cycles": 120}
 SPEEDS = torch.tensor([[1.0, 0.0], [0.5, 0.0], [0.0, 0.0]])
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
 
 
 def make_env(**kwargs) -> PettingZooWrapper:

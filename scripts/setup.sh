@@ -2,9 +2,10 @@
 # Set up (or update) the project's virtual environment in .venv with one extra of pyproject.toml:
 # `train` (what the main job needs), `notebooks` (train, the notebook kernel and JupyterLab),
 # `light` (SuperSuit, for the light MARL clients: no torch, Ray or RLlib), `interop` (TorchRL,
-# RLlib, SuperSuit, Stable-Baselines3), `ray`, `vmas` (the simulator benchmarks/vs_vmas.py
-# compares with), or `test` (the default: everything the whole test suite needs). The valid
-# extras are read from pyproject.toml's [project.optional-dependencies].
+# RLlib, SuperSuit, Stable-Baselines3), `ray`, `benchmarl`, `vmas` (the simulator
+# benchmarks/vs_vmas.py compares with), `navground` (navground-learning, the peer env of
+# benchmarks/vs_navground.py), or `test` (the default: everything the whole test suite needs).
+# The valid extras are read from pyproject.toml's [project.optional-dependencies].
 # torch==2.13.0 (CPU) goes in first, so that the project's torch range installs nothing more.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -117,3 +117,39 @@ def test_detect_faults_writes_its_tables_on_a_tiny_grid(tmp_path):
     # resumable: the cells are kept, a second call rewrites the same tables
     main(args)
     assert (tmp_path / "df" / "REPORT.md").read_text() == report
+
+
+def test_changed_steps_marks_the_live_robot_steps_whose_reading_the_fault_moved():
+    from trainers.evaluation.fault_detection import Lockstep, changed_steps
+
+    t, n, b = 3, 2, 4
+    healthy = np.full((t, n, b), 4.0)
+    healthy[2, 1] = np.nan                       # robot 1 has ended by step 2
+    faulty = healthy.copy()
+    faulty[0, 0, 3] = 3.85                       # a change of 0.15 m: below the 0.2 m threshold
+    faulty[1, 1, 0] = 0.1                        # a change of 3.9 m
+    faulty[2, 0, :] = 3.7                        # 0.3 m on every beam
+    run = Lockstep(healthy, faulty, np.zeros((t, n, 2)), np.ones(b, bool),
+                   np.linspace(-1, 1, b), 4.0, 0.12)
+    # flattened per step over the live robots: (0,0) (0,1) (1,0) (1,1) (2,0)
+    assert changed_steps(run, 0.2).tolist() == [False, False, False, True, True]
+    assert changed_steps(run, 0.1).tolist() == [True, False, False, True, True]
+
+
+def test_detect_faults_reports_the_actor_input_on_changed_robot_steps(tmp_path):
+    from trainers.evaluation.fault_detection import DetectFaultsArgs, main
+
+    torch.manual_seed(0)  # only to draw this test predictor's weights
+    pred = UncertaintyPredictor(n_beams=180, hidden_size=8)
+    pred.set_calibration(0.02, 0.5)
+    args = DetectFaultsArgs(out=tmp_path / "df", seeds=(5,), malfunctions=("fill0.1",),
+                            fovs_deg=(90.0,), n_robots=4, steps=20,
+                            predictor=pred.save(tmp_path / "predictor.pt"))
+    main(args)
+    rows = (tmp_path / "df" / "actor_input.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    got = {r["form"]: r for r in (dict(zip(header, line.split(","))) for line in rows[1:])}
+    # a 0.1 m fill changes a blind beam of every robot at every step (open space reads 4 m)
+    assert all(float(r["changed_share"]) == 1.0 for r in got.values())
+    assert all(r["auroc_log_std_changed"] == r["auroc_log_std"] for r in got.values())
+    assert "share of robot-steps changed | 1.00" in (tmp_path / "df" / "REPORT.md").read_text()

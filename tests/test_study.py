@@ -191,6 +191,37 @@ def test_an_interrupted_invocation_is_recorded(tiny_study, tmp_path, monkeypatch
     assert row["checkpoint"] == "last" and float(row["wall_s"]) >= 0
 
 
+def test_an_invocation_killed_without_warning_keeps_its_time_to_its_last_task(tiny_study,
+                                                                              tmp_path,
+                                                                              monkeypatch):
+    """The row is written when the invocation starts and rewritten as each task ends, so a kill
+    -9 (which runs no ``finally``) leaves the time up to the last finished task."""
+    import time as clock
+
+    import trainers.study.runner
+
+    seen = []
+
+    def one_task_then_killed(roots, on_done, *_args):
+        clock.sleep(0.2)
+        on_done(roots[0])  # the first task ends
+        with open(out / "invocations.csv", newline="") as f:
+            seen.extend(csv.DictReader(f))
+        raise KeyboardInterrupt
+
+    args, _ = tiny_study
+    out = tmp_path / "killed"
+    monkeypatch.setattr(trainers.study.runner, "run_graph", one_task_then_killed)
+    monkeypatch.setattr(trainers.study.runner, "after_training", lambda *_a: [])
+    with pytest.raises(KeyboardInterrupt):
+        study(replace(args, out=out))
+    (row,) = seen  # one row for this invocation, updated in place, before any finally
+    assert float(row["wall_s"]) >= 0.2
+    with open(out / "invocations.csv", newline="") as f:
+        (last,) = list(csv.DictReader(f))
+    assert last["started_utc"] == row["started_utc"] and float(last["wall_s"]) >= 0.2
+
+
 def test_two_workers_give_the_numbers_of_one(tiny_study, tmp_path):
     args, _ = tiny_study
 

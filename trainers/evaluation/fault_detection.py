@@ -248,16 +248,33 @@ def observed_log_std(run: Lockstep, scans: np.ndarray, predictor, fault_aware: b
     return np.concatenate(out)
 
 
-def actor_input_rows(malfunction: str, fov: float, predictor, runs: list[Lockstep]
-                     ) -> list[dict]:
-    """AUROC (faulty against healthy robot-steps) of eq. 6's log-std, paper form and fault-aware."""
+def changed_steps(run: Lockstep, min_change: float) -> np.ndarray:
+    """Per live robot-step (flattened in :func:`observed_log_std`'s order): does the fault change
+    any beam's reading by more than ``min_change`` m at this step?"""
+    diff = np.abs(np.nan_to_num(run.faulty) - np.nan_to_num(run.healthy)) > min_change
+    changed = diff.any(-1)
+    return np.concatenate([changed[t, np.isfinite(run.healthy[t, :, 0])]
+                           for t in range(len(run.healthy))])
+
+
+def actor_input_rows(malfunction: str, fov: float, predictor, runs: list[Lockstep],
+                     min_change: float = 0.2) -> list[dict]:
+    """AUROC (faulty against healthy robot-steps) of eq. 6's log-std, paper form and fault-aware:
+    over every robot-step, and over the robot-steps where the fault changes a reading by more
+    than ``min_change`` m (on the others both copies read the same scan now; only a memory of
+    earlier steps can tell them apart)."""
+    changed = np.concatenate([changed_steps(r, min_change) for r in runs])
     out = []
     for form in ("paper", "fault_aware"):
         aware = form == "fault_aware"
         h = np.concatenate([observed_log_std(r, r.healthy, predictor, aware) for r in runs])
         f = np.concatenate([observed_log_std(r, r.faulty, predictor, aware) for r in runs])
         out.append({"form": form, "malfunction": malfunction, "fov_deg": fov,
-                    "auroc_log_std": auroc(f, h), "mean_log_std_healthy": float(h.mean()),
+                    "auroc_log_std": auroc(f, h),
+                    "auroc_log_std_changed": (auroc(f[changed], h[changed]) if changed.any()
+                                              else float("nan")),
+                    "changed_share": float(changed.mean()),
+                    "mean_log_std_healthy": float(h.mean()),
                     "mean_log_std_faulty": float(f.mean()), "robot_steps": len(h)})
     return out
 
@@ -290,8 +307,20 @@ def score_cell(malfunction: str, fov: float, args: DetectFaultsArgs, predictor
         rows += cell_rows(name, malfunction, fov, runs, scores, args)
     naive = [(naive_scores(r, r.healthy), naive_scores(r, r.faulty)) for r in runs]
     rows += cell_rows("naive", malfunction, fov, runs, naive, args)
-    actor = [] if predictor is None else actor_input_rows(malfunction, fov, predictor, runs)
+    actor = ([] if predictor is None
+             else actor_input_rows(malfunction, fov, predictor, runs, args.min_change))
     return rows, actor
+
+
+def actor_table(actor: list[dict], key: str) -> list[str]:
+    """A markdown table of ``key`` of the actor-input rows: a row per form, a column per cell."""
+    lines = ["| form | " + " | ".join(f"{r['malfunction']} {r['fov_deg']:g}"
+                                      for r in actor if r["form"] == "paper") + " |",
+             "|---|" + "---|" * (len(actor) // 2)]
+    for form in ("paper", "fault_aware"):
+        lines.append(f"| {form} | " + " | ".join(
+            f"{r[key]:.3f}" for r in actor if r["form"] == form) + " |")
+    return lines
 
 
 def report(rows: list[dict], actor: list[dict], args: DetectFaultsArgs) -> str:
@@ -325,13 +354,13 @@ def report(rows: list[dict], actor: list[dict], args: DetectFaultsArgs) -> str:
     if actor:
         lines += ["## What the actor acts on", "",
                   "AUROC of eq. 6's log-std, faulty against healthy robot-steps (the speed cap "
-                  "orders the robot-steps the same way):", "",
-                  "| form | " + " | ".join(f"{r['malfunction']} {r['fov_deg']:g}"
-                                          for r in actor if r["form"] == "paper") + " |",
-                  "|---|" + "---|" * (len(actor) // 2)]
-        for form in ("paper", "fault_aware"):
-            lines.append(f"| {form} | " + " | ".join(
-                f"{r['auroc_log_std']:.3f}" for r in actor if r["form"] == form) + " |")
+                  "orders the robot-steps the same way):", ""] + actor_table(actor, "auroc_log_std")
+        lines += ["", "The same on the robot-steps where the fault changes a reading by more than "
+                  f"{args.min_change:g} m now (on the others the two copies read the same scan; "
+                  "only a memory of earlier steps can tell them apart), and the share of such "
+                  "robot-steps:", ""] + actor_table(actor, "auroc_log_std_changed")
+        lines.append("| share of robot-steps changed | " + " | ".join(
+            f"{r['changed_share']:.2f}" for r in actor if r["form"] == "paper") + " |")
         lines.append("")
     return "\n".join(lines)
 

@@ -14,7 +14,8 @@ Layout of ``--out`` (every step skips what is already there, so a rerun resumes)
                                        ``gen-<scene>[-<malfunction>-fov<F>]``
     REPORT.md, sweep.png, cells.csv    trainers.study.report
     invocations.csv                    one row per invocation that ran tasks: when, which
-                                       checkpoint, backend, workers, wall-clock s, CPU
+                                       checkpoint, backend, workers, wall-clock s (kept up to
+                                       date as each task ends), CPU
 
 With ``--checkpoint best`` the runs' ``best_policy.pt`` is evaluated instead of ``policy.pt``,
 into ``cells_best/``, ``<variant>-seed<s>/probe_best/``, ``REPORT_best.md``, ``sweep_best.png``
@@ -41,7 +42,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from policies.atomic_io import write_text_atomic
+from policies.atomic_io import atomic_open, write_text_atomic
 from trainers.backends.task_graph import Task, check_backend, run_graph
 from trainers.evaluation.malfunctions import MALFUNCTIONS
 from trainers.study.config import (
@@ -215,32 +216,43 @@ def study(args: StudyArgs) -> Path:
     args.out.mkdir(parents=True, exist_ok=True)
     if not args.report_only:
         roots = [(train_task, (args, v, s)) for s in args.seeds for v in args.variants]
+
+        def done(task: Task) -> list[Task]:  # the time so far is kept as each task ends
+            record_invocation(args, started, time.perf_counter() - start)
+            return after_training(args, task)
+
+        record_invocation(args, started, 0.0)
         try:
             if args.backend == "ray":
                 from trainers.backends.ray_tasks import run_graph as run_on_ray
 
-                run_on_ray(roots, lambda task: after_training(args, task), args.ray_address,
-                           args.device, args.workers)
+                run_on_ray(roots, done, args.ray_address, args.device, args.workers)
             else:
-                run_graph(roots, lambda task: after_training(args, task), args.workers)
-        finally:  # an interrupted invocation's time counts too (a kill -9 is not recorded)
+                run_graph(roots, done, args.workers)
+        finally:  # an interrupted invocation's time counts too (a kill -9: up to its last task)
             record_invocation(args, started, time.perf_counter() - start)
     return write_report(args, None if args.report_only else time.perf_counter() - start)
 
 
 def record_invocation(args: StudyArgs, started: str, wall_s: float) -> None:
-    """Append this invocation to the folder's ``invocations.csv`` (the report sums them: a
-    resumed study's wall-clock time is that of all its invocations)."""
+    """Record this invocation (its ``started`` time and the wall-clock so far) in the folder's
+    ``invocations.csv``: its row is added on the first call and rewritten on the next ones, so
+    that an invocation killed without warning keeps the time up to its last finished task (the
+    report sums the rows: a resumed study's wall-clock time is that of all its invocations)."""
     from trainers.study.report import cpu_model
 
     path = args.out / INVOCATIONS
-    new = not path.is_file()
-    with open(path, "a", newline="") as f:
+    rows: list[list[str]] = []
+    if path.is_file():
+        with open(path, newline="") as f:
+            rows = [r for r in csv.reader(f)][1:]
+    row = [started, args.checkpoint, args.backend, str(args.workers), f"{wall_s:.1f}",
+           cpu_model()]
+    rows = [r for r in rows if r[:4] != row[:4]] + [row]
+    with atomic_open(path, "w", newline="") as f:
         w = csv.writer(f)
-        if new:
-            w.writerow(INVOCATION_COLUMNS)
-        w.writerow([started, args.checkpoint, args.backend, args.workers, f"{wall_s:.1f}",
-                    cpu_model()])
+        w.writerow(INVOCATION_COLUMNS)
+        w.writerows(rows)
 
 
 def after_training(args: StudyArgs, task: Task) -> list[Task]:

@@ -21,6 +21,7 @@ Needs a venv with the benchmarl extra (``pip install 'uncertain-crowd[benchmarl]
         --snapshot-every-min 5 --eval-episodes 50 --curve benchmarl_seed0.json
     python examples/benchmarl_masac.py                                   # train, evaluate
     python examples/benchmarl_masac.py --algorithm isac                  # ISAC instead
+    python examples/benchmarl_masac.py --algorithm isac --heading-shaping 0.5   # with shaping
     python examples/benchmarl_masac.py --iterations 1 --frames-per-batch 40 --n-envs 2 \
         --optimizer-steps 2 --batch-size 16 --hidden 32 --eval-episodes 1   # smoke
 """
@@ -61,6 +62,9 @@ class Args:
     scenario: str = "multi_scenario"
     """training scenario (a task of UncertainCrowdTask)"""
     n_robots: int = 10
+    heading_shaping: float = 0.0
+    """the env's heading shaping in training (a reward term paying turns towards the goal, per
+    rad; 0: the paper's reward); the evaluation reports outcomes, which it does not change"""
     frames_per_batch: int = 1_000
     """frames (env steps of one world copy) collected per iteration, a multiple of --n-envs"""
     n_envs: int = 10
@@ -196,7 +200,9 @@ def make_experiment(args: Args, folder: str, progress: Progress) -> Experiment:
     if args.frames_per_batch % args.n_envs:
         raise ValueError(f"--frames-per-batch ({args.frames_per_batch}) must be a multiple of "
                          f"--n-envs ({args.n_envs})")
-    task = bt.UncertainCrowdTask[name].get_task(bt.task_config(n_robots=args.n_robots))
+    env_options = {"heading_shaping": args.heading_shaping} if args.heading_shaping else {}
+    task = bt.UncertainCrowdTask[name].get_task(bt.task_config(n_robots=args.n_robots,
+                                                               env_options=env_options))
     config = bt.experiment_config(
         save_folder=folder, max_n_iters=args.iterations, lr=args.lr, gamma=args.gamma,
         off_policy_collected_frames_per_batch=args.frames_per_batch,

@@ -154,3 +154,22 @@ def test_a_few_iterations(bt, algorithm: str, tmp_path: Path) -> None:
         assert sum(row[k] for k in bt.RATES) == pytest.approx(1.0)
     assert last_logged(tmp_path, "eval_robot_success_rate") == outcomes.history[-1]["success"]
     assert last_logged(tmp_path, "eval_robot_ended") == 8
+
+
+def test_the_example_trains_with_the_heading_shaping_it_is_given(bt, tmp_path: Path,
+                                                                  monkeypatch) -> None:
+    monkeypatch.syspath_prepend(str(EXAMPLES))  # the example imports its sibling benchmarl_task
+    spec = importlib.util.spec_from_file_location("benchmarl_masac",
+                                                  EXAMPLES / "benchmarl_masac.py")
+    assert spec is not None and spec.loader is not None
+    masac = importlib.util.module_from_spec(spec)
+    # its dataclasses look their module up, and BenchMARL pickles the experiment's callbacks
+    monkeypatch.setitem(sys.modules, "benchmarl_masac", masac)
+    spec.loader.exec_module(masac)
+    for shaping, options in ((0.5, {"heading_shaping": 0.5}), (0.0, {})):
+        args = masac.Args(heading_shaping=shaping, iterations=1, frames_per_batch=40, n_envs=2,
+                          hidden=16)
+        experiment = masac.make_experiment(args, str(tmp_path), masac.Progress(args))
+        assert experiment.task.config["env_options"] == options
+        env = bt.make_env("multi_scenario", experiment.task.config, seed=0)
+        assert env._env.unwrapped.heading_shaping == shaping  # TorchRL's wrapper keeps _env

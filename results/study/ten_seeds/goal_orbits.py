@@ -10,7 +10,6 @@ steps.
 
 from __future__ import annotations
 
-import platform
 import sys
 import time
 from pathlib import Path
@@ -20,6 +19,7 @@ import torch
 
 import uncertain_crowd
 from policies.learned import LearnedPolicy
+from trainers.study.report import cpu_model
 from uncertain_crowd.outcomes import OUTCOME_CODES
 
 HERE = Path(__file__).resolve().parent
@@ -62,13 +62,16 @@ def orbits(policy_file: Path, seeds=range(5)) -> dict[str, float]:
 def main() -> None:
     torch.set_num_threads(1)
     runs = sorted(p.parent for p in HERE.glob("*-seed*/policy.pt"))
-    print(f"<!-- {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
-          f"{platform.processor() or platform.machine()}, one torch thread -->\n")
+    print(f"<!-- {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {cpu_model()}, "
+          f"one torch thread -->\n")
     print("| run | stuck / robot-episodes | of the stuck: came within 0.25 m | end within 0.5 m "
           "| median closest approach (m) | mean speed, last 100 steps (m/s) |")
     print("|---|---|---|---|---|---|")
     for run in runs:
         r = orbits(run / "policy.pt")
+        if not r["stuck"]:
+            print(f"| {run.name} | 0 / {r['robot_episodes']} | - | - | - | - |", flush=True)
+            continue
         print(f"| {run.name} | {r['stuck']} / {r['robot_episodes']} | "
               f"{100 * r['came_within_0.25']:.0f} % | {100 * r['end_within_0.5']:.0f} % | "
               f"{r['median_closest']:.2f} | {r['speed_last_100']:.2f} |", flush=True)

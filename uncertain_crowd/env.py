@@ -294,9 +294,10 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         rewards = dict(zip(names, reward.tolist()))
         terms = dict(zip(names, terminated.tolist()))
         truncs = dict(zip(names, truncated.tolist()))
-        codes = np.select([collided, arrived, truncated],  # a collision takes precedence
-                          [OUTCOME_CODES["collision"], OUTCOME_CODES["success"],
-                           OUTCOME_CODES["stuck"]], OUTCOME_CODES["running"])
+        codes = np.full(len(names), OUTCOME_CODES["running"])
+        codes[truncated] = OUTCOME_CODES["stuck"]
+        codes[arrived] = OUTCOME_CODES["success"]
+        codes[collided] = OUTCOME_CODES["collision"]  # last: a collision takes precedence
         infos = self._infos(names, parts.arrival, parts.collision, parts.progress,
                             parts.rotation, parts.heading, d, codes)
         ended = terminated | truncated

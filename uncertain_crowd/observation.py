@@ -69,8 +69,9 @@ class ObservationSpec:
         scans, _, _ = world.scan(idx)
         distance, bearing = polar
         distance = np.minimum(distance, self.max_goal_distance)
-        goal = np.column_stack([distance / self.goal_unit[0], bearing / self.goal_unit[1]])
-        goal = goal.astype(np.float32)
+        goal = np.empty((len(distance), 2), np.float32)  # float64 quotients, rounded once
+        goal[:, 0] = distance / self.goal_unit[0]
+        goal[:, 1] = bearing / self.goal_unit[1]
         if self.normalize:
             scans = (scans / self.scan_unit).astype(np.float32)
         vel = world.robots.commands[idx].astype(np.float32)

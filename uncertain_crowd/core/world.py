@@ -183,10 +183,13 @@ class World:
         self.robots.commands[self.robots.active] = commands[self.robots.active]
         active = np.flatnonzero(self.robots.active)
         th = self.robots.headings[active]
-        vel = np.column_stack([commands[active, 0] * np.cos(th), commands[active, 0] * np.sin(th),
-                               commands[active, 1]]).tolist()
+        vel = np.empty((len(active), 3))
+        v = commands[active, 0]
+        np.multiply(v, np.cos(th), out=vel[:, 0])
+        np.multiply(v, np.sin(th), out=vel[:, 1])
+        vel[:, 2] = commands[active, 1]
         bodies = self.robot_bodies
-        for i, (vx, vy, w) in zip(active.tolist(), vel):
+        for i, (vx, vy, w) in zip(active.tolist(), vel.tolist()):
             body = bodies[i]
             body.linearVelocity = (vx, vy)
             body.angularVelocity = w

@@ -1,4 +1,4 @@
-"""BenchMARL MASAC (or ISAC) on uncertain-crowd: the task of ``examples/benchmarl_task.py``,
+"""BenchMARL ISAC (or MASAC) on uncertain-crowd: the task of ``examples/benchmarl_task.py``,
 trained on multi_scenario with BenchMARL's ``Experiment``, then evaluated deterministically in
 sensor_malfunction with the project's outcome rates.
 
@@ -11,16 +11,20 @@ robot's observation and action of a world copy), ISAC's reads one robot's. Bench
 The policy acts for each robot from its own observation only, so the evaluation applies it
 to sensor_malfunction's 20 robots in chunks of the training group's size.
 
-Measured (results/libraries/benchmarl_masac_seed0.json): 0.0 % success in
-sensor_malfunction after 60 min of training on one core (MASAC, the defaults below, seed 0:
-the robots learn to stand still; ISAC and heading shaping not yet measured).
+Measured (results/libraries/benchmarl_isac_seed0.json): 99.0 % success in
+sensor_malfunction after 61 min of training on one core (ISAC with these defaults, seed 0; 0 %
+at 10, 20 and 30 min, 95 % at 40). Measured (results/libraries/benchmarl_masac_seed0.json):
+0.0 % success in sensor_malfunction after 60 min (MASAC with BenchMARL's update rate,
+``--algorithm masac --optimizer-steps 100 --batch-size 128``: the robots learned to stand
+still). The defaults take the CleanRL example's sample rate: one gradient step per frame
+collected, 26 frames (260 robot-samples) per step.
 
 Needs a venv with the benchmarl extra (``pip install 'uncertain-crowd[benchmarl]'``):
 
     python examples/benchmarl_masac.py --minutes 60 --iterations 100000 \
-        --snapshot-every-min 5 --eval-episodes 50 --curve benchmarl_seed0.json
+        --snapshot-every-min 10 --eval-episodes 50 --curve benchmarl_seed0.json
     python examples/benchmarl_masac.py                                   # train, evaluate
-    python examples/benchmarl_masac.py --algorithm isac                  # ISAC instead
+    python examples/benchmarl_masac.py --algorithm masac                 # MASAC instead
     python examples/benchmarl_masac.py --algorithm isac --heading-shaping 0.5   # with shaping
     python examples/benchmarl_masac.py --iterations 1 --frames-per-batch 40 --n-envs 2 \
         --optimizer-steps 2 --batch-size 16 --hidden 32 --eval-episodes 1   # smoke
@@ -57,8 +61,8 @@ except ImportError as err:
 @dataclass
 class Args:
     seed: int = 0
-    algorithm: str = "masac"
-    """masac or isac"""
+    algorithm: str = "isac"
+    """isac or masac"""
     scenario: str = "multi_scenario"
     """training scenario (a task of UncertainCrowdTask)"""
     n_robots: int = 10
@@ -80,9 +84,11 @@ class Args:
     """seeded sensor_malfunction episodes per snapshot"""
     curve: str | None = None
     """where to write the snapshots' and the final success against training minutes (.json)"""
-    optimizer_steps: int = 100
-    batch_size: int = 128
-    """frames per gradient step (each holds every robot of its world copy)"""
+    optimizer_steps: int = 1_000
+    """gradient steps per iteration (1,000: one per frame collected)"""
+    batch_size: int = 26
+    """frames per gradient step (each holds every robot of its world copy: 26 frames of 10
+    robots, 260 samples)"""
     buffer_size: int = 100_000
     """frames the replay buffer keeps"""
     random_frames: int = 1_000

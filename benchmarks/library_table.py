@@ -28,6 +28,7 @@ frames, 260 robot-samples, per frame collected).
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import subprocess
@@ -144,8 +145,8 @@ def run_ours(args: Args, seed: int, log: Path) -> None:
                         "--torch-threads", "1", "--out", str(args.out), "--run-name",
                         run.name, "--max-minutes", str(budget), "--no-progress",
                         *args.extra.get("ours_sac", "").split()], log)
-        rows = (run / "metrics.csv").read_text().splitlines()
-        row = dict(zip(rows[0].split(","), rows[-1].split(",")))
+        with open(run / "metrics.csv", newline="") as f:
+            row = list(csv.DictReader(f))[-1]  # the last episode
         trained = float(row["wall_s"]) / 60
         out = run / f"eval_{len(snapshots) + 1}"
         run_logged([*cli, "evaluate", "--policy", str(run), "--scenario", "sensor_malfunction",

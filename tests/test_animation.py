@@ -3,19 +3,15 @@ budget (4 control steps, every second one drawn)."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
 from PIL import Image
+from script_loading import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "results" / "animation" / "make.py"
-_spec = importlib.util.spec_from_file_location("animation_make", SCRIPT)
-make = importlib.util.module_from_spec(_spec)
-sys.modules["animation_make"] = make
-_spec.loader.exec_module(make)
+make = load_script(SCRIPT, "animation_make")
 
 TINY = ["--max-steps", "4", "--every", "2"]
 

@@ -6,13 +6,13 @@ without it only the test of the error that names the extra runs."""
 
 from __future__ import annotations
 
-import importlib.util
 import sys
 from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 import pytest
+from script_loading import load_script
 
 import uncertain_crowd
 
@@ -23,16 +23,7 @@ CIRCLE = {"n_robots": 3, "max_cycles": 120}  # robot_0 arrives, then robot_1, ro
 def load_task_module(name: str = "benchmarl_task") -> ModuleType:
     """``examples/benchmarl_task.py`` imported as ``name`` (in ``sys.modules``: BenchMARL
     pickles the task)."""
-    spec = importlib.util.spec_from_file_location(name, EXAMPLES / "benchmarl_task.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    try:
-        spec.loader.exec_module(module)
-    except BaseException:
-        del sys.modules[name]
-        raise
-    return module
+    return load_script(EXAMPLES / "benchmarl_task.py", name)
 
 
 @pytest.fixture(scope="module")
@@ -159,13 +150,7 @@ def test_a_few_iterations(bt, algorithm: str, tmp_path: Path) -> None:
 def test_the_example_trains_with_the_heading_shaping_it_is_given(bt, tmp_path: Path,
                                                                   monkeypatch) -> None:
     monkeypatch.syspath_prepend(str(EXAMPLES))  # the example imports its sibling benchmarl_task
-    spec = importlib.util.spec_from_file_location("benchmarl_masac",
-                                                  EXAMPLES / "benchmarl_masac.py")
-    assert spec is not None and spec.loader is not None
-    masac = importlib.util.module_from_spec(spec)
-    # its dataclasses look their module up, and BenchMARL pickles the experiment's callbacks
-    monkeypatch.setitem(sys.modules, "benchmarl_masac", masac)
-    spec.loader.exec_module(masac)
+    masac = load_script(EXAMPLES / "benchmarl_masac.py")  # BenchMARL pickles its callbacks
     for shaping, options in ((0.5, {"heading_shaping": 0.5}), (0.0, {})):
         args = masac.Args(heading_shaping=shaping, iterations=1, frames_per_batch=40, n_envs=2,
                           hidden=16)

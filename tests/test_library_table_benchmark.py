@@ -4,20 +4,15 @@ and writes a curve in the examples' format; the table reads every finished curve
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import re
-import sys
 from pathlib import Path
 
 import pytest
+from script_loading import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("library_table",
-                                               ROOT / "benchmarks" / "library_table.py")
-lt = importlib.util.module_from_spec(_spec)
-sys.modules["library_table"] = lt  # its dataclass looks its module up
-_spec.loader.exec_module(lt)
+lt = load_script(ROOT / "benchmarks" / "library_table.py")
 
 
 @pytest.mark.parametrize("lib", sorted(lt.EXAMPLE_RUNS))

@@ -3,18 +3,16 @@ script end to end on a tiny batch (timings themselves are never asserted)."""
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
 
 import torch
+from script_loading import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "benchmarks" / "sac_update.py"
-_spec = importlib.util.spec_from_file_location("sac_update", SCRIPT)
-sac_update = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(sac_update)
+sac_update = load_script(SCRIPT)
 
 
 def test_ours_does_fewer_flops_than_the_reference_and_convolutions_are_counted():

@@ -6,7 +6,6 @@ training with 30 warm-up transitions) keeps each test at a few seconds on one to
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -15,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from script_loading import load_script
 
 from trainers.evaluation.evaluate import summarise
 from uncertain_crowd.core.layout import Layout
@@ -22,10 +22,7 @@ from uncertain_crowd.wrappers import ScanHistory
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "benchmarks" / "sb3_sac.py"
-_spec = importlib.util.spec_from_file_location("sb3_sac", SCRIPT)
-sb3_sac = importlib.util.module_from_spec(_spec)
-sys.modules["sb3_sac"] = sb3_sac
-_spec.loader.exec_module(sb3_sac)
+sb3_sac = load_script(SCRIPT)
 
 N_BEAMS = 12
 T = 3

@@ -3,18 +3,15 @@ themselves are never asserted)."""
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import torch
+from script_loading import load_script
 
 from policies.trunk import LongTrunk
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("update_levers",
-                                               ROOT / "benchmarks" / "update_levers.py")
-levers = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(levers)
+levers = load_script(ROOT / "benchmarks" / "update_levers.py")
 
 
 def test_im2col_features_equal_the_trunks_convolutions():

@@ -4,17 +4,14 @@ claim (the same number of agents, density and LiDAR) and step it (navground-lear
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
+from script_loading import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("vs_navground",
-                                               ROOT / "benchmarks" / "vs_navground.py")
-vs_navground = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(vs_navground)
+vs_navground = load_script(ROOT / "benchmarks" / "vs_navground.py")
 
 
 @pytest.mark.parametrize("n", [4, 20])

@@ -3,15 +3,13 @@ optional extra, ``scripts/setup.sh vmas``, not installed for the test suite)."""
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import pytest
+from script_loading import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("vs_vmas", ROOT / "benchmarks" / "vs_vmas.py")
-vs_vmas = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(vs_vmas)
+vs_vmas = load_script(ROOT / "benchmarks" / "vs_vmas.py")
 
 
 @pytest.mark.parametrize("n", [4, 20])

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from policies.mapping import mapped_uncertainty
 from policies.observers import PredictorObserver
 from policies.predictor import UncertaintyPredictor
 from trainers.common.stats import auroc
@@ -53,10 +54,9 @@ def aggregates(evidence: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
-def mapped_uncertainty(run, scans: np.ndarray, predictor) -> np.ndarray:
+def fault_aware_uncertainty(run, scans: np.ndarray, predictor) -> np.ndarray:
     """(T, N) eq. 6's sigma_bar_a of the fault-aware form, NaN where a robot has ended."""
     n, b = scans.shape[1], scans.shape[2]
-    lo, hi = float(predictor.sigma_lo), float(predictor.sigma_hi)
     observer = PredictorObserver(predictor, n, fault_detector=FaultDetector(
         n, run.angles, run.max_range, run.robot_radius))
     out = np.full(scans.shape[:2], np.nan)
@@ -64,8 +64,9 @@ def mapped_uncertainty(run, scans: np.ndarray, predictor) -> np.ndarray:
         live = np.flatnonzero(np.isfinite(scans[t, :, 0]))
         raw = observer_input(scans[t, live], run.velocity[t, live])
         x = observer.reset(live, raw) if t == 0 else observer.step(live, raw)
-        z = np.clip((x[:, -b:] - lo) / (hi - lo), 0.0, 1.0)
-        out[t, live] = (z * (2.0 - x[:, :b] / run.max_range)).sum(-1) / (2 * b)
+        out[t, live] = mapped_uncertainty(torch.as_tensor(x[:, :b] / run.max_range),
+                                          torch.as_tensor(x[:, -b:]), predictor.sigma_lo,
+                                          predictor.sigma_hi).numpy()
     return out
 
 
@@ -82,7 +83,7 @@ def main() -> None:
             for scans, acc in ((run.healthy, healthy), (run.faulty, faulty)):
                 ev = np.nan_to_num(run_online(evidence_maker(run), scans, run.velocity))
                 agg = aggregates(ev)
-                a = mapped_uncertainty(run, scans, predictor)
+                a = fault_aware_uncertainty(run, scans, predictor)
                 peak = agg["peak memory of the sum, lam 0.99"]
                 agg["eq. 6 (fault-aware form)"] = a
                 for f0, k, kappa in COMBINED:

@@ -245,7 +245,7 @@ def record_invocation(args: StudyArgs, started: str, wall_s: float) -> None:
     rows: list[list[str]] = []
     if path.is_file():
         with open(path, newline="") as f:
-            rows = [r for r in csv.reader(f)][1:]
+            rows = list(csv.reader(f))[1:]  # without the header
     row = [started, args.checkpoint, args.backend, str(args.workers), f"{wall_s:.1f}",
            cpu_model()]
     rows = [r for r in rows if r[:4] != row[:4]] + [row]

@@ -133,6 +133,50 @@ def test_dropped_returns_build_up_evidence():
     assert score[:, np.r_[0:60, 120:180]].max() < 0.3
 
 
+def test_a_return_lost_for_one_step_flickers_and_its_score_reaches_the_beams_around_it():
+    from uncertain_crowd.core.fault_detector import FLICKER_DRIFT, FLICKER_REACH, WEAK_SPREAD_CAP
+
+    def lose(t, scan):
+        scan = scan.copy()
+        if t in (4, 6):  # beam 90 (straight ahead, 3 m .. 2.7 m of wall) loses its return
+            scan[90] = MAX_RANGE
+        return scan
+
+    score = drive_at_wall(lose, steps=9, signals=("flicker",))
+    # steps 5 and 7 see the return back (within 2 delta of the one before the loss): one event
+    # each; the CUSUM S = max(0, S + event - FLICKER_DRIFT) scores S / (S + 1)
+    assert score[:5].max() == 0.0
+    s5 = 1.0 - FLICKER_DRIFT
+    assert score[5, 90] == pytest.approx(s5 / (s5 + 1.0))
+    s7 = s5 - FLICKER_DRIFT + 1.0 - FLICKER_DRIFT
+    assert score[7, 90] == pytest.approx(s7 / (s7 + 1.0))
+    # the beams around it read the wall (returns): a return is no lost one, they score nothing
+    assert np.count_nonzero(score[7]) == 1
+
+    def lose_sector(t, scan):  # the same, with beams 80-100 reading no return from step 6 on
+        scan = lose(t, scan)
+        if t >= 6:
+            scan[80:101] = np.where(np.arange(80, 101) == 90, scan[90], MAX_RANGE)
+        return scan
+
+    sector = drive_at_wall(lose_sector, steps=8, signals=("flicker",))
+    # the flickering beam's score, at most WEAK_SPREAD_CAP in the beams without a return within
+    # FLICKER_REACH of it (below the SUSPECT level: a guess is no evidence for the threshold)
+    reach = np.r_[90 - FLICKER_REACH:90, 91:91 + FLICKER_REACH]
+    assert sector[7, 90] > WEAK_SPREAD_CAP
+    assert np.all(sector[7, reach] == WEAK_SPREAD_CAP)
+    assert sector[7, [90 - FLICKER_REACH - 1, 91 + FLICKER_REACH]].max() == 0.0
+    # a return that comes back more than 2 delta = 0.3 m from the one before the loss (another
+    # object) is no flicker: here the return of step 5 is 0.5 m nearer than the wall
+    def other(t, scan):
+        scan = lose(t, scan)
+        if t == 5:
+            scan[90] -= 0.5
+        return scan
+
+    assert drive_at_wall(other, steps=9, signals=("flicker",)).max() == 0.0
+
+
 def test_each_signal_is_an_option():
     def fill(t, scan):
         scan = scan.copy()
@@ -144,9 +188,10 @@ def test_each_signal_is_an_option():
     motion = drive_at_wall(fill, signals=("motion",))
     assert motion[5:, 60:80].mean() > 0.5
     with pytest.raises(ValueError, match=r"unknown signal\(s\) \['sonar'\]; valid signals: "
-                                         r"\['impossible', 'still', 'motion', 'spread'\]"):
+                                         r"\['impossible', 'still', 'motion', 'spread', "
+                                         r"'flicker'\]"):
         FaultDetector(1, ANGLES, MAX_RANGE, signals=("sonar",))
-    assert SIGNALS == ("impossible", "still", "motion", "spread")
+    assert SIGNALS == ("impossible", "still", "motion", "spread", "flicker")
 
 
 def test_bad_input_is_named():

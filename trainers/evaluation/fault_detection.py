@@ -53,7 +53,7 @@ class DetectFaultsArgs:
     out: Path = Path("runs/fault_detection")
     """Output folder (detectors.csv, actor_input.csv, REPORT.md, config.json)."""
     seeds: tuple[int, ...] = tuple(range(30000, 30010))
-    """Scene seeds (the detector was developed on 10000-10001: keep these apart)."""
+    """Scene seeds (the detector was developed on 10000-10003: keep these apart)."""
     malfunctions: tuple[str, ...] = tuple(MALFUNCTIONS)
     """Malfunctions (see trainers.evaluation.malfunctions.MALFUNCTIONS)."""
     fovs_deg: tuple[float, ...] = (90.0, 60.0)

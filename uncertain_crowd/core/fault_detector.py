@@ -21,21 +21,30 @@ effect, (v, w), which the simulator applies as: move ``v dt`` along the old head
   within two still sees it reads *through* (weighted ``THROUGH_WEIGHT``). Returns of beams that
   were suspect at the last step vouch for nothing. These events are accumulated per beam by a CUSUM
   (``S = max(0, S + x - CUSUM_DRIFT)``), so isolated events (object edges, robots that end) fade
-  and repeated ones build up.
+  and repeated ones build up. The first scan of an episode has no history: only its holes count.
+- **flicker**: a beam that read a return two steps ago, none at the last step, and the same return
+  again now (within ``2 delta``: the robot and the object each moved at most ``delta``) lost a
+  return for one step; nothing physical does that (an occluder reads closer, not beyond). The
+  events go into a second CUSUM per beam (drift ``FLICKER_DRIFT``) whose score also reaches, at
+  most ``WEAK_SPREAD_CAP``, the beams within ``FLICKER_REACH`` on each side that read no return: a
+  sensor that drops returns drops them over a sector, so a beam beside a flickering one that
+  reads free space may be a lost return too (a beam that reads a return is not).
 - **spread along a still run**: a beam that has not changed since ``STILL_STEPS`` ago, beside a
   suspect beam that has not changed either, inherits its score (x ``SPREAD_KEEP`` per beam) when
   both read returns; into beams that read the maximum range (which free space does too) at most
   ``WEAK_SPREAD_CAP``. Broken sectors are contiguous and constant in time; free space changes
   nothing where it meets a live return.
 
-The score of a beam is ``max(held, S / (S + 1), INSTANT_WEIGHT x)``. The constants are physical
-(radius, speed of the scene's fastest mover) or set once by hand on healthy and development
-rollouts; nothing is fitted to labelled faults. What the detector cannot see: a broken beam that
-reads what a healthy one would (max range in free space), and a constant reading while the robot
-stands still.
+The score of a beam is ``max(held, S / (S + 1), INSTANT_WEIGHT x, F / (F + 1))``, ``F`` the
+beam's flicker CUSUM (for a beam that reads no return, also the largest within ``FLICKER_REACH``,
+capped). The constants are physical (radius, speed of the scene's fastest mover) or set once by
+hand on healthy and development rollouts (scene seeds 10000-10001; the flicker signal's on
+10000-10003); nothing is fitted to labelled faults. What the detector cannot see: a broken beam
+that reads what a healthy one would (max range in free space), and a constant reading while the
+robot stands still.
 
 The kernel (numba, one robot at a time) is split in small steps: :func:`_advance_pose`,
-:func:`_sure_evidence`, :func:`_motion_events`, :func:`_spread_still_runs`.
+:func:`_sure_evidence`, :func:`_motion_events`, :func:`_flicker_events`, :func:`_spread_still_runs`.
 """
 
 from __future__ import annotations
@@ -46,7 +55,7 @@ import numpy as np
 from uncertain_crowd.validation import check_choices, check_int, check_real
 
 #: the detector's signals (see the module docstring), each an option of :class:`FaultDetector`
-SIGNALS = ("impossible", "still", "motion", "spread")
+SIGNALS = ("impossible", "still", "motion", "spread", "flicker")
 STILL_STEPS = 3          # steps back that "still while moving" compares with
 HOLD_DECAY = 0.99        # per step: held (sure) evidence halves in about 70 steps
 SLACK_M = 0.05           # m added to an object's one-step motion in the consistency tests
@@ -58,6 +67,8 @@ WEAK_SPREAD_CAP = 0.45   # at most this much spreads into still beams that read 
 SUSPECT = 0.5            # a beam scoring this much at the last step vouches for nothing
 HOLE_REACH = 3           # beams on each side within which a hole's surface is looked for
 HOLE_SLOPE_M = 0.05      # m of range difference allowed per beam across a hole
+FLICKER_DRIFT = 0.05     # per step: the flicker CUSUM's allowance
+FLICKER_REACH = 6        # beams on each side that a flickering beam's score reaches
 MIN_MOTION = 0.03        # m or rad since STILL_STEPS ago that count as moving
 _EPS_M = 1e-3
 _SAME_M = 1e-5
@@ -166,6 +177,29 @@ def _motion_events(m, angles, max_range, delta, ox, oy, orho, oj, usable, x):
 
 
 @numba.njit(cache=True, nogil=True)
+def _flicker_events(m, last, older, max_range, tol, flicker):
+    # the flicker CUSUM: a return two steps ago, none at the last step, the same return now
+    for j in range(m.shape[0]):
+        lost = (older[j] < max_range - _EPS_M and last[j] >= max_range - _EPS_M
+                and m[j] < max_range - _EPS_M and abs(m[j] - older[j]) < tol)
+        flicker[j] = max(0.0, flicker[j] + (1.0 if lost else 0.0) - FLICKER_DRIFT)
+
+
+@numba.njit(cache=True, nogil=True)
+def _reach_flicker(score, flicker, m, max_range):
+    # a beam takes its own flicker score and, when it reads no return (which a lost one does),
+    # the largest within FLICKER_REACH beams of it
+    n = score.shape[0]
+    for j in range(n):
+        f = flicker[j]
+        score[j] = max(score[j], f / (f + 1.0))
+        if m[j] >= max_range - _EPS_M:
+            for i in range(max(0, j - FLICKER_REACH), min(n, j + FLICKER_REACH + 1)):
+                f = max(f, flicker[i])
+            score[j] = max(score[j], min(f / (f + 1.0), WEAK_SPREAD_CAP))
+
+
+@numba.njit(cache=True, nogil=True)
 def _spread_still_runs(score, m, same, max_range):
     # both directions along runs of beams unchanged since STILL_STEPS ago
     b = m.shape[0]
@@ -182,8 +216,8 @@ def _spread_still_runs(score, m, same, max_range):
 
 
 @numba.njit(cache=True, nogil=True)
-def _update(robots, scans, velocities, history, poses, count, pose, held, cusum, prev, angles,
-            max_range, radius, dt, delta, signals, out):
+def _update(robots, scans, velocities, history, poses, count, pose, held, cusum, flicker, prev,
+            angles, max_range, radius, dt, delta, signals, out):
     b = angles.shape[0]
     slots = history.shape[1]
     sure = np.zeros(b, np.bool_)
@@ -206,13 +240,20 @@ def _update(robots, scans, velocities, history, poses, count, pose, held, cusum,
             _project_last(history[r, last], poses[r, last], pose[r], prev[r], angles, max_range,
                           delta, ox, oy, orho, oj, usable)
             _motion_events(m, angles, max_range, delta, ox, oy, orho, oj, usable, x)
-        else:
-            x[:] = 0.0
+        else:  # the first scan: only the holes, which need no history
+            for j in range(b):
+                x[j] = 1.0 if signals[2] and _is_hole(m, j, max_range, delta) else 0.0
+        if signals[4] and count[r] >= 2:
+            _flicker_events(m, history[r, (count[r] - 1) % slots],
+                            history[r, (count[r] - 2) % slots], max_range, 2.0 * delta,
+                            flicker[r])
         for j in range(b):
             held[r, j] = max(held[r, j] * HOLD_DECAY, 1.0 if sure[j] else 0.0)
             cusum[r, j] = max(0.0, cusum[r, j] + x[j] - CUSUM_DRIFT)
             s = cusum[r, j]
             out[k, j] = max(held[r, j], s / (s + 1.0), INSTANT_WEIGHT * x[j])
+        if signals[4]:
+            _reach_flicker(out[k], flicker[r], m, max_range)
         if signals[3]:
             _spread_still_runs(out[k], m, same, max_range)
         slot = count[r] % slots
@@ -266,6 +307,7 @@ class FaultDetector:
         self._pose = np.zeros((n, 3))
         self._held = np.zeros((n, b))
         self._cusum = np.zeros((n, b))
+        self._flicker = np.zeros((n, b))
         self._prev = np.zeros((n, b))
 
     @property
@@ -275,7 +317,8 @@ class FaultDetector:
     def reset(self, robots: np.ndarray | None = None) -> None:
         """Start the episodes of ``robots`` (all when None): no history, no evidence."""
         sel = slice(None) if robots is None else np.asarray(robots, dtype=np.int64)
-        for a in (self._history, self._poses, self._pose, self._held, self._cusum, self._prev):
+        for a in (self._history, self._poses, self._pose, self._held, self._cusum, self._flicker,
+                  self._prev):
             a[sel] = 0.0
         self._count[sel] = 0
 
@@ -296,7 +339,7 @@ class FaultDetector:
                              f"{robots.tolist()}")
         out = np.zeros((k, self.n_beams))
         _update(robots, scans, velocities, self._history, self._poses, self._count, self._pose,
-                self._held, self._cusum, self._prev, self.angles, self.max_range,
+                self._held, self._cusum, self._flicker, self._prev, self.angles, self.max_range,
                 self.robot_radius, self.dt, self.delta, self._signals, out)
         return out
 

@@ -120,42 +120,80 @@ class LearnedPolicy(Policy):
         return cls(actor, predictor, **kwargs)
 
     def reset(self, env: Any, seed: int | None = None) -> None:
-        base = env.unwrapped
-        n_beams, max_range = base.lidar.n_beams, base.lidar.max_range
+        self.reset_many([env], [seed])
+
+    def reset_many(self, envs: Sequence[Any], seeds: Sequence[int | None] | None = None
+                   ) -> None:
+        """Start an episode in each of ``envs`` at once (after their ``reset``), for
+        :meth:`act_many`: one perception state over the robots of all of them (env ``i``'s
+        robots after those of envs ``0 .. i-1``). The envs must share the LiDAR, robot radius
+        and control step (copies of one env with other seeds)."""
+        if not len(envs):
+            raise ValueError("reset_many needs at least one env")
+        first = envs[0].unwrapped
         inputs: Any = self.actor.inputs  # n_frames below: only the scan stack's inputs have it
-        if (inputs.n_beams, inputs.max_range) != (n_beams, max_range):
-            raise ValueError(
-                f"the policy was trained for {inputs.n_beams} beams of {inputs.max_range} m; the "
-                f"env has {n_beams} beams of {max_range} m")
-        n = len(base.possible_agents)
-        self._index = {a: i for i, a in enumerate(base.possible_agents)}
+        for env in envs:
+            base = env.unwrapped
+            if (inputs.n_beams, inputs.max_range) != (base.lidar.n_beams, base.lidar.max_range):
+                raise ValueError(
+                    f"the policy was trained for {inputs.n_beams} beams of {inputs.max_range} m; "
+                    f"the env has {base.lidar.n_beams} beams of {base.lidar.max_range} m")
+            if (base.robot_radius, base.dt) != (first.robot_radius, first.dt):
+                raise ValueError("reset_many needs envs with one robot radius and control step")
+        self._index, n = [], 0
+        for env in envs:
+            agents = env.unwrapped.possible_agents
+            self._index.append({a: n + i for i, a in enumerate(agents)})
+            n += len(agents)
         if self.predictor is not None:
             detector = None
             if getattr(self.actor, "fault_evidence", False):
                 from policies.fault_aware import fault_detector_for
 
-                detector = fault_detector_for(env, n)
+                detector = fault_detector_for(envs[0], n)
             self._observer = PredictorObserver(self.predictor, n, self.ensemble,
                                                self.epistemic_weight, detector)
         else:
-            self._observer = ScanStackObserver(n, n_beams, inputs.n_frames)
+            self._observer = ScanStackObserver(n, inputs.n_beams, inputs.n_frames)
         self._started = False
 
     def act(self, observations: dict[str, Any], env: Any) -> dict[str, np.ndarray]:
+        return self.act_many([observations], [env])[0]
+
+    def act_many(self, observations: Sequence[dict[str, Any]], envs: Sequence[Any]
+                 ) -> list[dict[str, np.ndarray]]:
+        """The actions of every live robot of each env of :meth:`reset_many` (a dict per env,
+        empty for an env with none live), from one pass of the networks over all of them.
+
+        The actions are those each env would get alone up to rounding: a matrix product's
+        kernel, and so its last bits, depends on how many rows it has (measured: the actor's
+        for 1-3 rows, the predictor's GRU for irregular counts), and the episodes of a
+        closed-loop rollout part from there."""
         if self._observer is None:
             raise RuntimeError("LearnedPolicy.act() before reset(env)")
-        live = list(env.agents)
-        if not live:
-            return {}
-        idx = np.array([self._index[a] for a in live])
-        read = observation_fields(observations, live, env)  # under any wrapper, flat or dict
-        raw = np.concatenate([read["scan"], read["goal"], read["velocity"]], axis=1)
+        if len(envs) != len(self._index) or len(observations) != len(envs):
+            raise ValueError(f"act_many needs the {len(self._index)} env(s) of reset_many and "
+                             f"their observations, got {len(envs)} env(s) and "
+                             f"{len(observations)} observation dict(s)")
+        lives = [list(env.agents) for env in envs]
+        group = [i for i, live in enumerate(lives) if live]
+        if not group:
+            return [{} for _ in envs]
+        fields = [observation_fields(observations[i], lives[i], envs[i]) for i in group]
+        idx = np.array([self._index[i][a] for i in group for a in lives[i]], dtype=np.int64)
+        raw = np.concatenate([np.concatenate([f["scan"], f["goal"], f["velocity"]], axis=1)
+                              for f in fields])  # under any wrapper, flat or dict
         x = (self._observer.step if self._started else self._observer.reset)(idx, raw)
         self._started = True
         device = next(self.actor.parameters()).device
         a = self.actor.act(torch.from_numpy(x).to(device), self.deterministic,
                            self.generator).cpu().numpy()
-        return dict(zip(live, a))
+        out: list[dict[str, np.ndarray]] = [{} for _ in envs]
+        start = 0
+        for i in group:
+            out[i] = dict(zip(lives[i], a[start:start + len(lives[i])]))
+            start += len(lives[i])
+        return out
 
 
 __all__ = ["LearnedPolicy", "load_policy", "policy_checkpoint", "policy_info", "save_policy"]

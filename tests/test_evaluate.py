@@ -208,8 +208,46 @@ def policy_files(tmp_path_factory) -> dict[str, Path]:
     ours = UncertaintyAwareActor.from_predictor(pred, conv_channels=4, fc_sizes=(8, 8),
                                                 generator=g)
     baseline = GaussianActor(n_beams=N_BEAMS, conv_channels=4, fc_sizes=(8, 8), generator=g)
+    fault = UncertaintyAwareActor.from_predictor(pred, conv_channels=4, fc_sizes=(8, 8),
+                                                 fault_evidence=True, generator=g)
     return {"uncertainty": save_policy(root / "ours.pt", ours, pred),
-            "baseline": save_policy(root / "baseline.pt", baseline)}
+            "baseline": save_policy(root / "baseline.pt", baseline),
+            "fault_aware": save_policy(root / "fault.pt", fault, pred)}
+
+
+@pytest.mark.parametrize("kind", ["baseline", "uncertainty", "fault_aware"])
+def test_repeats_in_lockstep_are_deterministic_and_act_as_each_env_alone(policy_files, kind,
+                                                                         tmp_path):
+    from policies.learned import LearnedPolicy
+
+    # 5 repeats in chunks of 3 and 2: the robots of each env end at their own steps, so the
+    # batch the networks see shrinks as they do
+    args = eval_args(policy=str(policy_files[kind]), scenario="sensor_malfunction", n_robots=20,
+                     max_cycles=40, repeats=5, seed=3, effective_fov_deg=90.0,
+                     malfunction="dropout", env_options={"n_beams": str(N_BEAMS)}, batch=3,
+                     out=tmp_path / "a", progress=False)
+    lockstep = evaluate(args)
+    _assert_same(lockstep, evaluate(replace(args, out=tmp_path / "b")))
+    _assert_same(lockstep, evaluate(replace(args, workers=2, out=tmp_path / "par")))
+    assert len({r["steps"] for r in lockstep.rows}) > 1  # robots ended at different steps
+    assert lockstep.summary["config"]["batch"] == 3 and lockstep.summary["robot_episodes"] == 100
+    # one step of three envs in lockstep against each alone, on the same observations: the same
+    # actions up to the last bits of the matrix products
+    envs = [make_eval_env(args) for _ in range(3)]
+    obs = [env.reset(seed=s)[0] for env, s in zip(envs, (3, 4, 5))]
+    together = LearnedPolicy.load(policy_files[kind])
+    together.reset_many(envs, [3, 4, 5])
+    alone = [LearnedPolicy.load(policy_files[kind]) for _ in envs]
+    for policy, env, s in zip(alone, envs, (3, 4, 5)):
+        policy.reset(env, s)
+    for _ in range(10):
+        acts = together.act_many(obs, envs)
+        for env, o, a, policy in zip(envs, obs, acts, alone):
+            own = policy.act(o, env)
+            assert a.keys() == own.keys() == set(env.agents)
+            for agent in own:
+                np.testing.assert_allclose(a[agent], own[agent], rtol=0, atol=1e-5)
+        obs = [env.step(a)[0] for env, a in zip(envs, acts)]
 
 
 def test_learned_policy_in_each_mode_and_in_two_workers(policy_files, tmp_path):

@@ -57,6 +57,7 @@ def test_the_study_evaluates_the_generalisation_set_and_aggregates_it(tiny_study
     g = summary(args, "baseline-seed1", "gen-crowd-stuck-fov90")
     assert g["malfunction"] == "stuck" and g["effective_fov_deg"] == 90.0
     assert g["robot_episodes"] == 24 and g["seed_range"]["first"] == 900_000
+    assert g["config"]["batch"] == args.eval_batch == 10  # the cells' repeats in lockstep
     assert summary(args, "uncertainty-seed0", "gen-crowd")["effective_fov_deg"] is None
     text = report.read_text()
     assert "## Resilience over training seeds (rliable)" in text

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -41,6 +42,49 @@ class EpisodeResult:
         return out
 
 
+class _Recorder:
+    """What one env's episode has given so far: each robot's reward and outcome, the logs."""
+
+    def __init__(self, env: Any, seed: int, record_frames: bool, record_poses: bool):
+        self.env, self.base, self.seed = env, env.unwrapped, seed
+        self.record_frames, self.record_poses = record_frames, record_poses
+        self.totals = dict.fromkeys(self.base.possible_agents, 0.0)
+        self.robots: list[RobotOutcome] = []
+        self.frames: list[np.ndarray] = []
+        self.poses: list[np.ndarray] = []
+        self.active: list[np.ndarray] = []
+        self.dynamic: list[np.ndarray] = []
+        self.snapshot()
+
+    def snapshot(self) -> None:
+        if self.record_frames:
+            self.frames.append(self.env.render())
+        if self.record_poses:
+            w = self.base.world_state()  # read-only copies: kept as they are
+            self.poses.append(np.column_stack([w.positions, w.headings]))
+            self.active.append(w.active)
+            self.dynamic.append(w.dynamic_positions)
+
+    def step(self, actions: dict[str, np.ndarray]) -> dict[str, Any]:
+        """Step the env with ``actions``; its new observations."""
+        observations, rewards, terms, truncs, infos = self.env.step(actions)
+        base = self.base
+        for agent, r in rewards.items():
+            self.totals[agent] += r
+            if terms[agent] or truncs[agent]:
+                outcome = outcome_name(infos[agent]["outcome_code"])
+                self.robots.append(RobotOutcome(agent, outcome, base.num_cycles,
+                                                base.num_cycles * base.dt, self.totals[agent]))
+        self.snapshot()
+        return observations
+
+    def result(self) -> EpisodeResult:
+        order = self.base.possible_agents.index
+        return EpisodeResult(self.seed, self.base.scenario_name,
+                             sorted(self.robots, key=lambda r: order(r.agent)), self.frames,
+                             self.poses, self.active, self.dynamic)
+
+
 def run_episode(env: Any, policy: Policy, seed: int, record_frames: bool = False,
                 record_poses: bool = False) -> EpisodeResult:
     """Reset ``env`` with ``seed``, act with ``policy`` until every robot has ended.
@@ -49,32 +93,31 @@ def run_episode(env: Any, policy: Policy, seed: int, record_frames: bool = False
     robot keeps its last one), which robots are still in their episode, and the dynamic
     obstacles' positions.
     """
-    base = env.unwrapped
     observations, _ = env.reset(seed=seed)
     policy.reset(env, seed)
-    totals = dict.fromkeys(base.possible_agents, 0.0)
-    robots: list[RobotOutcome] = []
-    frames, poses, active, dynamic = [], [], [], []
+    rec = _Recorder(env, seed, record_frames, record_poses)
+    while rec.base.agents:
+        observations = rec.step(policy.act(observations, env))
+    return rec.result()
 
-    def snapshot() -> None:
-        if record_frames:
-            frames.append(env.render())
-        if record_poses:
-            w = base.world_state()  # read-only copies: kept as they are
-            poses.append(np.column_stack([w.positions, w.headings]))
-            active.append(w.active)
-            dynamic.append(w.dynamic_positions)
 
-    snapshot()
-    while base.agents:
-        actions = policy.act(observations, env)
-        observations, rewards, terms, truncs, infos = env.step(actions)
-        for agent, r in rewards.items():
-            totals[agent] += r
-            if terms[agent] or truncs[agent]:
-                outcome = outcome_name(infos[agent]["outcome_code"])
-                robots.append(RobotOutcome(agent, outcome, base.num_cycles,
-                                           base.num_cycles * base.dt, totals[agent]))
-        snapshot()
-    robots.sort(key=lambda r: base.possible_agents.index(r.agent))
-    return EpisodeResult(seed, base.scenario_name, robots, frames, poses, active, dynamic)
+def run_episodes(envs: Sequence[Any], policy: Any, seeds: Sequence[int],
+                 record_poses: bool = False) -> list[EpisodeResult]:
+    """The episodes of ``envs[i]`` with ``seeds[i]``, stepped in lockstep: each step, one call
+    of ``policy.act_many`` for the live robots of every env (one forward pass of a learned
+    policy's networks over all of them, :meth:`policies.learned.LearnedPolicy.act_many`),
+    until every robot of every env has ended. Each episode is what :func:`run_episode` gives
+    for it alone, where the policy's arithmetic does not depend on the batch (the tests check
+    it for the learned policies, deterministic actions).
+    """
+    if len(envs) != len(seeds) or not len(envs):
+        raise ValueError(f"one seed per env, at least one env: got {len(envs)} envs and "
+                         f"{len(seeds)} seeds")
+    observations = [env.reset(seed=seed)[0] for env, seed in zip(envs, seeds)]
+    policy.reset_many(envs, seeds)
+    recs = [_Recorder(env, seed, False, record_poses) for env, seed in zip(envs, seeds)]
+    while any(rec.base.agents for rec in recs):
+        actions = policy.act_many(observations, envs)
+        observations = [rec.step(a) if rec.base.agents else obs
+                        for rec, a, obs in zip(recs, actions, observations)]
+    return [rec.result() for rec in recs]

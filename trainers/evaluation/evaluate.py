@@ -18,7 +18,12 @@ Protocol (``uncertain-crowd evaluate``, see :class:`EvaluateArgs`):
   beam reads exactly what its kind says.
 - **Repeats.** Repeat ``k`` resets the env and the policy with seed ``seed + k``; a repeat
   depends on its seed and the config only, so ``workers`` > 1 (a process pool over repeats, each
-  worker with its own env and policy) gives the same numbers as one process.
+  worker with its own env and policy) gives the same numbers as one process. With ``batch`` B >
+  1 (deterministic learned policies), repeats ``0 .. B-1``, then the next B, run in lockstep in
+  one process (:func:`~trainers.evaluation.episodes.run_episodes`), one pass of the networks
+  over the live robots of all of them per step: the same numbers for the same B whatever
+  ``workers``, the same distribution as one repeat at a time but not bit for bit its numbers (a
+  matrix product's last bits depend on how many rows it has).
 - **Outcomes** per robot-episode (``outcome_name(infos[robot]["outcome_code"])``): success
   (arrived without collision within the time limit), collision, stuck (time limit). Rates over
   all robot-episodes of all repeats with 95 % Wilson score intervals
@@ -62,7 +67,7 @@ from policies.base import Policy
 from trainers.backends.task_graph import BackendArgs, check_backend
 from trainers.common.env_spec import EnvSpec, make_env
 from trainers.common.policy_loading import check_policy_fits, make_policy
-from trainers.evaluation.episodes import RobotOutcome, run_episode
+from trainers.evaluation.episodes import EpisodeResult, RobotOutcome, run_episode, run_episodes
 from trainers.evaluation.summary import MALFUNCTION_FILL_M, OUTCOMES, plot_outcome_rates, summarise
 
 if TYPE_CHECKING:
@@ -127,6 +132,12 @@ class EvaluateArgs(BackendArgs):
     the Ray tasks the repeats are split into (the numbers depend on neither)."""
     torch_threads: int = 1
     """torch CPU threads per process (per Ray task: its CPUs) for a learned policy."""
+    batch: int = 1
+    """Repeats stepped in lockstep in one process (repeats 0 .. batch-1, then the next batch),
+    with one pass of a learned policy's networks over all their robots per step; deterministic
+    learned policies only (the others run one repeat at a time). Faster; the same numbers for
+    the same batch (and any workers), the same distribution as 1, not its numbers (a matrix
+    product's last bits depend on its row count, and closed-loop episodes part from there)."""
     device: Literal["auto", "cpu", "cuda"] = "auto"
     """Where a learned policy's networks run (auto: CUDA when torch sees a GPU, else the CPU);
     the env always runs on the CPU."""
@@ -254,16 +265,40 @@ class _Runner:
             self.policy = policy
             self.info = {"kind": type(policy).__name__, "mode": None, "file": None}
         check_policy_fits(self.policy, self.env, args.policy)
+        self.envs = [self.env]
+        #: repeats run in lockstep (a deterministic learned policy: one with ``act_many``)
+        self.batch = args.batch if (hasattr(self.policy, "act_many")
+                                    and getattr(self.policy, "deterministic", False)) else 1
 
     def run(self, k: int) -> RepeatResult:
         seed = self.args.seed + k
         generator = getattr(self.policy, "generator", None)
         if generator is not None:
             generator.manual_seed(seed)
-        result = run_episode(self.env, self.policy, seed, record_poses=True)
-        goals = self.env.unwrapped.world_state().goals
-        return RepeatResult(k, seed, result.robots, np.array(goals), np.stack(result.poses),
-                            np.stack(result.active), np.stack(result.dynamic_positions))
+        return self._result(k, self.env, run_episode(self.env, self.policy, seed,
+                                                     record_poses=True))
+
+    def run_chunk(self, ks: list[int]) -> list[RepeatResult]:
+        """Repeats ``ks``, in lockstep when :attr:`batch` > 1 (``len(ks)`` at most it)."""
+        if self.batch == 1 or len(ks) == 1:
+            return [self.run(k) for k in ks]
+        while len(self.envs) < len(ks):
+            self.envs.append(make_eval_env(self.args))
+        envs = self.envs[:len(ks)]
+        done = run_episodes(envs, self.policy, [self.args.seed + k for k in ks],
+                            record_poses=True)
+        return [self._result(k, env, r) for k, env, r in zip(ks, envs, done)]
+
+    @staticmethod
+    def _result(k: int, env: Any, result: EpisodeResult) -> RepeatResult:
+        goals = env.unwrapped.world_state().goals
+        return RepeatResult(k, result.seed, result.robots, np.array(goals),
+                            np.stack(result.poses), np.stack(result.active),
+                            np.stack(result.dynamic_positions))
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()
 
 
 _WORKER: dict[str, _Runner] = {}
@@ -276,8 +311,8 @@ def _worker_init(args: EvaluateArgs, policy: Policy | None) -> None:
     _WORKER["runner"] = _Runner(args, policy)
 
 
-def _worker_run(k: int) -> RepeatResult:
-    return _WORKER["runner"].run(k)
+def _worker_run(ks: list[int]) -> list[RepeatResult]:
+    return _WORKER["runner"].run_chunk(ks)
 
 
 # ------------------------------------------------------------------------------ summary
@@ -319,7 +354,9 @@ def _write(out: Path, summary: dict[str, Any], rows: list[dict[str, Any]],
 def _run_chunk(args: EvaluateArgs, policy: Policy | None, ks: list[int]) -> list[RepeatResult]:
     """Repeats ``ks`` (a task of the Ray backend)."""
     _worker_init(args, policy)
-    return [_worker_run(k) for k in ks]
+    runner = _WORKER["runner"]
+    return [r for i in range(0, len(ks), runner.batch)
+            for r in runner.run_chunk(ks[i:i + runner.batch])]
 
 
 def _run_repeats(args: EvaluateArgs, runner: _Runner, policy: Policy | None
@@ -341,11 +378,12 @@ def _run_repeats(args: EvaluateArgs, runner: _Runner, policy: Policy | None
         return [r for chunk in done for r in chunk]
     bar = tqdm(total=args.repeats, unit="repeat", desc=desc, disable=not args.progress)
     repeats: list[RepeatResult] = []
+    ks = list(range(args.repeats))
     if n_workers == 1:
         with _torch_threads(args.torch_threads if learned else None):
-            for k in range(args.repeats):
-                repeats.append(runner.run(k))
-                bar.update(1)
+            for i in range(0, args.repeats, runner.batch):
+                repeats += runner.run_chunk(ks[i:i + runner.batch])
+                bar.update(len(ks[i:i + runner.batch]))
     else:
         import multiprocessing as mp
 
@@ -356,10 +394,11 @@ def _run_repeats(args: EvaluateArgs, runner: _Runner, policy: Policy | None
         on_gpu = learned and next(cast("LearnedPolicy", runner.policy).actor.parameters()).is_cuda
         server = "forkserver" in mp.get_all_start_methods() and not on_gpu
         context = mp.get_context("forkserver" if server else "spawn")
+        chunks = [ks[i:i + runner.batch] for i in range(0, args.repeats, runner.batch)]
         with context.Pool(n_workers, _worker_init, (args, policy)) as pool:
-            for result in pool.imap_unordered(_worker_run, range(args.repeats)):
-                repeats.append(result)
-                bar.update(1)
+            for done in pool.imap_unordered(_worker_run, chunks):
+                repeats += done
+                bar.update(len(done))
         repeats.sort(key=lambda r: r.repeat)
     bar.close()
     return repeats
@@ -377,7 +416,7 @@ def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
         the :class:`Evaluation`; its files are written to ``args.out`` (default:
         :func:`default_out`).
     """
-    for name in ("repeats", "workers", "torch_threads"):
+    for name in ("repeats", "workers", "torch_threads", "batch"):
         value = getattr(args, name)
         if isinstance(value, bool) or int(value) != value or value < 1:
             raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
@@ -385,7 +424,7 @@ def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
     start = time.perf_counter()
     runner = _Runner(args, policy)  # validates everything before any work starts
     repeats = _run_repeats(args, runner, policy)
-    runner.env.close()
+    runner.close()
     rows = [{"repeat": r.repeat, "seed": r.seed, **asdict(o)} for r in repeats for o in r.robots]
     base = runner.env.unwrapped
     summary = {

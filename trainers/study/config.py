@@ -121,6 +121,9 @@ class StudyArgs(BackendArgs):
     """Effective FOV of the generalisation set's malfunction cells."""
     generalisation_repeats: int = 10
     """Repeats of each generalisation cell."""
+    eval_batch: int = 10
+    """Repeats of an evaluation cell stepped in lockstep, one pass of the networks over all
+    their robots per step (`uncertain-crowd evaluate --batch`; 1: one repeat at a time)."""
     probe: bool = True
     """Probe the uncertainty sensitivity of the uncertainty-aware variants."""
     probe_episodes: int = 5

@@ -119,7 +119,8 @@ def eval_task(args: StudyArgs, variant: str, seed: int, malfunction: str | None,
             env=EnvSpec(EVAL_SCENARIO, args.n_robots), seed=EVAL_SEED,
             repeats=args.sweep_repeats if malfunction else args.repeats,
             effective_fov_deg=fov, malfunction=kind, malfunction_fill_m=fill, out=out,
-            save_poses=False, progress=False, torch_threads=1, device=args.device))
+            save_poses=False, progress=False, torch_threads=1, batch=args.eval_batch,
+            device=args.device))
     return {"cell": str(out)}
 
 
@@ -142,7 +143,8 @@ def generalisation_task(args: StudyArgs, variant: str, seed: int, scene: str,
             env=EnvSpec(scenario, n_robots, env_options=options), seed=GENERALISATION_SEED,
             repeats=args.generalisation_repeats, effective_fov_deg=fov if malfunction else None,
             malfunction=kind, malfunction_fill_m=fill, out=out, save_poses=False,
-            progress=False, torch_threads=1, device=args.device))
+            progress=False, torch_threads=1, batch=args.eval_batch,
+            device=args.device))
     return {"cell": str(out)}
 
 
@@ -162,7 +164,8 @@ def behaviour_task(args: StudyArgs, variant: str, seed: int, scene: str,
             policy=str(policy_file(args, variant, seed)), mode=mode,
             env=EnvSpec(scenario, env_options=dict(options)), seed=EVAL_SEED,
             repeats=args.behaviour_repeats, out=out, save_poses=False, progress=False,
-            torch_threads=1, device=args.device))
+            torch_threads=1, batch=args.eval_batch,
+            device=args.device))
         metrics = behaviour_metrics(scenario, ev, layout_of(scenario, options, EVAL_SEED))
         write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=1))
     return {"cell": str(out)}
@@ -189,7 +192,7 @@ def check_args(args: StudyArgs) -> None:
     check_real("generalisation_fov_deg", args.generalisation_fov_deg, 0.0, 180.0,
                low_open=True, high_open=True, unit="degrees")
     for name in ("repeats", "sweep_repeats", "n_robots", "workers", "probe_episodes",
-                 "behaviour_repeats", "generalisation_repeats"):
+                 "behaviour_repeats", "generalisation_repeats", "eval_batch"):
         check_int(name, getattr(args, name), low=1)
     if not args.seeds or len(set(args.seeds)) != len(args.seeds):
         raise ValueError(f"seeds must be distinct training seeds, got {args.seeds!r}")

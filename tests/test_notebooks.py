@@ -57,3 +57,17 @@ def test_the_training_notebook_reads_a_run_trained_with_scenario_options(tmp_pat
     nb = execute(path)
     printed = "".join(o.get("text", "") for o in nb.cells[-1].get("outputs", []))
     assert "tiny" in printed and "sensor_malfunction, 20 robots" in printed
+
+
+def test_the_evaluation_notebook_reads_a_study_with_probes(monkeypatch):
+    """Notebook 04 on the v4 study (its default is the ten-seed study, which has no probes):
+    the probes' sensitivity table is recomputed and checked against the report."""
+    monkeypatch.setenv("UC_STUDY", "../results/study/v4")
+    monkeypatch.setenv("UC_NOTEBOOK_SEEDS", "2")
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    nb = execute(next(p for p in NOTEBOOKS if p.name.startswith("04_")))
+    probe_cell = next(c for c in nb.cells if c.cell_type == "code"
+                      and "probes = {}" in "".join(c.source))
+    printed = "".join(o.get("text", "") for o in probe_cell.get("outputs", []))
+    assert "holds no probes" not in printed
+    assert any(o.get("output_type") == "display_data" for o in probe_cell.get("outputs", []))

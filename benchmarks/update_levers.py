@@ -48,7 +48,8 @@ STUDY = {"conv_channels": 16, "fc_sizes": (128, 64)}
 SMALLER = {"conv_channels": 8, "fc_sizes": (64, 32)}
 
 
-def learner(policy: str, widths: dict, fused: bool = False) -> SoftActorCritic:
+def learner(policy: str, widths: dict, fused: bool = False, device: str = "cpu"
+            ) -> SoftActorCritic:
     g = torch.Generator().manual_seed(0)
     if policy == "uncertainty":
         actor = UncertaintyAwareActor(N_BEAMS, sigma_lo=0.01, sigma_hi=0.1, generator=g, **widths)
@@ -56,7 +57,8 @@ def learner(policy: str, widths: dict, fused: bool = False) -> SoftActorCritic:
     else:
         actor = GaussianActor(N_BEAMS, generator=g, **widths)
         schedule = None
-    sac = SoftActorCritic(actor, TwinQCritic.for_actor(actor, generator=g), schedule)
+    critic = TwinQCritic.for_actor(actor, generator=g)
+    sac = SoftActorCritic(actor.to(device), critic.to(device), schedule)
     if fused:
         sac.actor_opt = torch.optim.Adam(sac.actor_params, lr=1e-3, fused=True)
         sac.critic_opt = torch.optim.Adam(sac.critic_params, lr=1e-3, fused=True)

@@ -22,6 +22,7 @@ import torch
 from policies.mapping import mapped_uncertainty
 from policies.observers import PredictorObserver
 from policies.predictor import UncertaintyPredictor
+from trainers.common.hardware import cpu_model
 from trainers.common.stats import auroc
 from trainers.evaluation.fault_detection import (
     evidence_maker,
@@ -29,7 +30,6 @@ from trainers.evaluation.fault_detection import (
     observer_input,
     run_online,
 )
-from trainers.study.report import cpu_model
 from uncertain_crowd.core.fault_detector import FaultDetector
 
 ROOT = Path(__file__).resolve().parents[2]

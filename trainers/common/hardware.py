@@ -1,4 +1,5 @@
-"""Where the networks run and in what precision: ``--device`` and ``--precision`` of every program.
+"""Where the networks run and in what precision: ``--device`` and ``--precision`` of every program
+(and the CPU's name, which every measurement records).
 
 - Device: ``auto`` (CUDA when torch sees a GPU, else the CPU), ``cpu`` or ``cuda``. The env always
   runs on the CPU; networks, replay batches and the predictor go to the device. Checkpoints are
@@ -12,6 +13,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import TYPE_CHECKING, Literal, cast
 
 if TYPE_CHECKING:
@@ -36,6 +38,17 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``), or ``"CPU model unknown"``."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return "CPU model unknown"
+
+
 def cpu_has_bf16() -> bool:
     """Whether this CPU computes bf16 natively (AVX512-BF16 or AMX tiles), as torch detects it."""
     import torch
@@ -54,4 +67,5 @@ def resolve_precision(name: str, device: torch.device) -> Literal["fp32", "bf16"
     return cast('Literal["fp32", "bf16"]', name)  # one of PRECISIONS, not auto
 
 
-__all__ = ["DEVICES", "PRECISIONS", "cpu_has_bf16", "resolve_device", "resolve_precision"]
+__all__ = ["DEVICES", "PRECISIONS", "cpu_has_bf16", "cpu_model", "resolve_device",
+           "resolve_precision"]

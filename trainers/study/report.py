@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from trainers.common.hardware import cpu_model
 from trainers.evaluation.behaviours import (
     encounter_holds,
     narrow_corridor_holds,
@@ -419,15 +420,5 @@ def write_report(args: StudyArgs, wall_s: float | None) -> Path:
     return path
 
 
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "CPU model unknown"
-
-
-__all__ = ["T975", "central_claim", "claims_section", "cpu_model", "over_seeds",
+__all__ = ["T975", "central_claim", "claims_section", "over_seeds",
            "scene_claim", "t_interval", "write_report"]

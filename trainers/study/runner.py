@@ -242,7 +242,7 @@ def record_invocation(args: StudyArgs, started: str, wall_s: float) -> None:
     ``invocations.csv``: its row is added on the first call and rewritten on the next ones, so
     that an invocation killed without warning keeps the time up to its last finished task (the
     report sums the rows: a resumed study's wall-clock time is that of all its invocations)."""
-    from trainers.study.report import cpu_model
+    from trainers.common.hardware import cpu_model
 
     path = args.out / INVOCATIONS
     rows: list[list[str]] = []

@@ -19,7 +19,7 @@ import torch
 
 import uncertain_crowd
 from policies.learned import LearnedPolicy
-from trainers.study.report import cpu_model
+from trainers.common.hardware import cpu_model
 from uncertain_crowd.outcomes import OUTCOME_CODES
 
 HERE = Path(__file__).resolve().parent

@@ -250,6 +250,18 @@ def test_repeats_in_lockstep_are_deterministic_and_act_as_each_env_alone(policy_
         obs = [env.step(a)[0] for env, a in zip(envs, acts)]
 
 
+@pytest.mark.parametrize("repeats, batch, parts", [(5, 1, 2), (5, 3, 2), (20, 10, 2), (7, 2, 3),
+                                                   (3, 4, 5), (1, 1, 2)])
+def test_the_repeats_are_split_in_whole_lockstep_batches(repeats, batch, parts):
+    from trainers.evaluation.evaluate import whole_batches
+
+    chunks = whole_batches(repeats, batch, parts)
+    assert [k for c in chunks for k in c] == list(range(repeats))  # each once, in order
+    assert 1 <= len(chunks) <= parts and all(chunks)
+    for c in chunks:  # a chunk starts a batch and holds whole batches (the last may be short)
+        assert c[0] % batch == 0 and (len(c) % batch == 0 or c[-1] == repeats - 1)
+
+
 def test_learned_policy_in_each_mode_and_in_two_workers(policy_files, tmp_path):
     args = eval_args(policy=str(policy_files["uncertainty"]), scenario="circle", n_robots=3,
                         max_cycles=15, repeats=2, effective_fov_deg=60.0,

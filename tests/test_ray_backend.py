@@ -119,6 +119,20 @@ def test_evaluate_on_ray_gives_the_local_numbers(tmp_path):
     local = evaluate(base)
     on_ray = evaluate(replace(base, backend="ray", workers=2, out=tmp_path / "ray"))
     assert on_ray.rows == local.rows and on_ray.summary["rates"] == local.summary["rates"]
+    # a learned policy with repeats in lockstep: each Ray task takes whole batches, so every
+    # repeat shares its batch with the repeats it shares it with locally (5 repeats: 2, 2, 1)
+    import torch
+
+    from policies.actors import GaussianActor
+    from policies.learned import save_policy
+
+    actor = GaussianActor(n_beams=180, conv_channels=4, fc_sizes=(8, 8),
+                          generator=torch.Generator().manual_seed(0))
+    learned = replace(base, policy=str(save_policy(tmp_path / "p.pt", actor)), repeats=5,
+                      batch=2, env=EnvSpec(n_robots=6, max_cycles=40), out=tmp_path / "l")
+    local = evaluate(learned)
+    on_ray = evaluate(replace(learned, backend="ray", workers=2, out=tmp_path / "lr"))
+    assert on_ray.rows == local.rows and on_ray.summary["rates"] == local.summary["rates"]
 
 
 FAULT_TRAIN = {**TINY_TRAIN, "checkpoint_every": "1"}

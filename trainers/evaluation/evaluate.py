@@ -18,12 +18,9 @@ Protocol (``uncertain-crowd evaluate``, see :class:`EvaluateArgs`):
   beam reads exactly what its kind says.
 - **Repeats.** Repeat ``k`` resets the env and the policy with seed ``seed + k``; a repeat
   depends on its seed and the config only, so ``workers`` > 1 (a process pool over repeats, each
-  worker with its own env and policy) gives the same numbers as one process. With ``batch`` B >
-  1 (deterministic learned policies), repeats ``0 .. B-1``, then the next B, run in lockstep in
-  one process (:func:`~trainers.evaluation.episodes.run_episodes`), one pass of the networks
-  over the live robots of all of them per step: the same numbers for the same B whatever
-  ``workers``, the same distribution as one repeat at a time but not bit for bit its numbers (a
-  matrix product's last bits depend on how many rows it has).
+  worker with its own env and policy) gives the same numbers as one process. ``batch`` B > 1:
+  repeats ``0 .. B-1``, then the next B, in lockstep (:func:`~.episodes.run_episodes`; see
+  :attr:`EvaluateArgs.batch`), the same numbers for the same B whatever ``workers``.
 - **Outcomes** per robot-episode (``outcome_name(infos[robot]["outcome_code"])``): success
   (arrived without collision within the time limit), collision, stuck (time limit). Rates over
   all robot-episodes of all repeats with 95 % Wilson score intervals
@@ -359,6 +356,15 @@ def _run_chunk(args: EvaluateArgs, policy: Policy | None, ks: list[int]) -> list
             for r in runner.run_chunk(ks[i:i + runner.batch])]
 
 
+def whole_batches(repeats: int, batch: int, parts: int) -> list[list[int]]:
+    """Repeats ``0 .. repeats-1`` in at most ``parts`` runs of consecutive lockstep batches of
+    ``batch`` (the last may be shorter): a repeat shares its batch with the same repeats in any
+    split (the Ray tasks' chunks)."""
+    starts = list(range(0, repeats, batch))
+    return [[k for i in part.tolist() for k in range(starts[i], min(starts[i] + batch, repeats))]
+            for part in np.array_split(np.arange(len(starts)), min(parts, len(starts)))]
+
+
 def _run_repeats(args: EvaluateArgs, runner: _Runner, policy: Policy | None
                  ) -> list[RepeatResult]:
     """Every repeat, in order: inline, on a local process pool (``workers`` > 1), or as
@@ -372,7 +378,7 @@ def _run_repeats(args: EvaluateArgs, runner: _Runner, policy: Policy | None
     if args.backend == "ray":
         from trainers.backends.ray_tasks import map_tasks
 
-        chunks = [a.tolist() for a in np.array_split(np.arange(args.repeats), n_workers)]
+        chunks = whole_batches(args.repeats, runner.batch, n_workers)
         done = map_tasks(_run_chunk, [(args, policy, ks) for ks in chunks], args.ray_address,
                          args.device, n_workers, args.torch_threads, desc, args.progress)
         return [r for chunk in done for r in chunk]

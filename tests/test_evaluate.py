@@ -248,6 +248,13 @@ def test_repeats_in_lockstep_are_deterministic_and_act_as_each_env_alone(policy_
             for agent in own:
                 np.testing.assert_allclose(a[agent], own[agent], rtol=0, atol=1e-5)
         obs = [env.step(a)[0] for env, a in zip(envs, acts)]
+    from policies.heuristic import GoalSeeker
+    from trainers.evaluation.episodes import run_episodes
+
+    with pytest.raises(TypeError, match="GoalSeeker acts for one: use run_episode"):
+        run_episodes(envs, GoalSeeker(), [3, 4, 5])
+    with pytest.raises(ValueError, match="one seed per env, at least one env: got 3 envs and 2"):
+        run_episodes(envs, together, [3, 4])
 
 
 @pytest.mark.parametrize("repeats, batch, parts", [(5, 1, 2), (5, 3, 2), (20, 10, 2), (7, 2, 3),

@@ -113,6 +113,10 @@ def run_episodes(envs: Sequence[Any], policy: Any, seeds: Sequence[int],
     if len(envs) != len(seeds) or not len(envs):
         raise ValueError(f"one seed per env, at least one env: got {len(envs)} envs and "
                          f"{len(seeds)} seeds")
+    if not (hasattr(policy, "reset_many") and hasattr(policy, "act_many")):
+        raise TypeError(f"run_episodes needs a policy that acts for several envs at once "
+                        f"(reset_many, act_many: a LearnedPolicy); {type(policy).__name__} acts "
+                        f"for one: use run_episode")
     observations = [env.reset(seed=seed)[0] for env, seed in zip(envs, seeds)]
     policy.reset_many(envs, seeds)
     recs = [_Recorder(env, seed, False, record_poses) for env, seed in zip(envs, seeds)]

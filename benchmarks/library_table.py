@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 import subprocess
 import sys
@@ -134,8 +135,10 @@ def run_ours(args: Args, seed: int, log: Path) -> None:
     cli = [args.python, "-m", "trainers.cli"]
     snapshots: list[dict] = []
     trained = 0.0  # minutes, as the run counts them (it stops after the episode that passes)
-    while trained < args.minutes - 1e-9:
-        budget = max(min(step * (len(snapshots) + 1), args.minutes) - trained, 1e-3)
+    # one leg per planned snapshot: a leg that ends short of its mark (the run's clock counts
+    # training, not its start-up) is made up by the next leg's budget, not by an extra leg
+    for k in range(1, max(1, math.ceil(args.minutes / step - 1e-9)) + 1):
+        budget = max(min(step * k, args.minutes) - trained, 1e-3)
         if (run / "checkpoint.pt").is_file():
             run_logged([*cli, "train", "--resume", str(run), "--episodes", UNBOUNDED,
                         "--max-minutes", str(budget), "--no-progress"], log)

@@ -132,6 +132,7 @@ class LearnedPolicy(Policy):
             raise ValueError("reset_many needs at least one env")
         first = envs[0].unwrapped
         inputs: Any = self.actor.inputs  # n_frames below: only the scan stack's inputs have it
+        self._index, n = [], 0
         for env in envs:
             base = env.unwrapped
             if (inputs.n_beams, inputs.max_range) != (base.lidar.n_beams, base.lidar.max_range):
@@ -140,11 +141,8 @@ class LearnedPolicy(Policy):
                     f"the env has {base.lidar.n_beams} beams of {base.lidar.max_range} m")
             if (base.robot_radius, base.dt) != (first.robot_radius, first.dt):
                 raise ValueError("reset_many needs envs with one robot radius and control step")
-        self._index, n = [], 0
-        for env in envs:
-            agents = env.unwrapped.possible_agents
-            self._index.append({a: n + i for i, a in enumerate(agents)})
-            n += len(agents)
+            self._index.append({a: n + i for i, a in enumerate(base.possible_agents)})
+            n += len(base.possible_agents)
         if self.predictor is not None:
             detector = None
             if getattr(self.actor, "fault_evidence", False):

@@ -352,17 +352,20 @@ def _run_chunk(args: EvaluateArgs, policy: Policy | None, ks: list[int]) -> list
     """Repeats ``ks`` (a task of the Ray backend)."""
     _worker_init(args, policy)
     runner = _WORKER["runner"]
-    return [r for i in range(0, len(ks), runner.batch)
-            for r in runner.run_chunk(ks[i:i + runner.batch])]
+    return [r for b in in_batches(ks, runner.batch) for r in runner.run_chunk(b)]
+
+
+def in_batches(ks: list[int], batch: int) -> list[list[int]]:
+    """``ks`` in consecutive lockstep batches of ``batch`` (the last may be shorter)."""
+    return [ks[i:i + batch] for i in range(0, len(ks), batch)]
 
 
 def whole_batches(repeats: int, batch: int, parts: int) -> list[list[int]]:
-    """Repeats ``0 .. repeats-1`` in at most ``parts`` runs of consecutive lockstep batches of
-    ``batch`` (the last may be shorter): a repeat shares its batch with the same repeats in any
-    split (the Ray tasks' chunks)."""
-    starts = list(range(0, repeats, batch))
-    return [[k for i in part.tolist() for k in range(starts[i], min(starts[i] + batch, repeats))]
-            for part in np.array_split(np.arange(len(starts)), min(parts, len(starts)))]
+    """Repeats ``0 .. repeats-1`` in at most ``parts`` runs of whole lockstep batches: a repeat
+    shares its batch with the same repeats in any split (the Ray tasks' chunks)."""
+    batches = in_batches(list(range(repeats)), batch)
+    return [[k for i in part.tolist() for k in batches[i]]
+            for part in np.array_split(np.arange(len(batches)), min(parts, len(batches)))]
 
 
 def _run_repeats(args: EvaluateArgs, runner: _Runner, policy: Policy | None
@@ -384,12 +387,12 @@ def _run_repeats(args: EvaluateArgs, runner: _Runner, policy: Policy | None
         return [r for chunk in done for r in chunk]
     bar = tqdm(total=args.repeats, unit="repeat", desc=desc, disable=not args.progress)
     repeats: list[RepeatResult] = []
-    ks = list(range(args.repeats))
+    batches = in_batches(list(range(args.repeats)), runner.batch)
     if n_workers == 1:
         with _torch_threads(args.torch_threads if learned else None):
-            for i in range(0, args.repeats, runner.batch):
-                repeats += runner.run_chunk(ks[i:i + runner.batch])
-                bar.update(len(ks[i:i + runner.batch]))
+            for ks in batches:
+                repeats += runner.run_chunk(ks)
+                bar.update(len(ks))
     else:
         import multiprocessing as mp
 
@@ -400,9 +403,8 @@ def _run_repeats(args: EvaluateArgs, runner: _Runner, policy: Policy | None
         on_gpu = learned and next(cast("LearnedPolicy", runner.policy).actor.parameters()).is_cuda
         server = "forkserver" in mp.get_all_start_methods() and not on_gpu
         context = mp.get_context("forkserver" if server else "spawn")
-        chunks = [ks[i:i + runner.batch] for i in range(0, args.repeats, runner.batch)]
         with context.Pool(n_workers, _worker_init, (args, policy)) as pool:
-            for done in pool.imap_unordered(_worker_run, chunks):
+            for done in pool.imap_unordered(_worker_run, batches):
                 repeats += done
                 bar.update(len(done))
         repeats.sort(key=lambda r: r.repeat)

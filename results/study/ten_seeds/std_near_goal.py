@@ -14,33 +14,30 @@ import numpy as np
 import torch
 
 import uncertain_crowd
-from policies.base import observation_fields
 from policies.learned import LearnedPolicy
 from trainers.common.hardware import cpu_model
+from trainers.evaluation.episodes import run_episode
 
 HERE = Path(__file__).resolve().parent
 
 def run(path: Path, seeds: tuple[int, ...] = (0, 1, 2)) -> tuple[float, float, int]:
-    """Median log-std (of v) within 0.5 m of the goal and beyond 2 m, and the robot-steps near."""
+    """Median log-std (of v) within 0.5 m of the goal and beyond 2 m, and the robot-steps near:
+    the episodes of :func:`run_episode`, each actor call's inputs read on the way."""
     pol = LearnedPolicy.load(path)
-    rows = []
+    actor, act = pol.actor, pol.actor.act
+    goal = actor.inputs.layout["goal"]
+    rows: list[tuple[float, float]] = []
+
+    def recording_act(x: torch.Tensor, *args, **kwargs) -> torch.Tensor:
+        with torch.no_grad():
+            log_std = actor.policy(x)[1].reshape(len(x), -1)[:, 0]
+        rows.extend(zip(x[:, goal][:, 0].tolist(), log_std.tolist()))
+        return act(x, *args, **kwargs)
+
+    actor.act = recording_act  # the actor's own call, with its inputs recorded
+    env = uncertain_crowd.parallel_env(scenario="sensor_malfunction", n_robots=20)
     for s in seeds:
-        env = uncertain_crowd.parallel_env(scenario="sensor_malfunction", n_robots=20)
-        obs, _ = env.reset(seed=s)
-        pol.reset(env, s)
-        observer, index = pol._observer, pol._index[0]  # noqa: SLF001  (its perception state)
-        advance = observer.reset
-        while env.agents:
-            live = list(env.agents)
-            f = observation_fields(obs, live, env)
-            raw = np.concatenate([f["scan"], f["goal"], f["velocity"]], axis=1)
-            x = torch.from_numpy(advance(np.array([index[a] for a in live]), raw))
-            advance = observer.step
-            with torch.no_grad():
-                log_std = pol.actor.policy(x)[1].reshape(len(live), -1)[:, 0].numpy()
-                a = pol.actor.act(x, True, None).numpy()
-            rows += list(zip(f["goal"][:, 0], log_std))
-            obs = env.step(dict(zip(live, a)))[0]
+        run_episode(env, pol, s)
     r = np.array(rows)
     near, far = r[r[:, 0] < 0.5, 1], r[r[:, 0] > 2.0, 1]
     return float(np.median(near)), float(np.median(far)), len(near)

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from policies.base import Policy
-from trainers.evaluation.evaluate import seed_range
+from trainers.evaluation.summary import seed_range
 from uncertain_crowd.wrappers.observation_history import ObservationHistory, observation_format
 
 

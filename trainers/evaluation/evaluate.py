@@ -65,7 +65,13 @@ from trainers.backends.task_graph import BackendArgs, check_backend
 from trainers.common.env_spec import EnvSpec, make_env
 from trainers.common.policy_loading import check_policy_fits, make_policy
 from trainers.evaluation.episodes import EpisodeResult, RobotOutcome, run_episode, run_episodes
-from trainers.evaluation.summary import MALFUNCTION_FILL_M, OUTCOMES, plot_outcome_rates, summarise
+from trainers.evaluation.summary import (
+    MALFUNCTION_FILL_M,
+    OUTCOMES,
+    plot_outcome_rates,
+    seed_range,
+    summarise,
+)
 
 if TYPE_CHECKING:
     from policies.learned import LearnedPolicy
@@ -458,18 +464,6 @@ def evaluate(args: EvaluateArgs, policy: Policy | None = None) -> Evaluation:
     return Evaluation(summary, rows, repeats, out)
 
 
-def seed_range(summary: dict[str, Any]) -> tuple[int, int]:
-    """The first and last episode seeds of a ``summary.json`` (repeat k has seed first + k):
-    its ``seed_range``, or the ``seeds`` pair [first, last] of summaries written before it."""
-    if "seed_range" in summary:
-        return int(summary["seed_range"]["first"]), int(summary["seed_range"]["last"])
-    if "seeds" in summary:
-        first, last = summary["seeds"]
-        return int(first), int(last)
-    raise ValueError(f"the summary has no seed_range (nor the older seeds); its keys: "
-                     f"{sorted(summary)}")
-
-
 def main(args: EvaluateArgs) -> Evaluation:
     """``uncertain-crowd evaluate``: evaluate and print the rates."""
     result = evaluate(args)
@@ -496,6 +490,5 @@ def main(args: EvaluateArgs) -> Evaluation:
 
 
 __all__ = ["OUTCOMES", "EvaluateArgs", "Evaluation", "RepeatResult", "check_effective_fov",
-           "check_malfunction",
-           "evaluate", "main", "make_eval_env", "malfunction_fill", "plot_outcome_rates",
-           "seed_range", "summarise"]
+           "check_malfunction", "evaluate", "main", "make_eval_env", "malfunction_fill",
+           "plot_outcome_rates", "seed_range", "summarise"]

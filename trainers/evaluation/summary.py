@@ -1,6 +1,6 @@
 """The numbers and the figure of an evaluation (:mod:`trainers.evaluation.evaluate`): outcome
 counts and rates per robot-episode with 95 % Wilson intervals, the time to goal of the successful
-ones, and a bar chart of the three rates.
+ones, a bar chart of the three rates, and the seed range a summary records.
 """
 
 from __future__ import annotations
@@ -75,4 +75,16 @@ def plot_outcome_rates(summary: dict[str, Any], path: str | Path | IO[bytes] | N
     return fig
 
 
-__all__ = ["MALFUNCTION_FILL_M", "OUTCOMES", "plot_outcome_rates", "summarise"]
+def seed_range(summary: dict[str, Any]) -> tuple[int, int]:
+    """The first and last episode seeds of a ``summary.json`` (repeat k has seed first + k):
+    its ``seed_range``, or the ``seeds`` pair [first, last] of summaries written before it."""
+    if "seed_range" in summary:
+        return int(summary["seed_range"]["first"]), int(summary["seed_range"]["last"])
+    if "seeds" in summary:
+        first, last = summary["seeds"]
+        return int(first), int(last)
+    raise ValueError(f"the summary has no seed_range (nor the older seeds); its keys: "
+                     f"{sorted(summary)}")
+
+
+__all__ = ["MALFUNCTION_FILL_M", "OUTCOMES", "plot_outcome_rates", "seed_range", "summarise"]

@@ -25,10 +25,11 @@ import torch
 from torch import Tensor, nn
 
 from policies import squashed_gaussian as sg
+from policies.fault_aware import FAULT_MASKS
 from policies.inputs import MODES, NetworkInputs, ScanStackInput, UncertaintyInput
 from policies.mapping import mapped_uncertainty, speed_cap, uncertainty_mapping
 from policies.trunk import LongTrunk
-from uncertain_crowd.validation import check_bool, check_real
+from uncertain_crowd.validation import check_bool, check_choice, check_real
 
 if TYPE_CHECKING:
     from policies.predictor import UncertaintyPredictor
@@ -136,6 +137,9 @@ class UncertaintyAwareActor(SquashedGaussianActor):
             (:class:`~policies.observers.PredictorObserver`, which keeps the detector's state
             per robot); the flag travels with the actor's config so that a loaded policy
             builds the same observer.
+        fault_mask: with ``fault_evidence``, which suspect beams read no return:
+            ``all`` (the default) or ``unchanged`` (:data:`policies.fault_aware.FAULT_MASKS`);
+            it travels with the config too.
         generator: for the initial weights.
     """
 
@@ -147,7 +151,8 @@ class UncertaintyAwareActor(SquashedGaussianActor):
                  mode: str = "balanced", conv_channels: int = 32,
                  fc_sizes: tuple[int, int] = (256, 128), negative_alpha: str = "gaussian",
                  speed_cap_gain: float = 0.0, mean_reads_uncertainty: bool = True,
-                 fault_evidence: bool = False, generator: torch.Generator | None = None):
+                 fault_evidence: bool = False, fault_mask: str = "all",
+                 generator: torch.Generator | None = None):
         super().__init__()
         if negative_alpha not in NEGATIVE_ALPHA:
             raise ValueError(f"unknown negative_alpha {negative_alpha!r}; valid choices: "
@@ -156,6 +161,10 @@ class UncertaintyAwareActor(SquashedGaussianActor):
                                          high_open=True, hint=" (0: no cap, the paper's actor)")
         self.mean_reads_uncertainty = check_bool("mean_reads_uncertainty", mean_reads_uncertainty)
         self.fault_evidence = check_bool("fault_evidence", fault_evidence)
+        self.fault_mask = check_choice("fault_mask", fault_mask, FAULT_MASKS)
+        if self.fault_mask != "all" and not self.fault_evidence:
+            raise ValueError(f"fault_mask {fault_mask!r} needs fault_evidence=True (without the "
+                             "fault evidence no beam is suspect)")
         self.negative_alpha = negative_alpha
         self.inputs = UncertaintyInput(n_beams, max_range, sigma_lo, sigma_hi, mode)
         self.log_std_min, self.log_std_max = float(log_std_min), float(log_std_max)
@@ -205,7 +214,7 @@ class UncertaintyAwareActor(SquashedGaussianActor):
                 "fc_sizes": list(self.trunk.fc_sizes), "negative_alpha": self.negative_alpha,
                 "speed_cap_gain": self.speed_cap_gain,
                 "mean_reads_uncertainty": self.mean_reads_uncertainty,
-                "fault_evidence": self.fault_evidence}
+                "fault_evidence": self.fault_evidence, "fault_mask": self.fault_mask}
 
 
 class GaussianActor(SquashedGaussianActor):

@@ -17,8 +17,15 @@ level) the scan that the predictor and the actor read says "no return" (the maxi
 instead, :func:`mask_suspect_beams`. A broken beam that reads 0.1 m (inside the robot) would
 otherwise show the actor an obstacle it cannot escape; masked, the fault looks like a blind
 sector, which the uncertainty then makes the actor cautious about. The detector itself always
-reads the raw scan. The paper's form (sigma alone, the scan as read) stays the default
-everywhere.
+reads the raw scan.
+
+Which suspect beams are masked is ``fault_mask`` (:data:`FAULT_MASKS`): ``all`` (every suspect
+beam; the form the ten-seed study's fault-aware actors trained with) or ``unchanged`` (only a
+suspect beam whose raw reading repeats the last step's exactly, and every suspect beam of an
+episode's first scan). A frozen reading (a fill, a stuck beam) says nothing about the world; a
+noisy one still says, on average, where the obstacle is, and "no return" would erase it
+(``results/study/ten_seeds/README.md``, "What masking the suspect beams does"). The paper's form
+(sigma alone, the scan as read) stays the default everywhere.
 """
 
 from __future__ import annotations
@@ -28,6 +35,9 @@ from typing import Any
 import numpy as np
 
 from uncertain_crowd.core.fault_detector import SUSPECT, FaultDetector
+
+#: which suspect beams the fault-aware observation reads as no return (module docstring)
+FAULT_MASKS = ("all", "unchanged")
 
 
 def with_fault_evidence(sigma: np.ndarray, evidence: np.ndarray, sigma_lo: float,
@@ -44,12 +54,20 @@ def with_fault_evidence(sigma: np.ndarray, evidence: np.ndarray, sigma_lo: float
     return np.maximum(sigma, np.float32(lo) + np.clip(evidence, 0.0, 1.0) * np.float32(hi - lo))
 
 
-def mask_suspect_beams(scans: np.ndarray, evidence: np.ndarray, max_range: float
-                       ) -> np.ndarray:
+def mask_suspect_beams(scans: np.ndarray, evidence: np.ndarray, max_range: float,
+                       previous: np.ndarray | None = None) -> np.ndarray:
     """``scans`` with every beam whose evidence is at least ``SUSPECT`` read as no return
-    (``max_range``), float32."""
+    (``max_range``), float32; with ``previous`` (the same robots' raw scans one step earlier:
+    the ``unchanged`` mask) only those of them whose reading equals the previous one."""
     scans = np.asarray(scans, dtype=np.float32)
-    return np.where(np.asarray(evidence) >= SUSPECT, np.float32(max_range), scans)
+    suspect = np.asarray(evidence) >= SUSPECT
+    if previous is not None:
+        previous = np.asarray(previous, dtype=np.float32)
+        if previous.shape != scans.shape:
+            raise ValueError(f"previous scans of shape {previous.shape} for scans of shape "
+                             f"{scans.shape}")
+        suspect &= previous == scans
+    return np.where(suspect, np.float32(max_range), scans)
 
 
 def fault_detector_for(env: Any, n_robots: int | None = None) -> FaultDetector:
@@ -60,4 +78,4 @@ def fault_detector_for(env: Any, n_robots: int | None = None) -> FaultDetector:
     return FaultDetector(n, base.lidar.angles, base.lidar.max_range, base.robot_radius, base.dt)
 
 
-__all__ = ["fault_detector_for", "mask_suspect_beams", "with_fault_evidence"]
+__all__ = ["FAULT_MASKS", "fault_detector_for", "mask_suspect_beams", "with_fault_evidence"]

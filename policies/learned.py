@@ -150,7 +150,8 @@ class LearnedPolicy(Policy):
 
                 detector = fault_detector_for(envs[0], n)
             self._observer = PredictorObserver(self.predictor, n, self.ensemble,
-                                               self.epistemic_weight, detector)
+                                               self.epistemic_weight, detector,
+                                               getattr(self.actor, "fault_mask", "all"))
         else:
             self._observer = ScanStackObserver(n, inputs.n_beams, inputs.n_frames)
         self._started = False

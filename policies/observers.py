@@ -23,8 +23,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from policies.fault_aware import mask_suspect_beams, with_fault_evidence
+from policies.fault_aware import FAULT_MASKS, mask_suspect_beams, with_fault_evidence
 from policies.layouts import scan_stack_layout, uncertainty_layout
+from uncertain_crowd.validation import check_choice
 from uncertain_crowd.wrappers import HistoryBuffer
 
 if TYPE_CHECKING:
@@ -75,13 +76,14 @@ class PredictorObserver:
     (:class:`~policies.ensemble.EnsembleRunner`, the epistemic option). With ``fault_detector``
     (a :class:`~uncertain_crowd.core.fault_detector.FaultDetector` for the same robots, the
     fault-aware option, :mod:`policies.fault_aware`), the detector reads the raw scan, suspect
-    beams are masked (no return) in the scan the predictor and the actor read, and sigma is
+    beams are masked (no return) in the scan the predictor and the actor read (all of them, or
+    with ``fault_mask="unchanged"`` those whose reading repeats the last step's), and sigma is
     combined with the evidence.
     """
 
     def __init__(self, predictor: UncertaintyPredictor, n_robots: int,
                  ensemble: Sequence[UncertaintyPredictor] = (), epistemic_weight: float = 1.0,
-                 fault_detector: FaultDetector | None = None):
+                 fault_detector: FaultDetector | None = None, fault_mask: str = "all"):
         from policies.ensemble import EnsembleRunner
         from policies.predictor import PredictorRunner
 
@@ -99,14 +101,21 @@ class PredictorObserver:
                              f"{fault_detector.n_beams} beams; the observer {n_robots} of "
                              f"{self.n_beams}")
         self.fault_detector = fault_detector
+        self.fault_mask = check_choice("fault_mask", fault_mask, FAULT_MASKS)
+        # each robot's raw scan of the last step (the ``unchanged`` mask compares with it)
+        self._last_scan = np.zeros((int(n_robots), self.n_beams), np.float32)
         self.layout = uncertainty_layout(self.n_beams)
 
-    def _run(self, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:
+    def _run(self, idx: np.ndarray, obs: np.ndarray, first: bool) -> np.ndarray:
         scan, rest = _split(obs, self.n_beams)
         evidence = None
         if self.fault_detector is not None:  # on the raw scan; predictor and actor read it masked
             evidence = self.fault_detector(idx, scan, rest[:, 2:4])
-            scan = mask_suspect_beams(scan, evidence, self.max_range)
+            previous = None
+            if self.fault_mask == "unchanged":  # a first scan has no past: all suspect masked
+                previous = scan if first else self._last_scan[idx]
+                self._last_scan[idx] = scan
+            scan = mask_suspect_beams(scan, evidence, self.max_range, previous)
         pred, sigma = self.runner(idx, scan, rest[:, 2:4])
         pred = np.clip(pred, 0.0, self.max_range).astype(np.float32)
         if evidence is not None:
@@ -120,10 +129,10 @@ class PredictorObserver:
         self.runner.reset(np.asarray(idx, dtype=np.int64))
         if self.fault_detector is not None:
             self.fault_detector.reset(np.asarray(idx, dtype=np.int64))
-        return self._run(idx, obs)
+        return self._run(idx, obs, first=True)
 
     def step(self, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:
-        return self._run(idx, obs)
+        return self._run(idx, obs, first=False)
 
 
 __all__ = ["PredictorObserver", "ScanStackObserver"]

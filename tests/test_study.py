@@ -296,6 +296,21 @@ def scene_data(v, seeds, b, by_mode):
                        for mode, metrics in by_mode.items() for i, s in enumerate(seeds)}}
 
 
+def test_every_variant_is_a_valid_training_configuration():
+    from trainers.sac.config import resolve_config
+    from trainers.study.config import VARIANTS
+
+    for name, options in VARIANTS.items():
+        extra = {"predictor": "p.pt"} if options["policy"] == "uncertainty" else {}
+        cfg = resolve_config("study", **options, **extra)
+        assert cfg.policy == options["policy"], name
+    cfg = resolve_config("study", predictor="p.pt",
+                         **VARIANTS["uncertainty_fault_aug_mask_unchanged"])
+    assert (cfg.fault_evidence, cfg.fault_mask) == (True, "unchanged")
+    assert resolve_config("study", predictor="p.pt",
+                          **VARIANTS["uncertainty_fault_aug"]).fault_mask == "all"
+
+
 def test_the_scene_claims_follow_the_reproduce_criteria_on_seed_means():
     from trainers.study.report import scene_claim
 

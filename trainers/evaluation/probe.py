@@ -158,7 +158,8 @@ def collect_states(env: Any, actor: Any, predictor: Any, seeds: Sequence[int]) -
             observations, _ = env.reset(seed=int(seed))
             detector = (fault_detector_for(env, len(index))
                         if getattr(actor, "fault_evidence", False) else None)
-            observer = PredictorObserver(predictor, len(index), fault_detector=detector)
+            observer = PredictorObserver(predictor, len(index), fault_detector=detector,
+                                         fault_mask=getattr(actor, "fault_mask", "all"))
             advance = observer.reset
             while env.agents:
                 live = list(env.agents)

@@ -66,7 +66,8 @@ def build_learner(cfg: TrainConfig, n_beams: int, max_range: float, predictor: A
         actor = UncertaintyAwareActor.from_predictor(
             predictor, negative_alpha=cfg.negative_alpha, speed_cap_gain=cfg.speed_cap_gain,
             mean_reads_uncertainty=cfg.mean_reads_uncertainty,
-            fault_evidence=cfg.fault_evidence, generator=generator, **widths)
+            fault_evidence=cfg.fault_evidence, fault_mask=cfg.fault_mask, generator=generator,
+            **widths)
         assert cfg.alpha_h is not None and cfg.alpha_l is not None and cfg.v_decay is not None
         temperature = TemperatureSchedule(cfg.alpha_h, cfg.alpha_l, cfg.v_decay)
     else:
@@ -101,7 +102,9 @@ def make_observer(cfg: TrainConfig, predictor: Any, env: Any) -> Any:
             from policies.fault_aware import fault_detector_for
 
             detector = fault_detector_for(env, n_robots)
-        return PredictorObserver(predictor, n_robots, fault_detector=detector)
+        assert cfg.fault_mask is not None  # every preset sets it
+        return PredictorObserver(predictor, n_robots, fault_detector=detector,
+                                 fault_mask=cfg.fault_mask)
     return ScanStackObserver(n_robots, env.unwrapped.lidar.n_beams)
 
 

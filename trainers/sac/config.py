@@ -44,7 +44,7 @@ from trainers.common.env_spec import EnvOptions, EnvSpec, env_level, parse_env_o
 from trainers.common.hardware import DEVICES, PRECISIONS
 from trainers.common.presets import apply_preset, preset_hints
 from uncertain_crowd.reward import MAX_HEADING_GAIN
-from uncertain_crowd.validation import check_bool, check_choices, check_real
+from uncertain_crowd.validation import check_bool, check_choice, check_choices, check_real
 
 POLICIES = ("uncertainty", "baseline")
 BASE_PRESET = "paper"
@@ -72,7 +72,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "tau": 0.005, "lr": 1e-3, "lr_after": 1e-4, "lr_drop_episode": 200, "alpha_h": 0.1,
         "alpha_l": -0.01, "v_decay": 5e-6, "target_entropy": -2.0, "alpha_init": 0.1,
         "negative_alpha": "gaussian", "speed_cap_gain": 0.0, "mean_reads_uncertainty": True,
-        "fault_evidence": False, "fault_augmentation": (),
+        "fault_evidence": False, "fault_mask": "all", "fault_augmentation": (),
         "conv_channels": 32,
         "fc_sizes": (256, 128), "eval_every": 25, "eval_episodes": 5, "eval_scenario": None,
         "eval_seed": 1_000_000, "checkpoint_every": 10, "save_buffer": False, "torch_threads": 2,
@@ -166,6 +166,10 @@ class TrainConfig:
     """The fault-aware option (uncertainty; not in the paper): the actor's sigma is the
     predictor's combined with per-beam fault evidence from the robot's own scans and odometry
     (policies.fault_aware; False = the paper's sigma alone)."""
+    fault_mask: Literal["all", "unchanged"] | None = None
+    """With --fault-evidence: which suspect beams the predictor and the actor read as no return:
+    `all` (every suspect beam) or `unchanged` (only those whose reading repeats the last step's:
+    a frozen reading says nothing, a noisy one still locates the obstacle; policies.fault_aware)."""
     fault_augmentation: tuple[str, ...] | None = None
     """Sensor-fault augmentation in training (any policy; not in the paper): every training
     episode, with probability 0.5, the LiDAR malfunctions with a kind drawn from these
@@ -292,6 +296,12 @@ class TrainConfig:
 
             check_choices("fault_augmentation", self.fault_augmentation, MALFUNCTION_KINDS,
                           item="malfunction kind")
+        from policies.fault_aware import FAULT_MASKS
+
+        check_choice("fault_mask", self.fault_mask, FAULT_MASKS)
+        if self.fault_mask != "all" and not self.fault_evidence:
+            raise ValueError(f"--fault-mask {self.fault_mask} is for --fault-evidence True "
+                             "(without the fault evidence no beam is suspect)")
         if self.policy == "baseline" and self.fault_evidence:
             raise ValueError("--fault-evidence is for --policy uncertainty (it adds to the "
                              "predicted uncertainty); the baseline reads none")

@@ -32,6 +32,12 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "uncertainty_fault_aug": {"policy": "uncertainty", "speed_cap_gain": 1.0,
                               "mean_reads_uncertainty": False, "fault_evidence": True,
                               "fault_augmentation": ("fill", "noise")},
+    # the same with only the suspect beams whose reading repeats masked: a noisy beam keeps its
+    # reading (policies.fault_aware's "unchanged" mask)
+    "uncertainty_fault_aug_mask_unchanged": {"policy": "uncertainty", "speed_cap_gain": 1.0,
+                                             "mean_reads_uncertainty": False,
+                                             "fault_evidence": True, "fault_mask": "unchanged",
+                                             "fault_augmentation": ("fill", "noise")},
 }
 # the same variants trained on multi_scenario's "hazards" set instead of the
 # paper's
@@ -89,8 +95,9 @@ class StudyArgs(BackendArgs):
     uncertainty_mono1 with the fault-aware sigma (the predictor's combined with per-beam fault
     evidence, suspect beams masked: policies.fault_aware), uncertainty_fault_paper = the paper's
     form with it; uncertainty_fault_aug = uncertainty_fault trained with baseline_aug's
-    augmentation; *_hazards = the same trained on multi_scenario's `hazards` set: random
-    walkers, noisy obstacles, a doorway)."""
+    augmentation; uncertainty_fault_aug_mask_unchanged = the same masking only the suspect
+    beams whose reading repeats the last step's; *_hazards = the same trained on
+    multi_scenario's `hazards` set: random walkers, noisy obstacles, a doorway)."""
     preset: Literal["study", "quick", "paper"] = "study"
     """Training preset of every run."""
     episodes: int | None = None

@@ -26,7 +26,7 @@ from policies.actors import SquashedGaussianActor, UncertaintyAwareActor, make_a
 from policies.atomic_io import library_versions
 from policies.base import Policy, observation_fields
 from policies.checkpoint_io import load_checked, save_checkpoint
-from policies.observers import PredictorObserver, ScanStackObserver
+from policies.observers import observer_for
 
 POLICY_FORMAT = "uncertain-crowd/sac-policy"
 POLICY_VERSION = 1
@@ -131,7 +131,7 @@ class LearnedPolicy(Policy):
         if not len(envs):
             raise ValueError("reset_many needs at least one env")
         first = envs[0].unwrapped
-        inputs: Any = self.actor.inputs  # n_frames below: only the scan stack's inputs have it
+        inputs: Any = self.actor.inputs
         self._index, n = [], 0
         for env in envs:
             base = env.unwrapped
@@ -143,17 +143,8 @@ class LearnedPolicy(Policy):
                 raise ValueError("reset_many needs envs with one robot radius and control step")
             self._index.append({a: n + i for i, a in enumerate(base.possible_agents)})
             n += len(base.possible_agents)
-        if self.predictor is not None:
-            detector = None
-            if getattr(self.actor, "fault_evidence", False):
-                from policies.fault_aware import fault_detector_for
-
-                detector = fault_detector_for(envs[0], n)
-            self._observer = PredictorObserver(self.predictor, n, self.ensemble,
-                                               self.epistemic_weight, detector,
-                                               getattr(self.actor, "fault_mask", "all"))
-        else:
-            self._observer = ScanStackObserver(n, inputs.n_beams, inputs.n_frames)
+        self._observer = observer_for(self.actor, self.predictor, envs[0], n, self.ensemble,
+                                      self.epistemic_weight)
         self._started = False
 
     def act(self, observations: dict[str, Any], env: Any) -> dict[str, np.ndarray]:

@@ -19,11 +19,16 @@ control step.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from policies.fault_aware import FAULT_MASKS, mask_suspect_beams, with_fault_evidence
+from policies.fault_aware import (
+    FAULT_MASKS,
+    fault_detector_for,
+    mask_suspect_beams,
+    with_fault_evidence,
+)
 from policies.layouts import scan_stack_layout, uncertainty_layout
 from uncertain_crowd.validation import check_choice
 from uncertain_crowd.wrappers import HistoryBuffer
@@ -135,4 +140,22 @@ class PredictorObserver:
         return self._run(idx, obs, first=False)
 
 
-__all__ = ["PredictorObserver", "ScanStackObserver"]
+def observer_for(actor: Any, predictor: UncertaintyPredictor | None, env: Any, n_robots: int,
+                 ensemble: Sequence[UncertaintyPredictor] = (), epistemic_weight: float = 1.0
+                 ) -> PredictorObserver | ScanStackObserver:
+    """The perception state ``actor`` reads through, for ``n_robots`` robots of ``env`` (or of
+    copies of it): with ``predictor`` (an uncertainty-aware actor), a :class:`PredictorObserver`
+    over it and ``ensemble``, with a fault detector for ``env``'s LiDAR and the actor's
+    ``fault_mask`` when the actor is fault-aware (``fault_evidence``; policy files from before
+    the mask mask every suspect beam); without, the baseline's :class:`ScanStackObserver` of the
+    actor's scan frames. The one place that builds an actor's observer: acting, training and
+    the probe."""
+    if predictor is None:
+        return ScanStackObserver(n_robots, actor.inputs.n_beams, actor.inputs.n_frames)
+    detector = (fault_detector_for(env, n_robots) if getattr(actor, "fault_evidence", False)
+                else None)
+    return PredictorObserver(predictor, n_robots, ensemble, epistemic_weight, detector,
+                             getattr(actor, "fault_mask", "all"))
+
+
+__all__ = ["PredictorObserver", "ScanStackObserver", "observer_for"]

@@ -146,8 +146,7 @@ def collect_states(env: Any, actor: Any, predictor: Any, seeds: Sequence[int]) -
     import torch
 
     from policies.base import observation_fields
-    from policies.fault_aware import fault_detector_for
-    from policies.observers import PredictorObserver
+    from policies.observers import observer_for
 
     base = env.unwrapped
     index = {a: i for i, a in enumerate(base.possible_agents)}
@@ -156,10 +155,7 @@ def collect_states(env: Any, actor: Any, predictor: Any, seeds: Sequence[int]) -
     with balanced(actor):
         for seed in seeds:
             observations, _ = env.reset(seed=int(seed))
-            detector = (fault_detector_for(env, len(index))
-                        if getattr(actor, "fault_evidence", False) else None)
-            observer = PredictorObserver(predictor, len(index), fault_detector=detector,
-                                         fault_mask=getattr(actor, "fault_mask", "all"))
+            observer = observer_for(actor, predictor, env, len(index))
             advance = observer.reset
             while env.agents:
                 live = list(env.agents)

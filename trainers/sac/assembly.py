@@ -92,22 +92,6 @@ def training_env(cfg: TrainConfig) -> Any:
     return env
 
 
-def make_observer(cfg: TrainConfig, predictor: Any, env: Any) -> Any:
-    from policies.observers import PredictorObserver, ScanStackObserver
-
-    n_robots = len(env.unwrapped.possible_agents)
-    if cfg.policy == "uncertainty":
-        detector = None
-        if cfg.fault_evidence:
-            from policies.fault_aware import fault_detector_for
-
-            detector = fault_detector_for(env, n_robots)
-        assert cfg.fault_mask is not None  # every preset sets it
-        return PredictorObserver(predictor, n_robots, fault_detector=detector,
-                                 fault_mask=cfg.fault_mask)
-    return ScanStackObserver(n_robots, env.unwrapped.lidar.n_beams)
-
-
 @dataclass
 class RunParts:
     """Everything a SAC run is made of, before any episode (:func:`assemble_run`)."""
@@ -139,6 +123,8 @@ def assemble_run(cfg: TrainConfig) -> RunParts:
     seeded from ``cfg.seed``: the initial weights (stream 1), actions, updates and replay
     sampling (stream 2), the probe states (stream 3).
     """
+    from policies.observers import observer_for
+
     unset = cfg.unresolved()
     if unset:
         raise ValueError(f"a run needs a resolved configuration (TrainConfig.resolved()); "
@@ -159,7 +145,7 @@ def assemble_run(cfg: TrainConfig) -> RunParts:
     act, update, replay = _seeded(cfg.seed, 2, 3)
     return RunParts(
         cfg=cfg, device=device, env=env, predictor=predictor, sac=sac,
-        observer=make_observer(cfg, predictor, env),
+        observer=observer_for(sac.actor, predictor, env, len(base.possible_agents)),
         buffer=ReplayBuffer(cfg.buffer_size, sac.actor.obs_dim),
         lr_schedule=LearningRateSchedule(cfg.lr, cfg.lr_after, cfg.lr_drop_episode),
         act_gen=torch.Generator().manual_seed(act),
@@ -196,4 +182,4 @@ class CsvLog:
 
 
 __all__ = ["CsvLog", "RunParts", "assemble_run", "build_learner", "episode_seed",
-           "load_predictor", "make_observer", "outcome_rates", "training_env"]
+           "load_predictor", "outcome_rates", "training_env"]

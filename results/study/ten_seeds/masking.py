@@ -7,7 +7,7 @@ cells (every suspect beam masked, the form these actors trained with).
 
 It runs the study's code, in which these actors trained (commit 4903aa9: a checkout of it at
 ``--study-code``; that code has no `--fault-mask`, so the two forms are patched into its
-observer here), the repeats of the study's cells from scene seed 0, deterministic actions;
+observer here), each cell with the arguments the study's cell recorded, deterministic actions;
 resumable (a cell with its ``summary.json`` is kept):
 
     git worktree add ../study10 4903aa9
@@ -29,11 +29,8 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 RUNS = tuple(f"uncertainty_fault_aug-seed{s}" for s in (2, 3, 4))
-#: cell -> (effective FOV, malfunction kind, fill value, repeats), as the study's cells
-CELLS: dict[str, tuple[float | None, str | None, float | None, int]] = {
-    "full": (None, None, None, 20), "fill0.1-fov90": (90.0, "fill", 0.1, 10),
-    "fill4-fov90": (90.0, "fill", 4.0, 10), "noise-fov90": (90.0, "noise", None, 10),
-    "dropout-fov90": (90.0, "dropout", None, 10), "stuck-fov90": (90.0, "stuck", None, 10)}
+#: the study's cells evaluated again (each with the arguments its own summary.json records)
+CELLS = ("full", "fill0.1-fov90", "fill4-fov90", "noise-fov90", "dropout-fov90", "stuck-fov90")
 FORMS = {"unmasked": "masking", "unchanged": "masking_unchanged"}  # form -> its folder
 
 
@@ -43,6 +40,8 @@ def patch_observer(form: str) -> None:
     observer, set around each call of the observer's ``_run``)."""
     # the study code's module, whose functions differ from this checkout's: untyped here
     observers: Any = importlib.import_module("policies.observers")
+    from uncertain_crowd.core.fault_detector import SUSPECT
+
     mask = observers.mask_suspect_beams
     if form == "unmasked":
         observers.mask_suspect_beams = lambda scans, evidence, max_range: scans
@@ -57,7 +56,7 @@ def patch_observer(form: str) -> None:
         previous = scans if first else np.stack([last.get(int(i), scans[k] * np.nan)
                                                  for k, i in enumerate(idx)])
         last.update({int(i): scans[k].copy() for k, i in enumerate(idx)})
-        keep = (np.asarray(evidence) >= 0.5) & (previous != scans)  # suspect, but changed
+        keep = (np.asarray(evidence) >= SUSPECT) & (previous != scans)  # suspect, changed
         return np.where(keep, scans, mask(scans, evidence, max_range))
 
     def reset(self: Any, idx: np.ndarray, obs: np.ndarray) -> np.ndarray:
@@ -75,19 +74,24 @@ def patch_observer(form: str) -> None:
     cls.step = lambda self, idx, obs: traced(self, idx, obs, False)
 
 
+def study_cell(run: str, name: str) -> dict:
+    """The study's own ``summary.json`` of a cell (its rates, and the config it ran with)."""
+    return json.loads((HERE / "cells" / run / name / "summary.json").read_text())
+
+
 def cell(run: str, name: str, out: Path) -> dict:
-    """The cell's rates (the study's ``evaluate`` with the patched observer)."""
+    """The cell's rates: the study's ``evaluate`` with the patched observer, run with the
+    arguments the study's cell recorded (scenario, robots, repeats, seed, FOV, malfunction)."""
     if not (out / "summary.json").is_file():
         # the study's code (``--study-code``) has these modules; this checkout has moved them
         from trainers.env_spec import EnvSpec  # type: ignore[import-not-found]
         from trainers.evaluate import EvaluateArgs, evaluate  # type: ignore[import-not-found]
 
-        fov, kind, fill, repeats = CELLS[name]
-        evaluate(EvaluateArgs(policy=str(HERE / run / "policy.pt"), repeats=repeats, seed=0,
-                              env=EnvSpec(scenario="sensor_malfunction", n_robots=20),
-                              effective_fov_deg=fov, malfunction=kind or "fill",
-                              malfunction_fill_m=fill, save_poses=False, out=out,
-                              progress=False))
+        config = study_cell(run, name)["config"]
+        same = {k: config[k] for k in ("repeats", "seed", "effective_fov_deg", "malfunction",
+                                       "malfunction_fill_m", "lidar_noise_std", "lidar_dropout")}
+        evaluate(EvaluateArgs(policy=str(HERE / run / "policy.pt"), env=EnvSpec(**config["env"]),
+                              save_poses=False, out=out, progress=False, **same))
         for extra in ("robot_episodes.csv", "outcome_rates.png"):
             (out / extra).unlink(missing_ok=True)
     return json.loads((out / "summary.json").read_text())["rates"]
@@ -127,8 +131,7 @@ def main() -> None:
     print("| cell | " + " | ".join(RUNS) + " |")
     print("|---|" + "---|" * len(RUNS))
     for name in CELLS:
-        row = [" \\| ".join([shown(json.loads((HERE / "cells" / run / name / "summary.json")
-                                               .read_text())["rates"])]
+        row = [" \\| ".join([shown(study_cell(run, name)["rates"])]
                             + [shown(cell(run, name, HERE / FORMS[f] / run / name))
                                for f in FORMS]) for run in RUNS]
         print(f"| {name} | " + " | ".join(row) + " |", flush=True)

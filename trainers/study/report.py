@@ -395,6 +395,23 @@ def invocations_text(args: StudyArgs, wall_s: float | None) -> str:
             ", ".join(f"{m:.1f} min with --checkpoint {c}" for c, m in by.items()) + ").")
 
 
+def warm_start_text(args: StudyArgs) -> list[str]:
+    """The header's line on the runs' origin with ``--warm-start``: the folder they were forked
+    from and the time recorded there (their first episodes were trained there)."""
+    if args.warm_start is None:
+        return []
+    path = Path(args.warm_start) / INVOCATIONS
+    rows = []
+    if path.is_file():
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+    there = (f"{sum(float(r['wall_s']) for r in rows) / 60.0:.1f} min recorded in its "
+             f"`{INVOCATIONS}`" if rows else f"no invocation recorded in its `{INVOCATIONS}`")
+    return [f"The runs continue those of `{args.warm_start}` (each forked at its last checkpoint "
+            f"and trained on here: the time above is the continuation and the cells; the first "
+            f"part took {there}).", ""]
+
+
 def write_report(args: StudyArgs, wall_s: float | None) -> Path:
     """Write the report of ``args``'s folder; ``wall_s`` is this invocation's time (None: the
     report only)."""
@@ -404,7 +421,7 @@ def write_report(args: StudyArgs, wall_s: float | None) -> Path:
     header = [
         "# Study over training seeds", "",
         f"Written {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on {cpu_model()} "
-        f"({platform.machine()}); " + invocations_text(args, wall_s), "",
+        f"({platform.machine()}); " + invocations_text(args, wall_s), "", *warm_start_text(args),
         f"Variants {', '.join(args.variants)}; training seeds {', '.join(map(str, args.seeds))}; "
         f"preset `{args.preset}`" + (f", {args.episodes} episodes" if args.episodes else "") +
         f"; evaluation `sensor_malfunction`, deterministic actions, "

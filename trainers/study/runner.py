@@ -12,6 +12,7 @@ Layout of ``--out`` (every step skips what is already there, so a rerun resumes)
                                        behaviour scene ``<scene>[-<mode>]`` (with
                                        ``metrics.json``), or a scene of the generalisation set
                                        ``gen-<scene>[-<malfunction>-fov<F>]``
+    <variant>-seed<s>/forked_from.json with --warm-start: the earlier run it continues
     REPORT.md, sweep.png, cells.csv    trainers.study.report
     invocations.csv                    one row per invocation that ran tasks: when, which
                                        checkpoint, backend, workers, wall-clock s (kept up to
@@ -70,27 +71,69 @@ from trainers.study.config import (
 
 
 # ------------------------------------------------------------------------------ the tasks
-def train_task(args: StudyArgs, variant: str, seed: int) -> dict[str, Any]:
-    """Train (or resume, or keep) one run."""
+def run_config(args: StudyArgs, variant: str, seed: int) -> Any:
+    """The resolved training configuration the study gives ``variant`` on ``seed``."""
     from trainers.common.env_spec import parse_env_options
     from trainers.sac.config import resolve_config
+
+    # the buffer is saved: an interrupted training resumes to the numbers of an
+    # uninterrupted one (--extra-train save_buffer false trades that for disk)
+    options = {**VARIANTS[variant], "seed": seed, "torch_threads": 1, "device": args.device,
+               "episodes": args.episodes, "save_buffer": True,
+               **parse_env_options(args.extra_train)}
+    if options["policy"] == "uncertainty":
+        options["predictor"] = str(args.predictor)
+    return resolve_config(args.preset, **options)
+
+
+def train_task(args: StudyArgs, variant: str, seed: int) -> dict[str, Any]:
+    """Train (or resume, or keep) one run; with ``--warm-start``, a run missing here starts as a
+    fork of the run of the same name there and trains on to this study's episodes."""
+    from trainers.sac.fork import fork_run, is_fork
     from trainers.sac.trainer import read_checkpoint, resume, train
 
     run_dir = args.out / run_name(variant, seed)
-    if (run_dir / "checkpoint.pt").exists():
-        state = read_checkpoint(run_dir / "checkpoint.pt")
-        if int(state["episode"]) < int(state["config"]["episodes"]):
-            resume(run_dir, progress=False)
-    else:
-        # the buffer is saved: an interrupted training resumes to the numbers of an
-        # uninterrupted one (--extra-train save_buffer false trades that for disk)
-        options = {**VARIANTS[variant], "seed": seed, "torch_threads": 1, "device": args.device,
-                   "episodes": args.episodes, "save_buffer": True,
-                   **parse_env_options(args.extra_train)}
-        if options["policy"] == "uncertainty":
-            options["predictor"] = str(args.predictor)
-        train(resolve_config(args.preset, **options), run_dir, progress=False)
+    cfg = run_config(args, variant, seed)
+    if args.warm_start is not None and not (run_dir / "checkpoint.pt").exists():
+        source = Path(args.warm_start) / run_dir.name
+        check_same_run(read_checkpoint(source)["config"], cfg, source)
+        fork_run(source, run_dir)
+    if not (run_dir / "checkpoint.pt").exists():
+        train(cfg, run_dir, progress=False)
+        return {"run": run_dir.name}
+    state = read_checkpoint(run_dir / "checkpoint.pt")
+    done, planned = int(state["episode"]), int(state["config"]["episodes"])
+    if done > cfg.episodes or (planned != cfg.episodes and not is_fork(run_dir)):
+        raise ValueError(
+            f"{run_dir} was trained for {planned} episodes ({done} done), this study gives "
+            f"{cfg.episodes}: study a larger budget in a new folder with --warm-start "
+            f"{args.out} (its runs are forked and continued), or give --episodes {planned}")
+    if done < cfg.episodes:
+        resume(run_dir, episodes=cfg.episodes, progress=False)
     return {"run": run_dir.name}
+
+
+def check_same_run(saved: dict[str, Any], cfg: Any, source: Path) -> None:
+    """ValueError naming the options in which the run in ``source`` (its saved configuration)
+    is not the run this study would train, the episodes aside (a predictor at another path
+    counts as the same when its bytes are; an ``auto`` device or precision here matches what the
+    run resolved it to, which its resume keeps)."""
+    from trainers.sac.config import TrainConfig
+
+    old, new = TrainConfig.from_json(saved).to_json(), cfg.to_json()
+    differ = [k for k in new if k != "episodes" and old.get(k) != new[k]
+              and not (k in ("device", "precision") and new[k] == "auto")]
+    if "predictor" in differ and old["predictor"] and new["predictor"] \
+            and Path(old["predictor"]).is_file() \
+            and Path(old["predictor"]).read_bytes() == Path(new["predictor"]).read_bytes():
+        differ.remove("predictor")
+    if differ:
+        raise ValueError(f"--warm-start: the run in {source} is not the one this study trains: "
+                         + ", ".join(f"{k} {old.get(k)!r} there, {new[k]!r} here"
+                                     for k in differ))
+    if int(saved["episodes"]) > cfg.episodes:
+        raise ValueError(f"--warm-start: the run in {source} was trained for {saved['episodes']} "
+                         f"episodes, more than this study's {cfg.episodes}")
 
 
 def probe_task(args: StudyArgs, variant: str, seed: int) -> dict[str, Any]:
@@ -194,6 +237,13 @@ def check_args(args: StudyArgs) -> None:
     for name in ("repeats", "sweep_repeats", "n_robots", "workers", "probe_episodes",
                  "behaviour_repeats", "generalisation_repeats", "eval_batch"):
         check_int(name, getattr(args, name), low=1)
+    if args.warm_start is not None:
+        if not Path(args.warm_start).is_dir():
+            raise ValueError(f"warm_start {str(args.warm_start)!r} is not a folder (give the "
+                             f"folder of an earlier study, whose runs this one continues)")
+        if Path(args.warm_start).resolve() == Path(args.out).resolve():
+            raise ValueError(f"warm_start {str(args.warm_start)!r} is --out itself: a study "
+                             f"continues another study's runs in a folder of its own")
     if not args.seeds or len(set(args.seeds)) != len(args.seeds):
         raise ValueError(f"seeds must be distinct training seeds, got {args.seeds!r}")
     if any(is_uncertainty_aware(v) for v in args.variants) \
@@ -215,7 +265,8 @@ def study(args: StudyArgs) -> Path:
     start = time.perf_counter()
     started = time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())
     # absolute paths: a task may run in another working directory (a Ray worker, another node)
-    args = replace(args, out=Path(args.out).resolve(), predictor=Path(args.predictor).resolve())
+    args = replace(args, out=Path(args.out).resolve(), predictor=Path(args.predictor).resolve(),
+                   warm_start=None if args.warm_start is None else Path(args.warm_start).resolve())
     args.out.mkdir(parents=True, exist_ok=True)
     if not args.report_only:
         roots = [(train_task, (args, v, s)) for s in args.seeds for v in args.variants]

@@ -10,9 +10,14 @@ is put in one class by its last LAST steps:
 
 - circling its goal: median distance to the goal under 1 m and the goal abeam (median |bearing|
   within 0.35 rad of pi/2), the fixed point of `approach.md`;
-- near its goal otherwise: median distance under 1 m;
+- stopped near its goal: otherwise under 1 m from it, median commanded speed under 0.05 m/s;
+- moving near its goal: otherwise under 1 m from it;
 - stopped far from it: median commanded speed under 0.05 m/s, 1 m or more from the goal;
 - moving far from it: the rest.
+
+Beside the classes: for the robots stopped near their goal, the median |bearing| of the goal
+(pi: behind them) and of their closest LiDAR return over the last LAST steps (the smallest beam
+reading, m: how close to a wall, an obstacle or another robot they stand).
 
 Run it with the code the actors trained with (the study's, for the fault-aware actors' detector):
 
@@ -56,40 +61,46 @@ SCENES: dict[str, tuple[str, dict[str, Any]]] = {
     "crowd": ("random", {"n_robots": 24, "world_size": 7.0}),
 }
 SEED, REPEATS, LAST = 900_000, 3, 100
-CLASSES = ("circling its goal", "near its goal otherwise", "stopped far from it",
-           "moving far from it")
+CLASSES = ("circling its goal", "stopped near its goal", "moving near its goal",
+           "stopped far from it", "moving far from it")
+STOPPED = 0.05  # m/s
 
 
 def classify(trace: np.ndarray) -> str:
-    """The class of a timed-out robot from its last steps: rows (distance, |bearing|, v)."""
-    dist, bearing, speed = np.median(trace[-LAST:], axis=0)
+    """The class of a timed-out robot from its last steps: rows (distance, |bearing|, v, closest
+    return)."""
+    dist, bearing, speed, _ = np.median(trace[-LAST:], axis=0)
     if dist < 1.0:
-        return CLASSES[0] if abs(bearing - np.pi / 2) < 0.35 else CLASSES[1]
-    return CLASSES[2] if speed < 0.05 else CLASSES[3]
+        if abs(bearing - np.pi / 2) < 0.35:
+            return CLASSES[0]
+        return CLASSES[1] if speed < STOPPED else CLASSES[2]
+    return CLASSES[3] if speed < STOPPED else CLASSES[4]
 
 
-def replay(policy_file: Path, scene: str, cell: Path) -> tuple[int, Counter[str]]:
-    """Robot-episodes and the classes of the timed-out ones over the first REPEATS repeats,
-    each checked against the study's cell."""
+def replay(policy_file: Path, scene: str, cell: Path
+           ) -> tuple[int, Counter[str], list[tuple[float, float]]]:
+    """Robot-episodes, the classes of the timed-out ones and, for those stopped near their goal,
+    the median |bearing| and closest return, over the first REPEATS repeats, each checked
+    against the study's cell."""
     with open(cell / "robot_episodes.csv", newline="") as f:
         study = {(int(r["seed"]), r["agent"]): (r["outcome"], int(r["steps"]))
                  for r in csv.DictReader(f)}
     pol = LearnedPolicy.load(policy_file)
     act = pol.act
-    trace: dict[str, list[tuple[float, float, float]]] = {}
+    trace: dict[str, list[tuple[float, float, float, float]]] = {}
 
     def recording_act(observations: dict[str, Any], env: Any) -> dict[str, np.ndarray]:
         out = act(observations, env)
         if out:
-            goal = observation_fields(observations, list(out), env)["goal"]
-            for (d, b), (a, u) in zip(goal, out.items()):
-                trace[a].append((float(d), abs(float(b)), float(u[0])))
+            fields = observation_fields(observations, list(out), env, ("goal", "scan"))
+            for (d, b), scan, (a, u) in zip(fields["goal"], fields["scan"], out.items()):
+                trace[a].append((float(d), abs(float(b)), float(u[0]), float(np.min(scan))))
         return out
 
     pol.act = recording_act  # type: ignore[method-assign]  # the policy's own call, recorded
     scenario, options = SCENES[scene]
     env = uncertain_crowd.parallel_env(scenario=scenario, **options)
-    total, classes = 0, Counter[str]()
+    total, classes, closest = 0, Counter[str](), []
     for seed in range(SEED, SEED + REPEATS):
         trace = {a: [] for a in env.possible_agents}
         for r in run_episode(env, pol, seed).robots:
@@ -98,8 +109,13 @@ def replay(policy_file: Path, scene: str, cell: Path) -> tuple[int, Counter[str]
                          f"study's {study[(seed, r.agent)]}: not the code the actor trained with")
             total += 1
             if r.outcome == "stuck":
-                classes[classify(np.array(trace[r.agent]))] += 1
-    return total, classes
+                rows = np.array(trace[r.agent])
+                kind = classify(rows)
+                classes[kind] += 1
+                if kind == CLASSES[1]:
+                    closest.append((float(np.median(rows[-LAST:, 1])),
+                                    float(np.median(rows[-LAST:, 3]))))
+    return total, classes, closest
 
 
 def main() -> None:
@@ -107,20 +123,24 @@ def main() -> None:
     print(f"<!-- {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {cpu_model()}, one torch "
           f"thread; repeats 0-{REPEATS - 1} of each healthy generalisation cell, the runs' last "
           f"actors; every outcome equal to the study's -->\n")
-    print("| variant | scene | runs | robot-episodes | timed out | " + " | ".join(CLASSES) + " |")
-    print("|---|---|---|---|---|" + "---|" * len(CLASSES))
+    print("| variant | scene | runs | robot-episodes | timed out | " + " | ".join(CLASSES) +
+          " | stopped near: goal bearing (rad) | stopped near: closest return (m) |")
+    print("|---|---|---|---|---|" + "---|" * (len(CLASSES) + 2))
     for v in VARIANTS:
         runs = sorted(HERE.glob(f"{v}-seed*"), key=lambda p: int(p.name.rsplit("d", 1)[1]))
         for scene in SCENES:
-            total, classes = 0, Counter[str]()
+            total, classes, closest = 0, Counter[str](), []
             for run in runs:
-                n, c = replay(run / "policy.pt", scene, HERE / "cells" / run.name / f"gen-{scene}")
-                total, classes = total + n, classes + c
+                n, c, m = replay(run / "policy.pt", scene,
+                                 HERE / "cells" / run.name / f"gen-{scene}")
+                total, classes, closest = total + n, classes + c, closest + m
             stuck = sum(classes.values())
             shares = " | ".join(f"{classes[k]} ({classes[k] / max(stuck, 1):.0%})"
                                 for k in CLASSES)
+            near = (" | ".join(f"{x:.2f}" for x in np.median(np.array(closest), axis=0))
+                    if closest else "- | -")
             print(f"| {v} | {scene} | {len(runs)} | {total} | {stuck} ({stuck / total:.0%}) | "
-                  f"{shares} |", flush=True)
+                  f"{shares} | {near} |", flush=True)
 
 
 if __name__ == "__main__":

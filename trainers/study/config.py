@@ -39,6 +39,11 @@ VARIANTS: dict[str, dict[str, Any]] = {
                                              "fault_evidence": True, "fault_mask": "unchanged",
                                              "fault_augmentation": ("fill", "noise")},
 }
+# a time cost in the reward (0.01 per control step: uncertain_crowd.reward), so that standing
+# still or circling a goal is no longer free; the uncertainty variant pairs with
+# baseline_timecost (baseline_for: the same env_options)
+VARIANTS.update({f"{v}_timecost": {**VARIANTS[v], "env_options": {"time_cost": 0.01}}
+                 for v in ("baseline", "baseline_aug", "uncertainty_fault_aug")})
 # the same variants trained on multi_scenario's "hazards" set instead of the
 # paper's
 VARIANTS.update({f"{v}_hazards": {**VARIANTS[v], "env_options": {"training_set": "hazards"}}
@@ -96,8 +101,10 @@ class StudyArgs(BackendArgs):
     evidence, suspect beams masked: policies.fault_aware), uncertainty_fault_paper = the paper's
     form with it; uncertainty_fault_aug = uncertainty_fault trained with baseline_aug's
     augmentation; uncertainty_fault_aug_mask_unchanged = the same masking only the suspect
-    beams whose reading repeats the last step's; *_hazards = the same trained on
-    multi_scenario's `hazards` set: random walkers, noisy obstacles, a doorway)."""
+    beams whose reading repeats the last step's; *_timecost = baseline, baseline_aug or
+    uncertainty_fault_aug trained with a time cost of 0.01 per step in the reward (the env's
+    time_cost); *_hazards = the same trained on multi_scenario's `hazards` set: random walkers,
+    noisy obstacles, a doorway)."""
     preset: Literal["study", "quick", "paper"] = "study"
     """Training preset of every run."""
     episodes: int | None = None

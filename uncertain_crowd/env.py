@@ -189,10 +189,9 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             n_beams=n_beams, fov_deg=fov_deg, max_range=max_range,
             goal_tolerance=goal_tolerance, rotation_penalty=rotation_penalty,
             heading_shaping=heading_shaping, time_cost=time_cost, ended_robots=ended_robots,
-            render_rays=render_rays,
-            render_trails=render_trails, lidar_backend=lidar_backend, normalize_obs=normalize_obs,
-            max_goal_distance=max_goal_distance, infos=infos, **scenario_options,
-        )
+            render_rays=render_rays, render_trails=render_trails, lidar_backend=lidar_backend,
+            normalize_obs=normalize_obs, max_goal_distance=max_goal_distance, infos=infos,
+            **scenario_options)
         if n_robots is not None:
             n_robots = check_int("n_robots", n_robots, 1, MAX_ROBOTS, hint=" or None")
         self.render_mode = check_choice("render_mode", render_mode, RENDER_MODES, allow_none=True)
@@ -206,9 +205,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self.dt = check_real("dt", dt, 0.0, MAX_DT_S, low_open=True, unit="s")
         self.goal_tolerance = check_real("goal_tolerance", goal_tolerance, 0.0, MAX_LENGTH_M,
                                          low_open=True, unit="m")
-        self.rotation_penalty = check_bool("rotation_penalty", rotation_penalty)
-        self.heading_shaping = check_real("heading_shaping", heading_shaping, 0, MAX_HEADING_GAIN)
-        self.time_cost = check_real("time_cost", time_cost, 0, MAX_TIME_COST)
+        self._reward_options(rotation_penalty, heading_shaping, time_cost)
         self.render_rays = check_bool("render_rays", render_rays)
         self.render_trails = check_bool("render_trails", render_trails)
         self.normalize_obs = check_bool("normalize_obs", normalize_obs)
@@ -221,6 +218,13 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self.agents: list[str] = []
         self._build_spaces()
         self._distance, self._bearing = np.zeros(n), np.zeros(n)  # to the goal: m, rad
+
+    def _reward_options(self, rotation_penalty: bool, heading_shaping: float,
+                        time_cost: float) -> None:
+        """The reward's options beyond eq. 3 (:mod:`uncertain_crowd.reward`), checked."""
+        self.rotation_penalty = check_bool("rotation_penalty", rotation_penalty)
+        self.heading_shaping = check_real("heading_shaping", heading_shaping, 0, MAX_HEADING_GAIN)
+        self.time_cost = check_real("time_cost", time_cost, 0, MAX_TIME_COST)
 
     # ---------------------------------------------------------------------------------- spaces
     def _build_spaces(self) -> None:

@@ -376,13 +376,19 @@ def plot_sweep(args: StudyArgs, data: dict[str, Any]) -> Path:
     return path
 
 
+def read_invocations(folder: Path) -> list[dict[str, str]]:
+    """The rows of a study folder's ``invocations.csv`` (none when it has no such file)."""
+    path = Path(folder) / INVOCATIONS
+    if not path.is_file():
+        return []
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
 def invocations_text(args: StudyArgs, wall_s: float | None) -> str:
     """The header's line on time: this invocation's, and all recorded ones' (a resumed study's
     wall-clock time is the sum of its invocations')."""
-    rows = []
-    if (args.out / INVOCATIONS).is_file():
-        with open(args.out / INVOCATIONS, newline="") as f:
-            rows = list(csv.DictReader(f))
+    rows = read_invocations(args.out)
     this = ("this report was rewritten from the folder (`--report-only`)" if wall_s is None else
             f"this command's wall-clock time: {wall_s / 60:.1f} min")
     if not rows:
@@ -400,11 +406,7 @@ def warm_start_text(args: StudyArgs) -> list[str]:
     from and the time recorded there (their first episodes were trained there)."""
     if args.warm_start is None:
         return []
-    path = Path(args.warm_start) / INVOCATIONS
-    rows = []
-    if path.is_file():
-        with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
+    rows = read_invocations(Path(args.warm_start))
     there = (f"{sum(float(r['wall_s']) for r in rows) / 60.0:.1f} min recorded in its "
              f"`{INVOCATIONS}`" if rows else f"no invocation recorded in its `{INVOCATIONS}`")
     return [f"The runs continue those of `{args.warm_start}` (each forked at its last checkpoint "

@@ -147,6 +147,13 @@ class StudyArgs(BackendArgs):
     --ray-address, the CPUs of the Ray started here (a cluster's own CPUs decide otherwise)."""
     device: Literal["auto", "cpu", "cuda"] = "cpu"
     """Where each task's networks run (on Ray, `cuda` asks a GPU for each task)."""
+    precision: Literal["auto", "fp32", "bf16"] = "auto"
+    """The networks' precision in every run of the folder (see `uncertain-crowd train --help`):
+    one for the whole study, so that its runs differ in their seeds only. `auto` takes the
+    precision of the runs the folder already holds, and for a new folder what `auto` picks where
+    the study command runs (bf16 on a CPU with bf16 units, fp32 elsewhere): a study resumed on
+    another kind of machine keeps its precision (emulated bf16 is slow). A folder whose runs
+    have another precision than the one asked for, or more than one, is an error."""
     report_only: bool = False
     """Only write the report from what the folder holds."""
     checkpoint: Literal["last", "best"] = "last"

@@ -26,7 +26,8 @@ from trainers.study.config import (
 
 
 def run_budget(run_dir: Path) -> dict[str, Any] | None:
-    """Episodes, updates and training minutes of a run (None before its first episode)."""
+    """Episodes, updates, training minutes and precision of a run (None before its first
+    episode)."""
     path = run_dir / "metrics.csv"
     if not path.is_file():
         return None
@@ -35,8 +36,10 @@ def run_budget(run_dir: Path) -> dict[str, Any] | None:
     if not rows:
         return None
     last = rows[-1]
+    saved = read_json(run_dir / "config.json")
     return {"episodes": int(last["episode"]) + 1, "updates": int(last["updates"]),
-            "minutes": float(last["wall_s"]) / 60.0}
+            "minutes": float(last["wall_s"]) / 60.0,
+            "precision": None if saved is None else TrainConfig.from_json(saved).precision}
 
 
 def selection(run_dir: Path) -> str | None:

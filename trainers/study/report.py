@@ -76,19 +76,35 @@ def training_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
     if len(ways) == 1:
         lines += [f"In-training evaluations (held-out seeds; they select best_policy.pt): "
                   f"{ways.pop()}.", ""]
-    lines += ["| variant | seed | episodes | updates | training (min) | evaluated actor |",
-              "|---|---|---|---|---|---|"]
+    lines += ["| variant | seed | episodes | updates | training (min) | precision | evaluated "
+              "actor |", "|---|---|---|---|---|---|---|"]
     for v in args.variants:
         for s in args.seeds:
             b = data["runs"][v, s]
-            cols = ("- | - | -" if b is None else
-                    f"{b['episodes']} | {b['updates']:,} | {b['minutes']:.1f}")
+            cols = ("- | - | - | -" if b is None else
+                    f"{b['episodes']} | {b['updates']:,} | {b['minutes']:.1f} | {b['precision']}")
             lines.append(f"| {v} | {s} | {cols} | {evaluated_actor(args, data, v, s)} |")
+    lines += precision_text(args, data)
     if len(ways) > 1:
         lines += ["", "In-training evaluations (they select best_policy.pt): " + "; ".join(
             f"{v} seed {s}: {data['selection'][v, s]}" for v in args.variants
             for s in args.seeds if data["selection"][v, s] is not None) + "."]
     return lines + [""]
+
+
+def precision_text(args: StudyArgs, data: dict[str, Any]) -> list[str]:
+    """A warning where the runs were trained in more than one precision (a study made before
+    the study pinned one, or of runs copied together): their differences are not the seeds'
+    alone."""
+    runs = {(v, s): b["precision"] for (v, s), b in data["runs"].items() if b is not None}
+    kinds = sorted({p for p in runs.values() if p is not None})
+    if len(kinds) < 2:
+        return []
+    rare = min(kinds, key=lambda k: sum(p == k for p in runs.values()))
+    named = ", ".join(f"{v} seed {s}" for (v, s), p in runs.items() if p == rare)
+    return ["", f"**The runs were not all trained alike**: {rare} for {named}; "
+            f"{' and '.join(k for k in kinds if k != rare)} for the others. Differences between "
+            f"these runs are not the seeds' alone.", ""]
 
 
 def evaluated_actor(args: StudyArgs, data: dict[str, Any], v: str, s: int) -> str:

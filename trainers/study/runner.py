@@ -41,7 +41,7 @@ import os
 import time
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, cast
 
 from policies.atomic_io import atomic_open, write_text_atomic
 from trainers.backends.task_graph import Task, check_backend, run_graph
@@ -79,7 +79,7 @@ def run_config(args: StudyArgs, variant: str, seed: int) -> Any:
     # the buffer is saved: an interrupted training resumes to the numbers of an
     # uninterrupted one (--extra-train save_buffer false trades that for disk)
     options = {**VARIANTS[variant], "seed": seed, "torch_threads": 1, "device": args.device,
-               "episodes": args.episodes, "save_buffer": True,
+               "precision": args.precision, "episodes": args.episodes, "save_buffer": True,
                **parse_env_options(args.extra_train)}
     if options["policy"] == "uncertainty":
         options["predictor"] = str(args.predictor)
@@ -244,6 +244,10 @@ def check_args(args: StudyArgs) -> None:
         if Path(args.warm_start).resolve() == Path(args.out).resolve():
             raise ValueError(f"warm_start {str(args.warm_start)!r} is --out itself: a study "
                              f"continues another study's runs in a folder of its own")
+    if "precision" in args.extra_train:
+        raise ValueError(f"extra_train sets precision {args.extra_train['precision']!r}: give "
+                         f"--precision instead (one precision for every run of the study; "
+                         f"valid precisions: ['auto', 'fp32', 'bf16'])")
     if not args.seeds or len(set(args.seeds)) != len(args.seeds):
         raise ValueError(f"seeds must be distinct training seeds, got {args.seeds!r}")
     if any(is_uncertainty_aware(v) for v in args.variants) \
@@ -269,6 +273,7 @@ def study(args: StudyArgs) -> Path:
                    warm_start=None if args.warm_start is None else Path(args.warm_start).resolve())
     args.out.mkdir(parents=True, exist_ok=True)
     if not args.report_only:
+        args = replace(args, precision=study_precision(args))  # resolved once, here
         roots = [(train_task, (args, v, s)) for s in args.seeds for v in args.variants]
 
         def done(task: Task) -> list[Task]:  # the time so far is kept as each task ends
@@ -286,6 +291,39 @@ def study(args: StudyArgs) -> Path:
         finally:  # an interrupted invocation's time counts too (a kill -9: up to its last task)
             record_invocation(args, started, time.perf_counter() - start)
     return write_report(args, None if args.report_only else time.perf_counter() - start)
+
+
+def run_precisions(folder: Path) -> dict[str, str]:
+    """The precision each training run in ``folder`` was configured with (its config.json)."""
+    from trainers.sac.config import TrainConfig
+
+    return {p.parent.name: str(TrainConfig.from_json(json.loads(p.read_text())).precision)
+            for p in sorted(folder.glob("*/config.json"))}
+
+
+def study_precision(args: StudyArgs) -> Literal["fp32", "bf16"]:
+    """The one precision of every run in ``args.out`` (see ``StudyArgs.precision``): ``auto``
+    resolved to the runs' own precision there (in a new folder with ``--warm-start``, those of
+    the runs it continues), or where there are none, on this machine;
+    ValueError where the folder's runs disagree with each other or with ``--precision``."""
+    from trainers.common.hardware import resolve_device, resolve_precision
+
+    folder = Path(args.out)
+    held = run_precisions(folder)
+    if not held and args.warm_start is not None:  # a new folder continues those runs
+        folder = Path(args.warm_start)
+        held = run_precisions(folder)
+    kinds = sorted(set(held.values()))
+    wanted = args.precision if args.precision != "auto" else kinds[0] if kinds else \
+        resolve_precision("auto", resolve_device(args.device))
+    if kinds and kinds != [wanted]:
+        runs = "; ".join(f"{k}: " + ", ".join(r for r, p in held.items() if p == k)
+                         for k in kinds)
+        raise ValueError(f"the runs in {folder} were trained in {' and '.join(kinds)} ({runs}), "
+                         f"this study asks for {args.precision!r}: a study's runs share one "
+                         f"precision; train the others again, or study in a new folder "
+                         f"(--report-only still reports this one)")
+    return cast('Literal["fp32", "bf16"]', wanted)
 
 
 def record_invocation(args: StudyArgs, started: str, wall_s: float) -> None:

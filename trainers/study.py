@@ -40,7 +40,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from trainers.atomic_io import write_text_atomic
+from trainers.atomic_io import atomic_open, write_text_atomic
 from trainers.study_config import (
     BEHAVIOURS,
     CHECKPOINTS,
@@ -68,24 +68,66 @@ from trainers.task_graph import Task, check_backend, run_graph
 
 
 # ------------------------------------------------------------------------------ the tasks
-def train_task(args: StudyArgs, variant: str, seed: int) -> dict[str, Any]:
-    """Train (or resume, or keep) one run."""
+def run_config(args: StudyArgs, variant: str, seed: int) -> Any:
+    """The resolved training configuration the study gives ``variant`` on ``seed``."""
     from trainers.env_spec import parse_env_options
     from trainers.sac_config import resolve_config
+
+    options = {**VARIANTS[variant], "seed": seed, "torch_threads": 1, "device": args.device,
+               "episodes": args.episodes, **parse_env_options(args.extra_train)}
+    if options["policy"] == "uncertainty":
+        options["predictor"] = str(args.predictor)
+    return resolve_config(args.preset, **options)
+
+
+def train_task(args: StudyArgs, variant: str, seed: int) -> dict[str, Any]:
+    """Train (or resume, or keep) one run; with ``--warm-start``, a run missing here starts as a
+    fork of the run of the same name there and trains on to this study's episodes."""
+    from trainers.fork import fork_run, is_fork
     from trainers.train_sac import read_checkpoint, resume, train
 
     run_dir = args.out / run_name(variant, seed)
-    if (run_dir / "checkpoint.pt").exists():
-        state = read_checkpoint(run_dir / "checkpoint.pt")
-        if int(state["episode"]) < int(state["config"]["episodes"]):
-            resume(run_dir, progress=False)
-    else:
-        options = {**VARIANTS[variant], "seed": seed, "torch_threads": 1, "device": args.device,
-                   "episodes": args.episodes, **parse_env_options(args.extra_train)}
-        if options["policy"] == "uncertainty":
-            options["predictor"] = str(args.predictor)
-        train(resolve_config(args.preset, **options), run_dir, progress=False)
+    cfg = run_config(args, variant, seed)
+    if args.warm_start is not None and not (run_dir / "checkpoint.pt").exists():
+        source = Path(args.warm_start) / run_dir.name
+        check_same_run(read_checkpoint(source)["config"], cfg, source)
+        fork_run(source, run_dir)
+    if not (run_dir / "checkpoint.pt").exists():
+        train(cfg, run_dir, progress=False)
+        return {"run": run_dir.name}
+    state = read_checkpoint(run_dir / "checkpoint.pt")
+    done, planned = int(state["episode"]), int(state["config"]["episodes"])
+    if done > cfg.episodes or (planned != cfg.episodes and not is_fork(run_dir)):
+        raise ValueError(
+            f"{run_dir} was trained for {planned} episodes ({done} done), this study gives "
+            f"{cfg.episodes}: study a larger budget in a new folder with --warm-start "
+            f"{args.out} (its runs are forked and continued), or give --episodes {planned}")
+    if done < cfg.episodes:
+        resume(run_dir, episodes=cfg.episodes, progress=False)
     return {"run": run_dir.name}
+
+
+def check_same_run(saved: dict[str, Any], cfg: Any, source: Path) -> None:
+    """ValueError naming the options in which the run in ``source`` (its saved configuration)
+    is not the run this study would train, the episodes aside (a predictor at another path
+    counts as the same when its bytes are; an ``auto`` device or precision here matches what the
+    run resolved it to, which its resume keeps)."""
+    from trainers.sac_config import TrainConfig
+
+    old, new = TrainConfig.from_json(saved).to_json(), cfg.to_json()
+    differ = [k for k in new if k != "episodes" and old.get(k) != new[k]
+              and not (k in ("device", "precision") and new[k] == "auto")]
+    if "predictor" in differ and old["predictor"] and new["predictor"] \
+            and Path(old["predictor"]).is_file() \
+            and Path(old["predictor"]).read_bytes() == Path(new["predictor"]).read_bytes():
+        differ.remove("predictor")
+    if differ:
+        raise ValueError(f"--warm-start: the run in {source} is not the one this study trains: "
+                         + ", ".join(f"{k} {old.get(k)!r} there, {new[k]!r} here"
+                                     for k in differ))
+    if int(saved["episodes"]) > cfg.episodes:
+        raise ValueError(f"--warm-start: the run in {source} was trained for {saved['episodes']} "
+                         f"episodes, more than this study's {cfg.episodes}")
 
 
 def probe_task(args: StudyArgs, variant: str, seed: int) -> dict[str, Any]:
@@ -186,6 +228,13 @@ def check_args(args: StudyArgs) -> None:
     for name in ("repeats", "sweep_repeats", "n_robots", "workers", "probe_episodes",
                  "behaviour_repeats", "generalisation_repeats"):
         check_int(name, getattr(args, name), low=1)
+    if args.warm_start is not None:
+        if not Path(args.warm_start).is_dir():
+            raise ValueError(f"warm_start {str(args.warm_start)!r} is not a folder (give the "
+                             f"folder of an earlier study, whose runs this one continues)")
+        if Path(args.warm_start).resolve() == Path(args.out).resolve():
+            raise ValueError(f"warm_start {str(args.warm_start)!r} is --out itself: a study "
+                             f"continues another study's runs in a folder of its own")
     if not args.seeds or len(set(args.seeds)) != len(args.seeds):
         raise ValueError(f"seeds must be distinct training seeds, got {args.seeds!r}")
     if any(is_uncertainty_aware(v) for v in args.variants) \
@@ -207,36 +256,48 @@ def study(args: StudyArgs) -> Path:
     start = time.perf_counter()
     started = time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())
     # absolute paths: a task may run in another working directory (a Ray worker, another node)
-    args = replace(args, out=Path(args.out).resolve(), predictor=Path(args.predictor).resolve())
+    args = replace(args, out=Path(args.out).resolve(), predictor=Path(args.predictor).resolve(),
+                   warm_start=None if args.warm_start is None else Path(args.warm_start).resolve())
     args.out.mkdir(parents=True, exist_ok=True)
     if not args.report_only:
         roots = [(train_task, (args, v, s)) for s in args.seeds for v in args.variants]
+
+        def done(task: Task) -> list[Task]:  # the time so far is kept as each task ends
+            record_invocation(args, started, time.perf_counter() - start)
+            return after_training(args, task)
+
+        record_invocation(args, started, 0.0)
         try:
             if args.backend == "ray":
                 from trainers.ray_backend import run_graph as run_on_ray
 
-                run_on_ray(roots, lambda task: after_training(args, task), args.ray_address,
-                           args.device, args.workers)
+                run_on_ray(roots, done, args.ray_address, args.device, args.workers)
             else:
-                run_graph(roots, lambda task: after_training(args, task), args.workers)
-        finally:  # an interrupted invocation's time counts too (a kill -9 is not recorded)
+                run_graph(roots, done, args.workers)
+        finally:  # an interrupted invocation's time counts too (a kill -9: up to its last task)
             record_invocation(args, started, time.perf_counter() - start)
     return write_report(args, None if args.report_only else time.perf_counter() - start)
 
 
 def record_invocation(args: StudyArgs, started: str, wall_s: float) -> None:
-    """Append this invocation to the folder's ``invocations.csv`` (the report sums them: a
-    resumed study's wall-clock time is that of all its invocations)."""
+    """Record this invocation (its ``started`` time and the wall-clock so far) in the folder's
+    ``invocations.csv``: its row is added on the first call and rewritten on the next ones, so
+    that an invocation killed without warning keeps the time up to its last finished task (the
+    report sums the rows: a resumed study's wall-clock time is that of all its invocations)."""
     from trainers.study_report import cpu_model
 
     path = args.out / INVOCATIONS
-    new = not path.is_file()
-    with open(path, "a", newline="") as f:
+    rows: list[list[str]] = []
+    if path.is_file():
+        with open(path, newline="") as f:
+            rows = list(csv.reader(f))[1:]  # without the header
+    row = [started, args.checkpoint, args.backend, str(args.workers), f"{wall_s:.1f}",
+           cpu_model()]
+    rows = [r for r in rows if r[:4] != row[:4]] + [row]
+    with atomic_open(path, "w", newline="") as f:
         w = csv.writer(f)
-        if new:
-            w.writerow(INVOCATION_COLUMNS)
-        w.writerow([started, args.checkpoint, args.backend, args.workers, f"{wall_s:.1f}",
-                    cpu_model()])
+        w.writerow(INVOCATION_COLUMNS)
+        w.writerows(rows)
 
 
 def after_training(args: StudyArgs, task: Task) -> list[Task]:

@@ -144,6 +144,12 @@ class StudyArgs(BackendArgs):
     (best_policy.pt, the actor at the run's best in-training evaluation); `best` writes its
     cells to cells_best/, its probes to <run>/probe_best/ and its report to REPORT_best.md
     (cells_best.csv, sweep_best.png), beside those of `last`."""
+    warm_start: Path | None = None
+    """An earlier study's folder whose runs this study continues to --episodes (a larger budget):
+    a run missing here starts as a fork of the run of the same name there (checkpoint and replay
+    buffer hard-linked, that folder left as it was; trainers.sac.fork) and resumes from its last
+    checkpoint, bit for bit; its configuration must be the one this study gives it but for the
+    episodes. The cells are evaluated anew here; the runs' training time counts both parts."""
     extra_train: dict[str, str] = field(default_factory=dict)
     """Extra training options for every run, KEY VALUE (values parsed as JSON when possible)."""
 

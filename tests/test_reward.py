@@ -1,5 +1,5 @@
-"""The reward of paper eq. (3), its parts in infos, the optional rotation penalty and the
-optional heading shaping."""
+"""The reward of paper eq. (3), its parts in infos, the optional rotation penalty, the
+optional heading shaping and the optional time cost."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from uncertain_crowd.core.layout import Layout
 from uncertain_crowd.env import UncertainCrowdEnv, outcome_name
 
 PARTS = ("reward_arrival", "reward_collision", "reward_progress", "reward_rotation",
-         "reward_heading")
+         "reward_heading", "reward_time")
 BOUNDS = (-6.0, -6.0, 6.0, 6.0)
 
 
@@ -29,7 +29,7 @@ def test_arrival_is_exactly_plus_20(layout_env):
     layout = Layout(starts=[(1.0, 1.0, 0.0)], goals=[(1.15, 1.0)], bounds=BOUNDS)
     env = layout_env(layout)
     _, rewards, terms, truncs, infos = env.step({"robot_0": _act(1.0, 0.0)})
-    assert np.hypot(*(env.world.goals[0] - env.world.positions[0])) < 0.1
+    assert np.hypot(*(env.world.robots.goals[0] - env.world.robots.positions[0])) < 0.1
     assert rewards["robot_0"] == 20.0
     assert infos["robot_0"]["reward_arrival"] == 20.0
     assert infos["robot_0"]["reward_progress"] == 0.0
@@ -70,7 +70,7 @@ def test_collision_takes_precedence_over_arrival(layout_env):
                     bounds=BOUNDS, walls=[Wall((wall_x, -5.0), (wall_x, 5.0))])
     env = layout_env(layout)
     _, rewards, _, _, infos = env.step({"robot_0": _act(1.0, 0.0)})
-    assert np.hypot(*(env.world.goals[0] - env.world.positions[0])) < 0.1
+    assert np.hypot(*(env.world.robots.goals[0] - env.world.robots.positions[0])) < 0.1
     assert rewards["robot_0"] == -20.0
     assert infos["robot_0"]["reward_arrival"] == 0.0
     assert outcome_name(infos["robot_0"]["outcome_code"]) == "collision"
@@ -84,7 +84,7 @@ def test_progress_is_2_5_times_distance_decrease(layout_env):
     world = env.world
 
     def distances() -> np.ndarray:
-        return np.hypot(*(world.goals - world.positions).T)
+        return np.hypot(*(world.robots.goals - world.robots.positions).T)
 
     d_prev = distances()
     for _ in range(25):
@@ -107,9 +107,9 @@ def test_progress_is_2_5_times_distance_decrease(layout_env):
 def test_rotation_penalty(layout_env, w, penalty):
     layout = Layout(starts=[(0.0, 0.0, 0.0)], goals=[(4.0, 0.0)], bounds=BOUNDS)
     env = layout_env(layout, rotation_penalty=True)
-    d_prev = np.hypot(*(env.world.goals[0] - env.world.positions[0]))
+    d_prev = np.hypot(*(env.world.robots.goals[0] - env.world.robots.positions[0]))
     _, rewards, _, _, infos = env.step({"robot_0": _act(0.5, w)})
-    d = np.hypot(*(env.world.goals[0] - env.world.positions[0]))
+    d = np.hypot(*(env.world.robots.goals[0] - env.world.robots.positions[0]))
     # -0.1 |w| when |w| > 0.7 (Long et al. 2018), on the clipped command
     assert infos["robot_0"]["reward_rotation"] == pytest.approx(penalty, abs=1e-7)
     assert rewards["robot_0"] == pytest.approx(2.5 * (d_prev - d) + penalty, abs=1e-7)
@@ -190,14 +190,14 @@ def test_the_env_reward_is_the_pure_function():
         for k, a in enumerate(live):
             assert rewards[a] == parts.total[k]
             assert [infos[a][p] for p in PARTS] == [parts.arrival[k], parts.collision[k],
-                                                    parts.progress[k], parts.rotation[k], 0.0]
+                                                    parts.progress[k], parts.rotation[k], 0.0, 0.0]
 
 
 # ------------------------------------------------------------------ heading shaping (an option)
 def _bearing(world, i: int) -> float:
     """The goal's bearing in robot ``i``'s frame, from the world's poses (rad, in (-pi, pi])."""
-    dx, dy = world.goals[i] - world.positions[i]
-    return float(np.angle(np.exp(1j * (np.arctan2(dy, dx) - world.headings[i]))))
+    dx, dy = world.robots.goals[i] - world.robots.positions[i]
+    return float(np.angle(np.exp(1j * (np.arctan2(dy, dx) - world.robots.headings[i]))))
 
 
 def test_heading_shaping_pays_a_turn_towards_the_goal(layout_env):
@@ -268,3 +268,68 @@ def test_navigation_reward_heading_shaping_worked_example():
 def test_heading_shaping_rejects_bad_gains(bad):
     with pytest.raises((ValueError, TypeError), match="heading_shaping"):
         UncertainCrowdEnv("random", heading_shaping=bad)
+
+
+# ----------------------------------------------------------------------- time cost (an option)
+def test_navigation_reward_time_cost_worked_example():
+    from uncertain_crowd.reward import navigation_reward
+
+    # 0.1 m of progress (+0.25), standing still (0), an arrival, a collision; c = 0.01 per step
+    parts = navigation_reward(np.array([1.0, 1.0, 0.15, 1.0]), np.array([0.9, 1.0, 0.05, 1.0]),
+                              np.array([False, False, True, False]),
+                              np.array([False, False, False, True]), time_cost=0.01)
+    np.testing.assert_allclose(parts.time, [-0.01, -0.01, 0.0, 0.0], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(parts.total, [0.24, -0.01, 20.0, -20.0], rtol=0, atol=1e-12)
+    off = navigation_reward(np.ones(2), np.ones(2), np.zeros(2), np.zeros(2))
+    assert off.time.tolist() == [0.0, 0.0]
+
+
+def test_time_cost_is_paid_each_step_until_the_end(layout_env):
+    # a robot 1 m from its goal that stands still for 5 steps, then drives to it at 1 m/s
+    layout = Layout(starts=[(0.0, 0.0, 0.0)], goals=[(1.0, 0.0)], bounds=BOUNDS)
+    env = layout_env(layout, time_cost=0.05)
+    paid = []
+    for _ in range(5):
+        _, rewards, _, _, infos = env.step({"robot_0": _act(0.0, 0.0)})
+        assert rewards["robot_0"] == pytest.approx(-0.05, abs=1e-12)  # no progress, the cost
+        paid.append(infos["robot_0"]["reward_time"])
+        _assert_parts_sum(rewards, infos)
+    while env.agents:
+        _, rewards, terms, _, infos = env.step({"robot_0": _act(1.0, 0.0)})
+        paid.append(infos["robot_0"]["reward_time"])
+        _assert_parts_sum(rewards, infos)
+    assert outcome_name(infos["robot_0"]["outcome_code"]) == "success"
+    assert rewards["robot_0"] == 20.0 and paid[-1] == 0.0  # the arrival replaces the cost
+    assert paid[:-1] == [-0.05] * (len(paid) - 1) and len(paid) > 10
+
+
+def test_time_cost_is_off_by_default_and_changes_no_other_part():
+    def run(**kwargs):
+        env = UncertainCrowdEnv("random", n_robots=6, world_size=5.0, min_separation=0.4,
+                                min_start_goal_distance=1.0, max_cycles=60, **kwargs)
+        env.reset(seed=2)
+        rng = np.random.default_rng(2)
+        steps = []
+        while env.agents:
+            actions = {a: rng.uniform([0, -1], [1, 1]).astype(np.float32) for a in env.agents}
+            _, rewards, _, _, infos = env.step(actions)
+            steps.append({a: (rewards[a], {p: infos[a][p] for p in PARTS}) for a in rewards})
+        return steps
+
+    plain, costly = run(), run(time_cost=0.02)
+    assert len(plain) == len(costly)
+    for a_step, b_step in zip(plain, costly):
+        for agent, (r, parts) in a_step.items():
+            r_cost, parts_cost = b_step[agent]
+            assert parts["reward_time"] == 0.0
+            assert {k: v for k, v in parts.items() if k != "reward_time"} == \
+                {k: v for k, v in parts_cost.items() if k != "reward_time"}
+            ended = parts["reward_arrival"] != 0 or parts["reward_collision"] != 0
+            assert parts_cost["reward_time"] == (0.0 if ended else -0.02)
+            assert r_cost == pytest.approx(r + parts_cost["reward_time"], abs=1e-12)
+
+
+@pytest.mark.parametrize("bad", [-0.01, float("nan"), 2.0, "1"])
+def test_time_cost_rejects_bad_values(bad):
+    with pytest.raises((ValueError, TypeError), match="time_cost"):
+        UncertainCrowdEnv("random", time_cost=bad)

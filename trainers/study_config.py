@@ -32,6 +32,11 @@ VARIANTS: dict[str, dict[str, Any]] = {
                               "mean_reads_uncertainty": False, "fault_evidence": True,
                               "fault_augmentation": ("fill", "noise")},
 }
+# a time cost in the reward (0.01 per control step: uncertain_crowd.reward), so that standing
+# still or circling a goal is no longer free; the uncertainty variant pairs with
+# baseline_timecost (baseline_for: the same env_options)
+VARIANTS.update({f"{v}_timecost": {**VARIANTS[v], "env_options": {"time_cost": 0.01}}
+                 for v in ("baseline", "baseline_aug", "uncertainty_fault_aug")})
 # the same variants trained on multi_scenario's "hazards" set instead of the
 # paper's
 VARIANTS.update({f"{v}_hazards": {**VARIANTS[v], "env_options": {"training_set": "hazards"}}
@@ -97,8 +102,9 @@ class StudyArgs(BackendArgs):
     uncertainty_mono1 with the fault-aware sigma (the predictor's combined with per-beam fault
     evidence, suspect beams masked: policies.fault_aware), uncertainty_fault_paper = the paper's
     form with it; uncertainty_fault_aug = uncertainty_fault trained with baseline_aug's
-    augmentation; *_hazards = the same trained on multi_scenario's `hazards` set: random
-    walkers, noisy obstacles, a doorway)."""
+    augmentation; *_timecost = baseline, baseline_aug or uncertainty_fault_aug trained with a
+    time cost of 0.01 per step in the reward (the env's time_cost); *_hazards = the same
+    trained on multi_scenario's `hazards` set: random walkers, noisy obstacles, a doorway)."""
     preset: Literal["study", "quick", "paper"] = "study"
     """Training preset of every run."""
     episodes: int | None = None

@@ -34,16 +34,17 @@ Reward (paper eq. 3)   +20 when the goal is within ``goal_tolerance`` (0.1 m), -
                        else ``2.5 * (d_prev - d)``; optional rotation penalty ``-0.1 |w|`` when
                        ``|w| > 0.7`` (Long et al. 2018), off by default; optional heading
                        shaping ``k * (|b_prev| - |b|)`` of the goal bearing b (potential-based,
-                       ``heading_shaping`` = k per rad, 0 by default: see
-                       :mod:`uncertain_crowd.reward`). A collision takes precedence over an
-                       arrival in the same step.
+                       ``heading_shaping`` = k per rad, 0 by default) and time cost ``-c`` in
+                       each step without an arrival or a collision (``time_cost`` = c, 0 by
+                       default; see :mod:`uncertain_crowd.reward`). A collision takes
+                       precedence over an arrival in the same step.
 Termination            arrival or collision. Time limit (``max_cycles``): truncation.
 Infos                  one schema from ``reset`` on, every robot in the dicts, numbers only (TorchRL
                        fixes the info layout at the first reset): ``reward_arrival``,
                        ``reward_collision``, ``reward_progress``, ``reward_rotation``,
-                       ``reward_heading``, ``distance_to_goal`` (floats), ``outcome_code``
-                       (int: 0 running, 1 success, 2 collision, 3 stuck; :func:`outcome_name`
-                       gives the word).
+                       ``reward_heading``, ``reward_time``, ``distance_to_goal`` (floats),
+                       ``outcome_code`` (int: 0 running, 1 success, 2 collision, 3 stuck;
+                       :func:`outcome_name` gives the word).
                        ``infos="outcome"``: ``outcome_code`` only (clients that turn every
                        info value into a tensor per robot and step, as TorchRL does, run
                        faster with it).
@@ -58,7 +59,7 @@ scenario's default), ``max_cycles`` (None: the scenario's time limit), ``render_
 (``"human"``, ``"rgb_array"`` or None), ``obs_format`` (``"flat"`` or ``"dict"``),
 ``robot_radius`` (0.12 m), ``dt`` (0.1 s), ``n_beams`` (180), ``fov_deg`` (180), ``max_range``
 (4 m), ``goal_tolerance`` (0.1 m), ``rotation_penalty`` (False), ``heading_shaping`` (0.0),
-``ended_robots``,
+``time_cost`` (0.0, per step, at most 1), ``ended_robots``,
 ``render_rays`` (False), ``render_trails`` (True), ``lidar_backend`` (``"numba"``, the compiled
 kernel; ``"box2d"`` casts every beam with Box2D's ``RayCast``, the slow reference),
 ``normalize_obs`` (False), ``max_goal_distance`` (None: the diagonal of the scenario's region;
@@ -104,7 +105,12 @@ from uncertain_crowd.outcomes import (  # noqa: F401 (OUTCOME_NAMES, INFO_KEYS: 
     OUTCOME_NAMES,
     outcome_name,
 )
-from uncertain_crowd.reward import GOAL_TOLERANCE_M, MAX_HEADING_GAIN, navigation_reward
+from uncertain_crowd.reward import (
+    GOAL_TOLERANCE_M,
+    MAX_HEADING_GAIN,
+    MAX_TIME_COST,
+    navigation_reward,
+)
 from uncertain_crowd.scenarios import ScenarioError, make_scenario
 from uncertain_crowd.validation import (
     MAX_COORDINATE_M,
@@ -168,6 +174,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         goal_tolerance: float = GOAL_TOLERANCE_M,
         rotation_penalty: bool = False,
         heading_shaping: float = 0.0,
+        time_cost: float = 0.0,
         ended_robots: str = "remove",
         render_rays: bool = False,
         render_trails: bool = True,
@@ -182,7 +189,8 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
             render_mode=render_mode, obs_format=obs_format, robot_radius=robot_radius, dt=dt,
             n_beams=n_beams, fov_deg=fov_deg, max_range=max_range,
             goal_tolerance=goal_tolerance, rotation_penalty=rotation_penalty,
-            heading_shaping=heading_shaping, ended_robots=ended_robots, render_rays=render_rays,
+            heading_shaping=heading_shaping, time_cost=time_cost, ended_robots=ended_robots,
+            render_rays=render_rays,
             render_trails=render_trails, lidar_backend=lidar_backend, normalize_obs=normalize_obs,
             max_goal_distance=max_goal_distance, infos=infos, **scenario_options,
         )
@@ -201,6 +209,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
                                          low_open=True, unit="m")
         self.rotation_penalty = check_bool("rotation_penalty", rotation_penalty)
         self.heading_shaping = check_real("heading_shaping", heading_shaping, 0, MAX_HEADING_GAIN)
+        self.time_cost = check_real("time_cost", time_cost, 0, MAX_TIME_COST)
         self.render_rays = check_bool("render_rays", render_rays)
         self.render_trails = check_bool("render_trails", render_trails)
         self.normalize_obs = check_bool("normalize_obs", normalize_obs)
@@ -281,7 +290,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         self._distance, self._bearing = self._goal_polar(idx)
         obs = self._observe(idx, (self._distance, self._bearing))
         zero = np.zeros(len(idx))
-        infos = self._infos(self.agents, zero, zero, zero, zero, zero, self._distance,
+        infos = self._infos(self.agents, zero, zero, zero, zero, zero, zero, self._distance,
                             zero.astype(int))
         if self._renderer is not None:
             self._renderer.reset()
@@ -305,7 +314,8 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
         arrived = (d < self.goal_tolerance) & ~collided
         parts = navigation_reward(self._distance[alive], d, arrived, collided,  # paper eq. (3)
                                   commands[alive, 1], self.rotation_penalty,
-                                  self._bearing[alive], bearing, self.heading_shaping)
+                                  self._bearing[alive], bearing, self.heading_shaping,
+                                  self.time_cost)
         self._distance[alive], self._bearing[alive] = d, bearing
         reward = parts.total
         terminated = arrived | collided
@@ -320,7 +330,7 @@ class UncertainCrowdEnv(ParallelEnv, EzPickle):
                           [OUTCOME_CODES["collision"], OUTCOME_CODES["success"],
                            OUTCOME_CODES["stuck"]], OUTCOME_CODES["running"])
         infos = self._infos(names, parts.arrival, parts.collision, parts.progress,
-                            parts.rotation, parts.heading, d, codes)
+                            parts.rotation, parts.heading, parts.time, d, codes)
         ended = terminated | truncated
         for i in alive[ended]:
             world.end_robot(int(i))

@@ -7,7 +7,7 @@ import numpy as np
 OUTCOME_NAMES = ("running", "success", "collision", "stuck")  # index = infos[robot]["outcome_code"]
 OUTCOME_CODES = {name: code for code, name in enumerate(OUTCOME_NAMES)}
 INFO_KEYS = ("reward_arrival", "reward_collision", "reward_progress", "reward_rotation",
-             "reward_heading", "distance_to_goal", "outcome_code")
+             "reward_heading", "reward_time", "distance_to_goal", "outcome_code")
 #: ``infos=`` of the env: the keys each robot's info dict holds, from reset on
 INFO_SCHEMAS = {"full": INFO_KEYS, "outcome": ("outcome_code",)}
 

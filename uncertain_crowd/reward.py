@@ -7,6 +7,7 @@ Per robot and control step (Fan et al. 2020, eq. 3; Long et al. 2018)::
         PROGRESS_GAIN * (d_prev - d)            otherwise
       + ROTATION_GAIN * |w|  if rotation_penalty and |w| > ROTATION_THRESHOLD  (Long et al.)
       + k * (|b_prev| - |b|)  heading shaping, gain k per rad (off in the paper: k = 0)
+      - c                     a time cost per control step (off in the paper: c = 0)
 
 The heading term is potential-based shaping (Ng et al. 1999) with the potential ``-k |b|`` of
 the goal bearing ``b`` in the robot's frame, undiscounted like the progress term (which is the
@@ -16,6 +17,13 @@ pay for a detour; it rewards turning towards the goal in the step it happens. Th
 robot beside its goal needs: without it, learned policies circle a goal at a radius of v / w,
 just outside the tolerance, with the goal at about 90 deg (``results/quick_preset/README.md``).
 Like the progress term, it is replaced by the arrival or collision reward.
+
+The time cost ``c`` (``time_cost``) is paid in every step that ends in neither an arrival nor a
+collision, so standing still or circling is no longer free: without it, eq. 3 pays nothing for a
+robot that stops beside its goal or holds it abeam, and learned policies do both
+(``results/study/ten_seeds/README.md``). It is not potential-based: over an episode it sums to
+``-c`` times the steps before the end, so it prefers shorter episodes, and a time-out costs
+``c * max_cycles`` (4.0 for c = 0.01 over 400 steps, less than a collision's 20).
 
 :func:`navigation_reward` returns the four parts (what the env puts into ``infos``) for many
 robots at once; :class:`~uncertain_crowd.env.UncertainCrowdEnv` calls it every step.
@@ -41,6 +49,7 @@ GOAL_TOLERANCE_M = 0.1  # eq. (3): the robot has arrived within this distance of
 ROTATION_THRESHOLD = 0.7  # rad/s: Long et al. 2018 penalise turning faster than this
 ROTATION_GAIN = -0.1  # per rad/s of |w| above the threshold (Long et al. 2018's omega_w)
 MAX_HEADING_GAIN = 100.0  # per rad: the largest heading-shaping gain the env accepts
+MAX_TIME_COST = 1.0  # per step: the largest time cost the env accepts
 
 
 class RewardParts(NamedTuple):
@@ -51,18 +60,20 @@ class RewardParts(NamedTuple):
     progress: np.ndarray
     rotation: np.ndarray
     heading: np.ndarray
+    time: np.ndarray
 
     @property
     def total(self) -> np.ndarray:
-        """arrival + collision + progress + rotation + heading."""
-        return self.arrival + self.collision + self.progress + self.rotation + self.heading
+        """arrival + collision + progress + rotation + heading + time."""
+        return self.arrival + self.collision + self.progress + self.rotation + self.heading + \
+            self.time
 
 
 def navigation_reward(previous_distance: np.ndarray, distance: np.ndarray, arrived: np.ndarray,
                       collided: np.ndarray, angular_speed: np.ndarray | None = None,
                       rotation_penalty: bool = False, previous_bearing: np.ndarray | None = None,
                       bearing: np.ndarray | None = None,
-                      heading_shaping: float = 0.0) -> RewardParts:
+                      heading_shaping: float = 0.0, time_cost: float = 0.0) -> RewardParts:
     """Paper eq. (3) for each robot.
 
     Args:
@@ -77,9 +88,11 @@ def navigation_reward(previous_distance: np.ndarray, distance: np.ndarray, arriv
             needed with ``heading_shaping``.
         bearing: the goal's bearing after the step (rad); needed with ``heading_shaping``.
         heading_shaping: the gain ``k`` of the heading term, per rad (0: the paper's reward).
+        time_cost: ``c``, paid (as ``-c``) in each step without an arrival or a collision (0:
+            the paper's reward).
 
     Returns:
-        The parts; an arrival or a collision replaces the progress and heading terms.
+        The parts; an arrival or a collision replaces the progress, heading and time terms.
     """
     arrived, collided = np.asarray(arrived, bool), np.asarray(collided, bool)
     progress = PROGRESS_GAIN * (np.asarray(previous_distance) - np.asarray(distance))  # eq. (3)
@@ -99,9 +112,10 @@ def navigation_reward(previous_distance: np.ndarray, distance: np.ndarray, arriv
                              "bearing of each robot before and after the step, rad)")
         fall = np.abs(np.asarray(previous_bearing)) - np.abs(np.asarray(bearing))
         r_heading = np.where(arrived | collided, 0.0, heading_shaping * fall)
-    return RewardParts(r_arrival, r_collision, r_progress, r_rotation, r_heading)
+    r_time = np.where(arrived | collided, 0.0, 0.0 - float(time_cost))  # +0.0 when off
+    return RewardParts(r_arrival, r_collision, r_progress, r_rotation, r_heading, r_time)
 
 
 __all__ = ["ARRIVAL_REWARD", "COLLISION_REWARD", "GOAL_TOLERANCE_M", "MAX_HEADING_GAIN",
-           "PROGRESS_GAIN", "ROTATION_GAIN", "ROTATION_THRESHOLD", "RewardParts",
+           "MAX_TIME_COST", "PROGRESS_GAIN", "ROTATION_GAIN", "ROTATION_THRESHOLD", "RewardParts",
            "navigation_reward"]

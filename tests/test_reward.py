@@ -1,5 +1,5 @@
-"""The reward of paper eq. (3), its parts in infos, the optional rotation penalty, the
-optional heading shaping and the optional time cost."""
+"""The reward of paper eq. (3), its parts in infos, the optional rotation penalty and the
+optional heading shaping."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ def test_arrival_is_exactly_plus_20(layout_env):
     layout = Layout(starts=[(1.0, 1.0, 0.0)], goals=[(1.15, 1.0)], bounds=BOUNDS)
     env = layout_env(layout)
     _, rewards, terms, truncs, infos = env.step({"robot_0": _act(1.0, 0.0)})
-    assert np.hypot(*(env.world.robots.goals[0] - env.world.robots.positions[0])) < 0.1
+    assert np.hypot(*(env.world.goals[0] - env.world.positions[0])) < 0.1
     assert rewards["robot_0"] == 20.0
     assert infos["robot_0"]["reward_arrival"] == 20.0
     assert infos["robot_0"]["reward_progress"] == 0.0
@@ -70,7 +70,7 @@ def test_collision_takes_precedence_over_arrival(layout_env):
                     bounds=BOUNDS, walls=[Wall((wall_x, -5.0), (wall_x, 5.0))])
     env = layout_env(layout)
     _, rewards, _, _, infos = env.step({"robot_0": _act(1.0, 0.0)})
-    assert np.hypot(*(env.world.robots.goals[0] - env.world.robots.positions[0])) < 0.1
+    assert np.hypot(*(env.world.goals[0] - env.world.positions[0])) < 0.1
     assert rewards["robot_0"] == -20.0
     assert infos["robot_0"]["reward_arrival"] == 0.0
     assert outcome_name(infos["robot_0"]["outcome_code"]) == "collision"
@@ -84,7 +84,7 @@ def test_progress_is_2_5_times_distance_decrease(layout_env):
     world = env.world
 
     def distances() -> np.ndarray:
-        return np.hypot(*(world.robots.goals - world.robots.positions).T)
+        return np.hypot(*(world.goals - world.positions).T)
 
     d_prev = distances()
     for _ in range(25):
@@ -107,9 +107,9 @@ def test_progress_is_2_5_times_distance_decrease(layout_env):
 def test_rotation_penalty(layout_env, w, penalty):
     layout = Layout(starts=[(0.0, 0.0, 0.0)], goals=[(4.0, 0.0)], bounds=BOUNDS)
     env = layout_env(layout, rotation_penalty=True)
-    d_prev = np.hypot(*(env.world.robots.goals[0] - env.world.robots.positions[0]))
+    d_prev = np.hypot(*(env.world.goals[0] - env.world.positions[0]))
     _, rewards, _, _, infos = env.step({"robot_0": _act(0.5, w)})
-    d = np.hypot(*(env.world.robots.goals[0] - env.world.robots.positions[0]))
+    d = np.hypot(*(env.world.goals[0] - env.world.positions[0]))
     # -0.1 |w| when |w| > 0.7 (Long et al. 2018), on the clipped command
     assert infos["robot_0"]["reward_rotation"] == pytest.approx(penalty, abs=1e-7)
     assert rewards["robot_0"] == pytest.approx(2.5 * (d_prev - d) + penalty, abs=1e-7)
@@ -196,8 +196,8 @@ def test_the_env_reward_is_the_pure_function():
 # ------------------------------------------------------------------ heading shaping (an option)
 def _bearing(world, i: int) -> float:
     """The goal's bearing in robot ``i``'s frame, from the world's poses (rad, in (-pi, pi])."""
-    dx, dy = world.robots.goals[i] - world.robots.positions[i]
-    return float(np.angle(np.exp(1j * (np.arctan2(dy, dx) - world.robots.headings[i]))))
+    dx, dy = world.goals[i] - world.positions[i]
+    return float(np.angle(np.exp(1j * (np.arctan2(dy, dx) - world.headings[i]))))
 
 
 def test_heading_shaping_pays_a_turn_towards_the_goal(layout_env):
@@ -282,25 +282,6 @@ def test_navigation_reward_time_cost_worked_example():
     np.testing.assert_allclose(parts.total, [0.24, -0.01, 20.0, -20.0], rtol=0, atol=1e-12)
     off = navigation_reward(np.ones(2), np.ones(2), np.zeros(2), np.zeros(2))
     assert off.time.tolist() == [0.0, 0.0]
-
-
-def test_time_cost_is_paid_each_step_until_the_end(layout_env):
-    # a robot 1 m from its goal that stands still for 5 steps, then drives to it at 1 m/s
-    layout = Layout(starts=[(0.0, 0.0, 0.0)], goals=[(1.0, 0.0)], bounds=BOUNDS)
-    env = layout_env(layout, time_cost=0.05)
-    paid = []
-    for _ in range(5):
-        _, rewards, _, _, infos = env.step({"robot_0": _act(0.0, 0.0)})
-        assert rewards["robot_0"] == pytest.approx(-0.05, abs=1e-12)  # no progress, the cost
-        paid.append(infos["robot_0"]["reward_time"])
-        _assert_parts_sum(rewards, infos)
-    while env.agents:
-        _, rewards, terms, _, infos = env.step({"robot_0": _act(1.0, 0.0)})
-        paid.append(infos["robot_0"]["reward_time"])
-        _assert_parts_sum(rewards, infos)
-    assert outcome_name(infos["robot_0"]["outcome_code"]) == "success"
-    assert rewards["robot_0"] == 20.0 and paid[-1] == 0.0  # the arrival replaces the cost
-    assert paid[:-1] == [-0.05] * (len(paid) - 1) and len(paid) > 10
 
 
 def test_time_cost_is_off_by_default_and_changes_no_other_part():

@@ -35,18 +35,18 @@ def cells(rates: dict[str, list[float]], cell: str) -> dict:
 
 
 def test_the_verdicts_follow_the_targets():
-    args = StudyArgs(seeds=(0, 1, 2, 3), variants=("baseline", "baseline_aug",
+    args = StudyArgs(seeds=(0, 1, 2, 3, 4), variants=("baseline", "baseline_aug",
                                                    "uncertainty_fault"),
                      malfunctions=("stuck", "noise"), fovs_deg=(90.0,), generalisation=())
     data = {"cells": {
-        **cells({"baseline": [0.96] * 4, "baseline_aug": [0.97] * 4,
-                 "uncertainty_fault": [0.99] * 4}, "full"),
+        **cells({"baseline": [0.96] * 5, "baseline_aug": [0.97] * 5,
+                 "uncertainty_fault": [0.99] * 5}, "full"),
         # stuck: baseline 50 %, fault-aware 80 % on every seed (+30 points, P = 1)
-        **cells({"baseline": [0.5] * 4, "baseline_aug": [0.9] * 4,
-                 "uncertainty_fault": [0.8] * 4}, "stuck-fov90"),
+        **cells({"baseline": [0.5] * 5, "baseline_aug": [0.9] * 5,
+                 "uncertainty_fault": [0.8] * 5}, "stuck-fov90"),
         # noise: the fault-aware variant only 5 points ahead
-        **cells({"baseline": [0.6] * 4, "baseline_aug": [0.9] * 4,
-                 "uncertainty_fault": [0.65] * 4}, "noise-fov90"),
+        **cells({"baseline": [0.6] * 5, "baseline_aug": [0.9] * 5,
+                 "uncertainty_fault": [0.65] * 5}, "noise-fov90"),
     }}
     lines = verdicts(args, aggregates(args, data))
     text = "\n".join(lines)
@@ -99,13 +99,39 @@ def test_one_seed_decides_nothing():
 
 
 def test_a_fault_aware_variant_trained_with_augmentation_is_not_an_augmented_baseline():
-    args = StudyArgs(seeds=(0, 1), variants=("baseline", "baseline_aug", "uncertainty_fault_aug"),
+    args = StudyArgs(seeds=tuple(range(5)), variants=("baseline", "baseline_aug",
+                                                      "uncertainty_fault_aug"),
                      malfunctions=("stuck",), fovs_deg=(90.0,), generalisation=())
     assert roles(args) == ("baseline", ["uncertainty_fault_aug"], ["baseline_aug"])
-    data = {"cells": {**cells({"baseline": [0.9, 0.9], "baseline_aug": [0.7, 0.7],
-                               "uncertainty_fault_aug": [0.8, 0.8]}, "stuck-fov90")}}
+    data = {"cells": {**cells({"baseline": [0.9] * 5, "baseline_aug": [0.7] * 5,
+                               "uncertainty_fault_aug": [0.8] * 5}, "stuck-fov90")}}
     text = "\n".join(verdicts(args, aggregates(args, data)))
     # compared with the augmented baseline on the unseen stuck beams, never with itself
     assert ("- Against baseline_aug on a fault it never saw, uncertainty_fault_aug, stuck at 90 "
             "deg: holds (+10.0 points)") in text
     assert "Against uncertainty_fault_aug" not in text
+
+
+def test_fewer_than_five_seeds_decide_no_verdict():
+    # two seeds: the stratified bootstrap's interval of P(> baseline) collapses to [1.00, 1.00]
+    args = StudyArgs(seeds=(0, 1), variants=("baseline", "uncertainty_fault"),
+                     malfunctions=("stuck",), fovs_deg=(90.0,), generalisation=())
+    data = {"cells": {**cells({"baseline": [0.5, 0.5], "uncertainty_fault": [0.8, 0.8]},
+                              "stuck-fov90")}}
+    text = "\n".join(verdicts(args, aggregates(args, data)))
+    assert ("- Resilience, uncertainty_fault, stuck at 90 deg: 2 seeds, undecided (it would "
+            "read 'holds') (+30.0 points over the baseline, P(> baseline) 1.00 [1.00, 1.00])"
+            ) in text
+    assert "holds (" not in text.replace("read 'holds') (", "")
+
+
+def test_a_study_without_the_plain_baseline_compares_with_its_own_unaware_variant():
+    def variants(*names):
+        return StudyArgs(seeds=(0, 1), variants=names, generalisation=())
+
+    assert roles(variants("uncertainty_fault_aug_timecost", "baseline_timecost")) == \
+        ("baseline_timecost", ["uncertainty_fault_aug_timecost"], [])
+    assert roles(variants("baseline_timecost", "baseline", "uncertainty_fault_aug"))[0] == \
+        "baseline"
+    # two plain baselines, neither of them `baseline`: no one reference
+    assert roles(variants("baseline_timecost", "baseline_hazards", "uncertainty_fault"))[0] is None

@@ -26,6 +26,9 @@ Verdicts (the targets the variants are judged by):
 - *generalisation*: on the generalisation set, with and without each malfunction, its IQM is at
   least the baseline's, and at least 85 % with no fault;
 - *no clean cost*: every variant's IQM at the full FOV is at least 95 %.
+
+With fewer than :data:`MIN_VERDICT_SEEDS` (5) training seeds a verdict reads "undecided", with the
+numbers that would decide it.
 """
 
 from __future__ import annotations
@@ -48,6 +51,10 @@ from trainers.study.config import (
 BOOTSTRAP_REPS = 2000
 BOOTSTRAP_SEED = 0
 RESILIENCE_FOVS = (90.0, 60.0)
+#: below this many training seeds no verdict is read: the stratified bootstrap resamples each
+#: cell's few seeds, and its intervals collapse (two seeds that all favour one variant give
+#: P(> baseline) 1.00 [1.00, 1.00]); the targets are judged over ten
+MIN_VERDICT_SEEDS = 5
 
 
 def scores(data: dict[str, Any], v: str, seeds: tuple[int, ...], cells: list[str]
@@ -119,8 +126,12 @@ def groups(args: StudyArgs) -> dict[str, list[str]]:
 
 def roles(args: StudyArgs) -> tuple[str | None, list[str], list[str]]:
     """(the plain baseline, the fault-aware variants, the augmented unaware baselines) of the
-    study; a fault-aware variant trained with augmentation is not one of the baselines."""
-    base = "baseline" if "baseline" in args.variants else None
+    study; a fault-aware variant trained with augmentation is not one of the baselines. The
+    plain baseline is ``baseline`` where the study has it, else its one unaware variant trained
+    without augmentation (e.g. ``baseline_timecost``), else None."""
+    plain = [v for v in args.variants if VARIANTS[v]["policy"] == "baseline"
+             and not VARIANTS[v].get("fault_augmentation")]
+    base = "baseline" if "baseline" in plain else plain[0] if len(plain) == 1 else None
     aware = [v for v in args.variants if VARIANTS[v].get("fault_evidence")]
     augmented = [v for v in args.variants if VARIANTS[v].get("fault_augmentation")
                  and VARIANTS[v]["policy"] == "baseline"]
@@ -151,16 +162,17 @@ def aggregates(args: StudyArgs, data: dict[str, Any]) -> dict[str, dict[str, Any
 
 
 def verdicts(args: StudyArgs, agg: dict[str, dict[str, Any]]) -> list[str]:
-    """One line per target and fault-aware variant (module docstring). With one training seed
-    there is no interval over seeds: every verdict then reads "one seed, undecided", with the
+    """One line per target and fault-aware variant (module docstring). With fewer than
+    :data:`MIN_VERDICT_SEEDS` training seeds every verdict reads "N seeds, undecided", with the
     numbers that would decide it."""
     base, aware, augmented = roles(args)
     lines = []
 
     def _verdict(ok: bool | None, detail: str) -> str:
         word = "not measured" if ok is None else ("holds" if ok else "fails")
-        if ok is not None and len(args.seeds) < 2:
-            word = f"one seed, undecided (it would read '{word}')"
+        n = len(args.seeds)
+        if ok is not None and n < MIN_VERDICT_SEEDS:
+            word = f"{'one seed' if n == 1 else f'{n} seeds'}, undecided (it would read '{word}')"
         return f"{word} ({detail})" if detail else word
 
     full = agg.get("full FOV", {}).get("iqm", {})
@@ -213,19 +225,22 @@ def resilience_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
     """The report's section: IQM per group and variant, P(> baseline), the verdicts."""
     agg = aggregates(args, data)
     base, _, _ = roles(args)
-    others = [v for v in args.variants if v != base]
+    others = [v for v in args.variants if v != base] if base is not None else []
+    poi = (f"P(> {base}): the probability that the variant's success on a random seed beats "
+           f"the baseline's [95 % interval]" if base is not None else
+           "no P(improvement): the study has no one unaware baseline trained without "
+           "augmentation to compare with")
     lines = ["## Resilience over training seeds (rliable)", "",
              f"Interquartile mean of success over every (seed, cell) of a group, with its 95 % "
-             f"stratified-bootstrap interval ({BOOTSTRAP_REPS} resamples); P(> {base}): the "
-             f"probability that the variant's success on a random seed beats the baseline's "
-             f"[95 % interval]. Generalisation set: scenes {', '.join(args.generalisation)} "
+             f"stratified-bootstrap interval ({BOOTSTRAP_REPS} resamples); {poi}. "
+             f"Generalisation set: scenes {', '.join(args.generalisation)} "
              f"(families no training set holds), {args.generalisation_repeats} repeats each.", "",
-             "| group | " + " | ".join(f"{v} IQM %" for v in args.variants) + " | " +
-             " | ".join(f"P({v} > {base})" for v in others) + " |",
+             "| " + " | ".join(["group", *(f"{v} IQM %" for v in args.variants),
+                                *(f"P({v} > {base})" for v in others)]) + " |",
              "|---|" + "---|" * (len(args.variants) + len(others))]
     for name, row in agg.items():
-        lines.append(f"| {name} | " + " | ".join(_fmt(row["iqm"][v]) for v in args.variants)
-                     + " | " + " | ".join(_fmt(row["poi"].get(v), pct=False) for v in others)
+        lines.append("| " + " | ".join([name, *(_fmt(row["iqm"][v]) for v in args.variants),
+                                        *(_fmt(row["poi"].get(v), pct=False) for v in others)])
                      + " |")
     lines += ["", "Verdicts:", "", *verdicts(args, agg), "",
               f"![performance profiles]({made_from(args, 'profiles.png')})", ""]

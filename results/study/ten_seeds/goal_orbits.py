@@ -6,6 +6,7 @@ them that came within 0.25 m of their goal (the goal tolerance is 0.1 m) and tha
 steps.
 
     python results/study/ten_seeds/goal_orbits.py > results/study/ten_seeds/goal_orbits.md
+    python results/study/ten_seeds/goal_orbits.py results/study/time_cost   # another folder's runs
 """
 
 from __future__ import annotations
@@ -61,7 +62,8 @@ def orbits(policy_file: Path, seeds=range(5)) -> dict[str, float]:
 
 def main() -> None:
     torch.set_num_threads(1)
-    runs = sorted(p.parent for p in HERE.glob("*-seed*/policy.pt"))
+    folder = Path(sys.argv[1]) if len(sys.argv) > 1 else HERE
+    runs = sorted(p.parent for p in folder.glob("*-seed*/policy.pt"))
     print(f"<!-- {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {cpu_model()}, "
           f"one torch thread -->\n")
     print("| run | stuck / robot-episodes | of the stuck: came within 0.25 m | end within 0.5 m "
@@ -78,4 +80,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

@@ -96,8 +96,8 @@ def test_the_report_warns_where_runs_were_trained_in_two_precisions():
 
     data = {"runs": {("baseline", 0): run("fp32"), ("baseline", 1): run("bf16"),
                      ("ufa", 0): run("fp32"), ("ufa", 1): None}}
-    (_, line, _) = precision_text(StudyArgs(), data)
+    (_, line, _) = precision_text(data)
     assert line == ("**The runs were not all trained alike**: bf16 for baseline seed 1; fp32 for "
                     "the others. Differences between these runs are not the seeds' alone.")
     data["runs"][("baseline", 1)] = run("fp32")
-    assert precision_text(StudyArgs(), data) == []
+    assert precision_text(data) == []

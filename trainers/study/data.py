@@ -36,10 +36,14 @@ def run_budget(run_dir: Path) -> dict[str, Any] | None:
     if not rows:
         return None
     last = rows[-1]
-    saved = read_json(run_dir / "config.json")
     return {"episodes": int(last["episode"]) + 1, "updates": int(last["updates"]),
-            "minutes": float(last["wall_s"]) / 60.0,
-            "precision": None if saved is None else TrainConfig.from_json(saved).precision}
+            "minutes": float(last["wall_s"]) / 60.0, "precision": run_precision(run_dir)}
+
+
+def run_precision(run_dir: Path) -> str | None:
+    """The precision the run was configured with (its config.json; None without one)."""
+    saved = read_json(run_dir / "config.json")
+    return None if saved is None else str(TrainConfig.from_json(saved).precision)
 
 
 def selection(run_dir: Path) -> str | None:
@@ -104,4 +108,5 @@ def success(data: dict[str, Any], v: str, seeds: tuple[int, ...], cell: str) -> 
     return None if any(c is None for c in out) else [c["rates"]["success"]["rate"] for c in out]
 
 
-__all__ = ["gather", "read_json", "run_budget", "selected_actor", "selection", "success"]
+__all__ = ["gather", "read_json", "run_budget", "run_precision", "selected_actor", "selection",
+           "success"]

@@ -84,7 +84,7 @@ def training_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
             cols = ("- | - | - | -" if b is None else
                     f"{b['episodes']} | {b['updates']:,} | {b['minutes']:.1f} | {b['precision']}")
             lines.append(f"| {v} | {s} | {cols} | {evaluated_actor(args, data, v, s)} |")
-    lines += precision_text(args, data)
+    lines += precision_text(data)
     if len(ways) > 1:
         lines += ["", "In-training evaluations (they select best_policy.pt): " + "; ".join(
             f"{v} seed {s}: {data['selection'][v, s]}" for v in args.variants
@@ -92,7 +92,7 @@ def training_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
     return lines + [""]
 
 
-def precision_text(args: StudyArgs, data: dict[str, Any]) -> list[str]:
+def precision_text(data: dict[str, Any]) -> list[str]:
     """A warning where the runs were trained in more than one precision (a study made before
     the study pinned one, or of runs copied together): their differences are not the seeds'
     alone."""

@@ -244,10 +244,12 @@ def check_args(args: StudyArgs) -> None:
         if Path(args.warm_start).resolve() == Path(args.out).resolve():
             raise ValueError(f"warm_start {str(args.warm_start)!r} is --out itself: a study "
                              f"continues another study's runs in a folder of its own")
+    from trainers.common.hardware import PRECISIONS
+
     if "precision" in args.extra_train:
         raise ValueError(f"extra_train sets precision {args.extra_train['precision']!r}: give "
                          f"--precision instead (one precision for every run of the study; "
-                         f"valid precisions: ['auto', 'fp32', 'bf16'])")
+                         f"valid precisions: {list(PRECISIONS)})")
     if not args.seeds or len(set(args.seeds)) != len(args.seeds):
         raise ValueError(f"seeds must be distinct training seeds, got {args.seeds!r}")
     if any(is_uncertainty_aware(v) for v in args.variants) \
@@ -295,9 +297,9 @@ def study(args: StudyArgs) -> Path:
 
 def run_precisions(folder: Path) -> dict[str, str]:
     """The precision each training run in ``folder`` was configured with (its config.json)."""
-    from trainers.sac.config import TrainConfig
+    from trainers.study.data import run_precision
 
-    return {p.parent.name: str(TrainConfig.from_json(json.loads(p.read_text())).precision)
+    return {p.parent.name: cast(str, run_precision(p.parent))
             for p in sorted(folder.glob("*/config.json"))}
 
 

@@ -192,13 +192,14 @@ def test_hazards_training_set() -> None:
 
 
 def test_bad_training_set_names_the_choices() -> None:
-    with pytest.raises(ScenarioError,
-                       match=r"training_set 'papr'; valid choices: \['paper', 'hazards'\]"):
+    with pytest.raises(ScenarioError, match=r"training_set 'papr'; valid choices: "
+                                            r"\['paper', 'hazards', 'broad'\]"):
         make_scenario("multi_scenario", training_set="papr")
 
 
-def test_hazards_env_runs_in_its_spaces() -> None:
-    env = uncertain_crowd.parallel_env(scenario="multi_scenario", training_set="hazards")
+@pytest.mark.parametrize("training_set", ["hazards", "broad"])
+def test_training_set_env_runs_in_its_spaces(training_set: str) -> None:
+    env = uncertain_crowd.parallel_env(scenario="multi_scenario", training_set=training_set)
     for seed in range(6):
         obs, _ = env.reset(seed=seed)
         for _ in range(20):

@@ -32,6 +32,16 @@ TRAINING_SETS: dict[str, dict[str, dict[str, Any]]] = {
         "corridor": {},
         "doorway": {},  # one door 0.5-1.0 m wide, crossed from both sides
     },
+    # more kinds of place, none of the study's generalisation families (pillar rooms, offices,
+    # cluttered corridors, five times the robot density)
+    "broad": {
+        "random": {"n_walkers": 2},
+        "random_obstacles": {"n_obstacles": 14},  # twice the paper's clutter
+        "circle": {},
+        "crossing": {},
+        "corridor": {"width": 1.5},  # the paper's is 2.0 m
+        "doorway": {},
+    },
 }
 
 
@@ -46,8 +56,12 @@ class MultiScenario(Scenario):
     no perception noise). ``"hazards"`` is a set in which uncertainty goes with danger:
     ``random`` with 4 non-reactive random walkers, ``random_obstacles`` with perception
     noise (std 0.3 m), ``circle``, ``crossing``, ``corridor`` and ``doorway`` (a door 0.5-1.0 m
-    wide), in equal parts. Neither holds the encounter's straight-line obstacle, so the
-    encounter stays unseen in training.
+    wide), in equal parts. ``"broad"`` has more kinds of place: ``random`` with 2 random
+    walkers, ``random_obstacles`` with 14 obstacles (twice the paper's), ``circle``,
+    ``crossing``, ``corridor`` 1.5 m wide (the paper's: 2.0) and ``doorway``, in equal parts,
+    and none of the families of the study's generalisation set (pillar rooms, offices, cluttered
+    corridors, five times the robot density). No set holds the encounter's straight-line
+    obstacle, so the encounter stays unseen in training.
 
     ``weights`` (default None: the set's members in equal parts) maps member names to
     non-negative weights (a dict, or a tuple of (name, weight) pairs) and replaces the set's

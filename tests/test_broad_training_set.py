@@ -48,6 +48,7 @@ def test_broad_set_holds_no_generalisation_family() -> None:
 def test_broad_variants_pair_with_each_other() -> None:
     assert VARIANTS["baseline_broad"]["env_options"] == {"training_set": "broad"}
     assert baseline_for("uncertainty_fault_aug_broad") == "baseline_broad"
+    assert VARIANTS["baseline_aug_broad"]["fault_augmentation"] == ("fill", "noise")
     fault_aware = {k: v for k, v in VARIANTS["uncertainty_fault_aug_broad"].items()
                    if k != "env_options"}
     assert fault_aware == VARIANTS["uncertainty_fault_aug"]

@@ -48,9 +48,9 @@ VARIANTS.update({f"{v}_timecost": {**VARIANTS[v], "env_options": {"time_cost": 0
 # paper's
 VARIANTS.update({f"{v}_hazards": {**VARIANTS[v], "env_options": {"training_set": "hazards"}}
                  for v in ("baseline", "uncertainty", "uncertainty_cap1", "uncertainty_mono1")})
-# the baseline and the fault-aware variant trained on multi_scenario's "broad" set
+# the baselines and the fault-aware variant trained on multi_scenario's "broad" set
 VARIANTS.update({f"{v}_broad": {**VARIANTS[v], "env_options": {"training_set": "broad"}}
-                 for v in ("baseline", "uncertainty_fault_aug")})
+                 for v in ("baseline", "baseline_aug", "uncertainty_fault_aug")})
 #: behaviour scene -> (scenario, options): paper V-B's scenes, made harder in one respect each
 BEHAVIOURS: dict[str, tuple[str, dict[str, Any]]] = {
     "encounter": ("encounter", {"lateral_jitter": 0.1}),            # the paper's, 0.5 m/s
@@ -106,10 +106,10 @@ class StudyArgs(BackendArgs):
     augmentation; uncertainty_fault_aug_mask_unchanged = the same masking only the suspect
     beams whose reading repeats the last step's; *_timecost = baseline, baseline_aug or
     uncertainty_fault_aug trained with a time cost of 0.01 per step in the reward (the env's
-    time_cost); *_broad = baseline or uncertainty_fault_aug trained on multi_scenario's `broad`
-    set (more kinds of place, none of the generalisation set's); *_hazards = baseline,
-    uncertainty, uncertainty_cap1 or uncertainty_mono1 trained on multi_scenario's `hazards`
-    set: random walkers, noisy obstacles, a doorway)."""
+    time_cost); *_broad = baseline, baseline_aug or uncertainty_fault_aug trained on
+    multi_scenario's `broad` set (more kinds of place, none of the generalisation set's);
+    *_hazards = baseline, uncertainty, uncertainty_cap1 or uncertainty_mono1 trained on
+    multi_scenario's `hazards` set: random walkers, noisy obstacles, a doorway)."""
     preset: Literal["study", "quick", "paper"] = "study"
     """Training preset of every run."""
     episodes: int | None = None

@@ -32,6 +32,17 @@ TRAINING_SETS: dict[str, dict[str, dict[str, Any]]] = {
         "corridor": {},
         "doorway": {},  # one door 0.5-1.0 m wide, crossed from both sides
     },
+    # a broader set: more kinds of place (a doorway, a narrower corridor, twice the clutter, a
+    # few walkers), none of the generalisation set's families (pillar rooms, offices, cluttered
+    # corridors, five times the robot density)
+    "broad": {
+        "random": {"n_walkers": 2},
+        "random_obstacles": {"n_obstacles": 14},
+        "circle": {},
+        "crossing": {},
+        "corridor": {"width": 1.5},
+        "doorway": {},
+    },
 }
 
 

@@ -36,9 +36,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
 # paper's
 VARIANTS.update({f"{v}_hazards": {**VARIANTS[v], "env_options": {"training_set": "hazards"}}
                  for v in ("baseline", "uncertainty", "uncertainty_cap1", "uncertainty_mono1")})
-# the baseline and the fault-aware variant trained on multi_scenario's "broad" set
+# the baselines and the fault-aware variant trained on multi_scenario's "broad" set
 VARIANTS.update({f"{v}_broad": {**VARIANTS[v], "env_options": {"training_set": "broad"}}
-                 for v in ("baseline", "uncertainty_fault_aug")})
+                 for v in ("baseline", "baseline_aug", "uncertainty_fault_aug")})
 #: malfunction -> (SensorMalfunction kind, fill value in metres or None)
 MALFUNCTIONS: dict[str, tuple[str, float | None]] = {
     "fill0.1": ("fill", 0.1),    # the paper's 0.1 m

@@ -15,7 +15,9 @@ for f in broad_base broad_ufa broad10_base broad10_ufa broad10_aug; do
     [ -d "$run" ] || continue
     r=$(basename $run)
     n=$( (find $L/$f/cells/$r -name summary.json 2>/dev/null || true) | wc -l)
-    if [ "$n" != 33 ] || [ ! -f $run/policy.pt ]; then echo "$f/$r not finished ($n cells)"; continue; fi
+    if [ "$n" != 33 ] || [ ! -f $run/policy.pt ]; then
+      echo "$f/$r not finished ($n cells)"; continue
+    fi
     if [ -f $D/$r/policy.pt ] && cmp -s $run/policy.pt $D/$r/policy.pt; then continue; fi
     rm -rf $D/$r $D/cells/$r; mkdir -p $D/$r
     cp -r $run/{config.json,metrics.csv,eval.csv,tb,policy.pt,best_policy.pt} $D/$r/

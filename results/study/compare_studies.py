@@ -18,7 +18,7 @@ from pathlib import Path
 
 from trainers.study.config import VARIANTS, StudyArgs
 from trainers.study.data import gather
-from trainers.study.few_seeds import groups, improvement, iqm, scores
+from trainers.study.few_seeds import groups, improvement, interval_text, iqm, scores
 
 
 def side(spec: str, seeds: tuple[int, ...]) -> tuple[str, dict, StudyArgs]:
@@ -31,10 +31,6 @@ def side(spec: str, seeds: tuple[int, ...]) -> tuple[str, dict, StudyArgs]:
     args = StudyArgs(out=Path(folder), variants=(variant,), seeds=seeds, fovs_deg=(90.0, 60.0),
                      behaviours=())
     return variant, gather(args), args
-
-
-def shown(t: tuple[float, float, float], k: float = 100.0, d: int = 1) -> str:
-    return f"{k * t[0]:.{d}f} [{k * t[1]:.{d}f}, {k * t[2]:.{d}f}]"
 
 
 def main() -> None:
@@ -54,8 +50,8 @@ def main() -> None:
         if ma is None or mb is None:
             raise SystemExit(f"{name}: a cell is missing for seeds {seeds} "
                              f"({'A' if ma is None else 'B'})")
-        print(f"| {name} | {shown(iqm(ma))} | {shown(iqm(mb))} | "
-              f"{shown(improvement(mb, ma), 1.0, 2)} |")
+        print(f"| {name} | {interval_text(iqm(ma))} | {interval_text(iqm(mb))} | "
+              f"{interval_text(improvement(mb, ma), pct=False)} |")
 
 
 if __name__ == "__main__":

@@ -138,7 +138,9 @@ def roles(args: StudyArgs) -> tuple[str | None, list[str], list[str]]:
     return base, aware, augmented
 
 
-def _fmt(t: tuple[float, float, float] | None, pct: bool = True) -> str:
+def interval_text(t: tuple[float, float, float] | None, pct: bool = True) -> str:
+    """``estimate [low, high]``: in % with one decimal (``pct``), else as a probability with
+    two; "-" for None."""
     if t is None:
         return "-"
     k = 100.0 if pct else 1.0
@@ -194,7 +196,7 @@ def verdicts(args: StudyArgs, agg: dict[str, dict[str, Any]]) -> list[str]:
                 else:
                     ok = a_t[0] >= b_t[0] + 0.10 and p_t[1] > 0.5
                     why = (f"{100 * (a_t[0] - b_t[0]):+.1f} points over the baseline, "
-                           f"P(> baseline) {_fmt(p_t, pct=False)}")
+                           f"P(> baseline) {interval_text(p_t, pct=False)}")
                 lines.append(f"- Resilience, {a}, {m} at {f:g} deg: {_verdict(ok, why)}")
         for g in augmented:
             unseen = [m for m in args.malfunctions
@@ -239,9 +241,9 @@ def resilience_section(args: StudyArgs, data: dict[str, Any]) -> list[str]:
                                 *(f"P({v} > {base})" for v in others)]) + " |",
              "|---|" + "---|" * (len(args.variants) + len(others))]
     for name, row in agg.items():
-        lines.append("| " + " | ".join([name, *(_fmt(row["iqm"][v]) for v in args.variants),
-                                        *(_fmt(row["poi"].get(v), pct=False) for v in others)])
-                     + " |")
+        cols = [name, *(interval_text(row["iqm"][v]) for v in args.variants),
+                *(interval_text(row["poi"].get(v), pct=False) for v in others)]
+        lines.append("| " + " | ".join(cols) + " |")
     lines += ["", "Verdicts:", "", *verdicts(args, agg), "",
               f"![performance profiles]({made_from(args, 'profiles.png')})", ""]
     return lines
@@ -276,5 +278,5 @@ def plot_profiles(args: StudyArgs, data: dict[str, Any]) -> Path | None:
     return path if drawn else None
 
 
-__all__ = ["BOOTSTRAP_REPS", "aggregates", "groups", "improvement", "iqm", "plot_profiles",
-           "resilience_section", "roles", "scores", "verdicts"]
+__all__ = ["BOOTSTRAP_REPS", "aggregates", "groups", "improvement", "interval_text", "iqm",
+           "plot_profiles", "resilience_section", "roles", "scores", "verdicts"]

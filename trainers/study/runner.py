@@ -45,6 +45,7 @@ from typing import Any, Literal, cast
 
 from policies.atomic_io import atomic_open, write_text_atomic
 from trainers.backends.task_graph import Task, check_backend, run_graph
+from trainers.common.hardware import PRECISIONS
 from trainers.evaluation.malfunctions import MALFUNCTIONS
 from trainers.study.config import (
     BEHAVIOURS,
@@ -244,8 +245,6 @@ def check_args(args: StudyArgs) -> None:
         if Path(args.warm_start).resolve() == Path(args.out).resolve():
             raise ValueError(f"warm_start {str(args.warm_start)!r} is --out itself: a study "
                              f"continues another study's runs in a folder of its own")
-    from trainers.common.hardware import PRECISIONS
-
     if "precision" in args.extra_train:
         raise ValueError(f"extra_train sets precision {args.extra_train['precision']!r}: give "
                          f"--precision instead (one precision for every run of the study; "

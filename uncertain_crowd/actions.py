@@ -17,6 +17,7 @@ from uncertain_crowd.validation import shown
 
 V_MAX, W_MAX = 1.0, 1.0
 NUMERIC_KINDS = "iuf"  # numpy dtype kinds an action may have: integers and reals
+_LOW, _HIGH = np.array([0.0, -W_MAX]), np.array([V_MAX, W_MAX])  # (v, w) bounds, one clip
 
 
 def action_space() -> gymnasium.spaces.Box:
@@ -58,9 +59,7 @@ def commands_from(actions: dict[str, Any], live: list[str], index: dict[str, int
     commands = np.zeros((len(index), 2))
     if live:
         commands[[index[a] for a in live]] = acts
-    np.clip(commands[:, 0], 0.0, V_MAX, out=commands[:, 0])
-    np.clip(commands[:, 1], -W_MAX, W_MAX, out=commands[:, 1])
-    return commands
+    return np.clip(commands, _LOW, _HIGH, out=commands)
 
 
 def check_action(agent: str, action: Any) -> np.ndarray:

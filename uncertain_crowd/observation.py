@@ -68,16 +68,19 @@ class ObservationSpec:
         """
         scans, _, _ = world.scan(idx)
         distance, bearing = polar
-        distance = np.minimum(distance, self.max_goal_distance)
-        goal = np.empty((len(distance), 2), np.float32)  # float64 quotients, rounded once
-        goal[:, 0] = distance / self.goal_unit[0]
-        goal[:, 1] = bearing / self.goal_unit[1]
+        b = scans.shape[1]
+        out = np.empty((len(idx), b + 4), np.float32)  # scan, goal, velocity: one row a robot
         if self.normalize:
-            scans = (scans / self.scan_unit).astype(np.float32)
-        vel = world.robots.commands[idx].astype(np.float32)
+            np.divide(scans, self.scan_unit, out=out[:, :b])  # float32 quotients
+        else:
+            out[:, :b] = scans
+        # the goal's float64 quotients and the velocity command, rounded once to float32
+        out[:, b] = np.minimum(distance, self.max_goal_distance) / self.goal_unit[0]
+        out[:, b + 1] = bearing / self.goal_unit[1]
+        out[:, b + 2:] = world.robots.commands[idx]
         if self.obs_format == "flat":
-            return list(np.concatenate([scans, goal, vel], axis=1))
-        return [{"scan": scans[k], "goal": goal[k], "velocity": vel[k]} for k in range(len(idx))]
+            return list(out)
+        return [{"scan": row[:b], "goal": row[b:b + 2], "velocity": row[b + 2:]} for row in out]
 
 
 __all__ = ["OBS_FORMATS", "ObservationSpec"]

@@ -96,9 +96,10 @@ def navigation_reward(previous_distance: np.ndarray, distance: np.ndarray, arriv
     """
     arrived, collided = np.asarray(arrived, bool), np.asarray(collided, bool)
     progress = PROGRESS_GAIN * (np.asarray(previous_distance) - np.asarray(distance))  # eq. (3)
+    ended = arrived | collided
     r_arrival = np.where(arrived, ARRIVAL_REWARD, 0.0)
     r_collision = np.where(collided, COLLISION_REWARD, 0.0)
-    r_progress = np.where(arrived | collided, 0.0, progress)
+    r_progress = np.where(ended, 0.0, progress)
     r_rotation = np.zeros(progress.shape)
     if rotation_penalty:
         if angular_speed is None:
@@ -111,8 +112,8 @@ def navigation_reward(previous_distance: np.ndarray, distance: np.ndarray, arriv
             raise ValueError("heading_shaping needs previous_bearing and bearing (the goal's "
                              "bearing of each robot before and after the step, rad)")
         fall = np.abs(np.asarray(previous_bearing)) - np.abs(np.asarray(bearing))
-        r_heading = np.where(arrived | collided, 0.0, heading_shaping * fall)
-    r_time = np.where(arrived | collided, 0.0, 0.0 - float(time_cost))  # +0.0 when off
+        r_heading = np.where(ended, 0.0, heading_shaping * fall)
+    r_time = np.where(ended, 0.0, 0.0 - float(time_cost)) if time_cost else np.zeros(ended.shape)
     return RewardParts(r_arrival, r_collision, r_progress, r_rotation, r_heading, r_time)
 
 

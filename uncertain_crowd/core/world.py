@@ -180,16 +180,15 @@ class World:
     # ------------------------------------------------------------------------------- dynamics
     def step(self, commands: np.ndarray) -> None:
         """Apply (v, w) commands (N, 2) to the active robots and advance one control step."""
-        self.robots.commands[self.robots.active] = commands[self.robots.active]
         active = np.flatnonzero(self.robots.active)
+        cmd = commands[active]
+        self.robots.commands[active] = cmd
         th = self.robots.headings[active]
-        vel = np.empty((len(active), 3))
-        v = commands[active, 0]
-        np.multiply(v, np.cos(th), out=vel[:, 0])
-        np.multiply(v, np.sin(th), out=vel[:, 1])
-        vel[:, 2] = commands[active, 1]
+        v = cmd[:, 0]
+        rows = active.tolist()
         bodies = self.robot_bodies
-        for i, (vx, vy, w) in zip(active.tolist(), vel.tolist()):
+        for i, vx, vy, w in zip(rows, (v * np.cos(th)).tolist(), (v * np.sin(th)).tolist(),
+                                cmd[:, 1].tolist()):
             body = bodies[i]
             body.linearVelocity = (vx, vy)
             body.angularVelocity = w
@@ -197,7 +196,7 @@ class World:
             body.linearVelocity = script.velocity(self.dynamic_positions[j], self.dt)
         self.b2.Step(self.dt, VELOCITY_ITERATIONS, POSITION_ITERATIONS)
         self.b2.contactManager.Collide()  # touching flags for the new positions
-        read = [(b.position.x, b.position.y, b.angle) for b in (bodies[i] for i in active)]
+        read = [(p.x, p.y, b.angle) for b in (bodies[i] for i in rows) for p in (b.position,)]
         if read:
             poses = np.asarray(read)
             self.robots.positions[active] = poses[:, :2]
@@ -239,13 +238,15 @@ class World:
     def circles(self) -> np.ndarray:
         """All discs for this step's scans: static circles, present robots, dynamic obstacles."""
         robots = self._present_robots
-        r = np.empty((len(robots), 3))
-        r[:, :2] = self.robots.positions[robots]
-        r[:, 2] = self.robots.radius
-        d = np.empty((len(self.dynamic_bodies), 3))
-        d[:, :2] = self.dynamic_positions
-        d[:, 2] = self.dynamic_radii
-        return np.concatenate([self.static.circles, r, d], axis=0)
+        s, r = len(self.static.circles), len(robots)
+        out = np.empty((s + r + len(self.dynamic_bodies), 3))
+        out[:s] = self.static.circles
+        out[s:s + r, :2] = self.robots.positions[robots]
+        out[s:s + r, 2] = self.robots.radius
+        if self.dynamic_bodies:
+            out[s + r:, :2] = self.dynamic_positions
+            out[s + r:, 2] = self.dynamic_radii
+        return out
 
     def scan(self, robots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """LiDAR for the given robot indices: ranges (n, B) float32, hit kind (n, B) int8, owner.

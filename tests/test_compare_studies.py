@@ -41,3 +41,37 @@ def test_a_bad_spec_names_the_variants() -> None:
                   "--seeds", "8")
     assert out.returncode != 0 and "'results/study/ten_seeds:basline'" in out.stderr
     assert "baseline_broad" in out.stderr
+
+
+def test_without_seeds_it_takes_the_seeds_both_sides_finished() -> None:
+    from trainers.study.compare import finished_seeds, shared_seeds
+
+    ten = (ROOT / "results/study/ten_seeds", "baseline")
+    broad = (ROOT / "results/study/broad", "baseline_broad")
+    assert finished_seeds(*ten) == tuple(range(10))
+    seeds = shared_seeds(ten, broad)
+    assert {8, 9} <= set(seeds) and set(seeds) == set(finished_seeds(*broad))
+    out = compare("results/study/ten_seeds:baseline", "results/study/broad:baseline_broad")
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith(f"Seeds {', '.join(map(str, seeds))};")
+
+
+def test_seed_means_are_the_cells_means() -> None:
+    import csv
+
+    import pytest
+
+    from trainers.study.compare import seed_means
+
+    side = (ROOT / "results/study/ten_seeds", "baseline")
+    with open(side[0] / "cells.csv", newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r["variant"] == "baseline"]
+    full = {int(r["seed"]): float(r["success"]) for r in rows if r["cell"] == "full"}
+    gen = [[float(r["success"]) for r in rows if int(r["seed"]) == s
+            and r["cell"].startswith("gen-") and "-fov" not in r["cell"]] for s in (3, 7)]
+    assert seed_means(side, (3, 7), "full FOV") == pytest.approx([full[3], full[7]])
+    assert len(gen[0]) == 4
+    assert seed_means(side, (3, 7), "generalisation, no fault") == pytest.approx(
+        [sum(g) / len(g) for g in gen])
+    with pytest.raises(ValueError, match="unknown group 'full'; groups: \\['full FOV'"):
+        seed_means(side, (3,), "full")

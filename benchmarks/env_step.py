@@ -16,6 +16,13 @@ project's kernel only; the last column is the agent-steps/s over N = 100's. Each
 steps of warm-up; the reset (placing the robots) is timed apart.
 
     python benchmarks/env_step.py --crowd
+
+``--fixed-steps K`` times a fixed amount of work instead, for timing whole processes of two
+versions side by side (``farm-bench --vs``, the other version's package on ``PYTHONPATH``): K
+steps per N of ``random`` at the crowd's density with the seeded random commands above (the
+scene of ``benchmarks/vs_vmas.py``), the resets included; it prints agent-steps/s.
+
+    python benchmarks/env_step.py --fixed-steps 30000 --n 4
 """
 
 from __future__ import annotations
@@ -38,15 +45,15 @@ def measure(n_robots: int, backend: str, seconds: float, seed: int = 0) -> tuple
 
 
 def random_steps(env, n_robots: int, seconds: float, seed: int = 0,
-                 warmup: int = 20) -> tuple[float, float]:
+                 warmup: int = 20, max_steps: int | None = None) -> tuple[float, float]:
     """(env-steps/s, agent-steps/s) of ``env.step`` with random slow actions for ``seconds`` of
-    timed steps after ``warmup`` untimed ones; a reset whenever fewer than 80 % of the robots
-    are live."""
+    timed steps (or, with ``max_steps``, that many) after ``warmup`` untimed ones; a reset
+    whenever fewer than 80 % of the robots are live."""
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     steps = agent_steps = 0
     elapsed = 0.0
-    while elapsed < seconds:
+    while elapsed < seconds if max_steps is None else steps < max_steps:
         if len(env.agents) < 0.8 * n_robots:
             env.reset(seed=int(rng.integers(2**31)))
         live = env.agents
@@ -65,6 +72,15 @@ def random_steps(env, n_robots: int, seconds: float, seed: int = 0,
 
 CROWD_DENSITY = 0.25  # robots per m^2
 DEFAULT_N = [5, 20, 50, 100]
+
+
+def density_env(n_robots: int):
+    """``random`` with ``n_robots`` in a walled square at CROWD_DENSITY, goals at least
+    min(3 m, half the side) from the starts (the scene of ``benchmarks/vs_vmas.py``)."""
+    side = float(np.sqrt(n_robots / CROWD_DENSITY))
+    return uncertain_crowd.parallel_env(scenario="random", n_robots=n_robots, world_size=side,
+                                        min_start_goal_distance=min(3.0, side / 2),
+                                        max_cycles=10**9)
 
 
 def crowd(n_robots: int, seconds: float, max_steps: int = 300) -> tuple[float, float]:
@@ -109,7 +125,17 @@ def main() -> None:
                         help="timed seconds per N for the Box2D reference (default 3)")
     parser.add_argument("--crowd", action="store_true",
                         help="per-agent cost at constant density for N = 20 .. 10,000 instead")
+    parser.add_argument("--fixed-steps", type=int, metavar="K",
+                        help="K steps per N of the crowd-density scene, resets included, for "
+                             "whole-process timing of two versions (see above)")
     args = parser.parse_args()
+    if args.fixed_steps:
+        for n in args.n:
+            t = time.perf_counter()
+            steps = random_steps(density_env(n), n, 0.0, warmup=0, max_steps=args.fixed_steps)
+            print(f"N = {n}: {steps[1]:,.0f} agent-steps/s ({time.perf_counter() - t:.2f} s "
+                  f"with the resets)", flush=True)
+        return
     if args.crowd:
         print(f"# {time.strftime('%Y-%m-%d %H:%M')}  {platform.processor() or platform.machine()}"
               f"  load {os.getloadavg()[0]:.1f}  crowd at {CROWD_DENSITY} robots / m^2")

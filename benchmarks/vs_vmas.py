@@ -35,12 +35,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-import uncertain_crowd
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # its sibling modules, as a script
-from env_step import random_steps  # noqa: E402
+from env_step import CROWD_DENSITY as DENSITY  # noqa: E402
+from env_step import density_env, random_steps  # noqa: E402
 
-DENSITY = 0.25  # robots per m^2
 RAYS, RANGE = 180, 4.0
 
 
@@ -71,10 +69,7 @@ def vmas_rate(n: int, batch: int, seconds: float) -> float:
 
 def our_rate(n: int, seconds: float) -> float:
     """Agent-steps/s of this env's ``step`` with ``n`` robots in one world."""
-    env = uncertain_crowd.parallel_env(scenario="random", n_robots=n, world_size=side_of(n),
-                                       min_start_goal_distance=min(3.0, side_of(n) / 2),
-                                       max_cycles=10**9)
-    return random_steps(env, n, seconds, seed=0, warmup=2)[1]
+    return random_steps(density_env(n), n, seconds, seed=0, warmup=2)[1]
 
 
 def main() -> None:

@@ -3,13 +3,14 @@
 # worktree's study folders (default ../study10broad/study_live beside this checkout).
 # Copy every finished run (policy.pt and all 33 cells) of the broad-set study folders
 # (the pilot: broad_base, broad_ufa, seeds 8 and 9; the ten-seed study: broad10_base, broad10_ufa,
-# seeds 0-7; later broad10_aug) into results/study/broad/, then rewrite its report over the
-# seeds that every variant has finished. Prints what it did. Rerun as runs finish.
+# seeds 0-7; broad10_aug and broad10_aug2, seeds 0-4 and 5-9) into results/study/broad/, then
+# rewrite its report over the seeds that every variant has finished. Prints what it did. Rerun
+# as runs finish.
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 M=$PWD; D=$M/results/study/broad; L=$(realpath "${1:-../study10broad/study_live}")
 mkdir -p $D/cells
-for f in broad_base broad_ufa broad10_base broad10_ufa broad10_aug; do
+for f in broad_base broad_ufa broad10_base broad10_ufa broad10_aug broad10_aug2; do
   [ -d $L/$f ] || continue
   for run in $L/$f/*-seed*; do
     [ -d "$run" ] || continue

@@ -74,10 +74,15 @@ CROWD_DENSITY = 0.25  # robots per m^2
 DEFAULT_N = [5, 20, 50, 100]
 
 
+def side_of(n_robots: int) -> float:
+    """The side (m) of the square that holds ``n_robots`` at CROWD_DENSITY."""
+    return float(np.sqrt(n_robots / CROWD_DENSITY))
+
+
 def density_env(n_robots: int):
     """``random`` with ``n_robots`` in a walled square at CROWD_DENSITY, goals at least
     min(3 m, half the side) from the starts (the scene of ``benchmarks/vs_vmas.py``)."""
-    side = float(np.sqrt(n_robots / CROWD_DENSITY))
+    side = side_of(n_robots)
     return uncertain_crowd.parallel_env(scenario="random", n_robots=n_robots, world_size=side,
                                         min_start_goal_distance=min(3.0, side / 2),
                                         max_cycles=10**9)
@@ -85,8 +90,8 @@ def density_env(n_robots: int):
 
 def crowd(n_robots: int, seconds: float, max_steps: int = 300) -> tuple[float, float]:
     """(agent-steps/s, reset seconds) of N spinning robots at CROWD_DENSITY."""
-    side = float(np.sqrt(n_robots / CROWD_DENSITY))
-    env = uncertain_crowd.parallel_env(scenario="random", n_robots=n_robots, world_size=side,
+    env = uncertain_crowd.parallel_env(scenario="random", n_robots=n_robots,
+                                       world_size=side_of(n_robots),
                                        max_cycles=10**9)
     t = time.perf_counter()
     env.reset(seed=0)
@@ -111,7 +116,7 @@ def crowd_table(ns: list[int], seconds: float) -> None:
     rates = {n: crowd(n, seconds) for n in ns}
     ref = rates.get(100, rates[ns[0]])[0]
     for n, (rate, reset_s) in rates.items():
-        print(f"| {n:,} | {np.sqrt(n / CROWD_DENSITY):.0f} | {rate:,.0f} | {rate / ref:.2f} | "
+        print(f"| {n:,} | {side_of(n):.0f} | {rate:,.0f} | {rate / ref:.2f} | "
               f"{reset_s:.2f} |", flush=True)
 
 

@@ -32,18 +32,13 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # its sibling modules, as a script
 from env_step import CROWD_DENSITY as DENSITY  # noqa: E402
-from env_step import density_env, random_steps  # noqa: E402
+from env_step import density_env, random_steps, side_of  # noqa: E402
 
 RAYS, RANGE = 180, 4.0
-
-
-def side_of(n: int) -> float:
-    return float(np.sqrt(n / DENSITY))
 
 
 def vmas_rate(n: int, batch: int, seconds: float) -> float:

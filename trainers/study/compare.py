@@ -35,9 +35,20 @@ def _side(folder: Path, variant: str, seeds: tuple[int, ...]) -> tuple[dict[str,
     return gather(args), args
 
 
+def _matrix(data: dict[str, Any], side: tuple[Path, str], seeds: tuple[int, ...], group: str,
+            cells: list[str]) -> Any:
+    """:func:`~trainers.study.few_seeds.scores` of one side, or a ``ValueError`` naming the
+    group, the variant and the folder when a cell is missing."""
+    m = scores(data, side[1], seeds, cells)
+    if m is None:
+        raise ValueError(f"{group}: a cell of {side[1]} in {str(side[0])!r} is missing for "
+                         f"seeds {list(seeds)}")
+    return m
+
+
 def finished_seeds(folder: Path, variant: str) -> tuple[int, ...]:
     """The training seeds of ``variant`` in ``folder`` that have every compared cell."""
-    _check(folder, variant)
+    _check(folder, variant)  # before the folder is listed
     tails = (r.name.removeprefix(f"{variant}-seed") for r in Path(folder).glob(f"{variant}-seed*"))
     seeds = tuple(sorted(int(t) for t in tails if t.isdigit()))
     data, args = _side(folder, variant, seeds)
@@ -56,15 +67,11 @@ def comparison(a: tuple[Path, str], b: tuple[Path, str], seeds: tuple[int, ...]
     """Per group: (name, A's IQM, B's IQM, P(B > A)), each an (estimate, low, high) triple.
 
     ``a``, ``b``: (study folder, variant). A cell missing for one of ``seeds`` is a
-    ``ValueError`` naming the group and the side."""
+    ``ValueError`` naming the group, the variant and the folder."""
     (da, args), (db, _) = _side(*a, seeds), _side(*b, seeds)
     rows = []
     for name, cells in groups(args).items():
-        ma, mb = scores(da, a[1], seeds, cells), scores(db, b[1], seeds, cells)
-        if ma is None or mb is None:
-            side, (folder, variant) = ("A", a) if ma is None else ("B", b)
-            raise ValueError(f"{name}: a cell of {variant} in {str(folder)!r} (side {side}) is "
-                             f"missing for seeds {list(seeds)}")
+        ma, mb = _matrix(da, a, seeds, name, cells), _matrix(db, b, seeds, name, cells)
         rows.append((name, iqm(ma), iqm(mb), improvement(mb, ma)))
     return rows
 
@@ -76,11 +83,7 @@ def seed_means(side: tuple[Path, str], seeds: tuple[int, ...], group: str) -> li
     cells = groups(args)
     if group not in cells:
         raise ValueError(f"unknown group {group!r}; groups: {list(cells)}")
-    m = scores(data, side[1], seeds, cells[group])
-    if m is None:
-        raise ValueError(f"{group}: a cell of {side[1]} in {str(side[0])!r} is missing for "
-                         f"seeds {list(seeds)}")
-    return [float(x) for x in m.mean(axis=1)]
+    return [float(x) for x in _matrix(data, side, seeds, group, cells[group]).mean(axis=1)]
 
 
 __all__ = ["COMPARED_FOVS", "comparison", "finished_seeds", "seed_means", "shared_seeds"]

@@ -57,7 +57,7 @@ Fairness choices:
   (``tests/test_sb3_side_by_side.py`` checks it step by step) and acts with
   ``model.predict(obs, deterministic=True)`` for all live robots at once.
 
-What the stack does that we keep, since it is what the user gets (``ECOSYSTEM.md``): SuperSuit
+What the stack does that we keep, since it is what the user gets: SuperSuit
 3.11's ``black_death_v3`` marks no robot done until the whole episode ends, one phantom step after
 the last robot (it tests ``terminations & truncations``), so a robot's arrival or collision is
 stored as not done, followed by zero observations with reward 0 until the episode ends (the share

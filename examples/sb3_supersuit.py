@@ -42,6 +42,7 @@ import torch
 import tyro
 from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.utils import set_random_seed
 
 import uncertain_crowd
 from uncertain_crowd.wrappers import BlackDeath
@@ -72,9 +73,13 @@ class Args:
     num_cpus: int = 0
     """processes for the copies (0: in this process)"""
     seed: int = 0
+    """seeds the env copies (copy i: seed + i), SB3's random first actions and the networks'
+    initial weights and sampling (SB3 draws those from torch's global generator): one seed, one
+    run, on one CPU kind"""
     eval_episodes: int = 10
     """seeded episodes of sensor_malfunction after training"""
     torch_threads: int = 1
+    """torch's intra-op threads (a small MLP: more only contend with the env)"""
     save: str | None = None
     """where to save the SB3 model (a .zip), if anywhere; with --snapshot-every-min each
     snapshot's model too (<save>-<minutes>min.zip)"""
@@ -170,8 +175,10 @@ def main(args: Args) -> None:
         return
     venv = make_vec_env(args)
     venv.venv.reset(seed=args.seed)  # SB3's seed= does not reach SuperSuit's vector env
+    set_random_seed(args.seed)  # torch's global generator: SB3's weights and action sampling
     model = SAC("MlpPolicy", venv, learning_starts=min(1000, args.total_timesteps // 2),
                 device="cpu", verbose=0)
+    model.action_space.seed(args.seed)  # SB3's uniform actions before learning_starts
     snapshots = Snapshots(args)
     model.learn(args.total_timesteps, callback=snapshots)
     minutes = snapshots.minutes()

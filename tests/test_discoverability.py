@@ -5,6 +5,7 @@ only to files that exist."""
 
 from __future__ import annotations
 
+import os
 import pydoc
 import re
 from pathlib import Path
@@ -80,3 +81,20 @@ def test_the_results_index_names_the_folder_of_every_policy_file() -> None:
         parts = file.relative_to(ROOT / "results").parts
         folder = "/".join(parts[:2]) if parts[0] == "study" else parts[0]
         assert f"`{folder}/" in index, f"results/README.md does not name {folder}/ ({file.name})"
+
+
+def test_the_repository_stands_alone() -> None:
+    """No committed text points the reader to the team's notes outside the repository (the
+    design, style and ecosystem notes, the folder beside the checkout): what a reader needs is
+    written into the README, ARCHITECTURE.md and the docstrings."""
+    root = Path(__file__).resolve().parents[1]
+    outside = re.compile(r"\b(DESIGN|STYLE|ECO" r"SYSTEM)\.md\b|\.\./sha" r"red\b")
+    cited = []
+    for folder, subfolders, files in os.walk(root):
+        subfolders[:] = [d for d in subfolders if not d.startswith(".") and d != "node_modules"]
+        for name in files:
+            path = Path(folder, name)
+            if path.suffix in {".py", ".md", ".ipynb", ".sh", ".toml", ".txt"}:
+                text = path.read_text(errors="replace")
+                cited += [f"{path.relative_to(root)}: {m[0]}" for m in outside.finditer(text)]
+    assert not cited, cited

@@ -84,3 +84,27 @@ def test_rllib_sac_runs_on_a_tiny_budget() -> None:
     # 40 env steps of 10 robots: the one buffer holds more transitions than env steps
     stored = re.search(r"replay buffer (\d+) robot-transitions", done.stdout)
     assert stored and int(stored[1]) > 40, done.stdout[-2000:]
+
+
+def test_the_sb3_example_repeats_a_run_with_its_seed(tmp_path: Path, monkeypatch) -> None:
+    """``--seed`` seeds SB3's random first actions and the networks (SB3's own ``seed=`` cannot
+    reach SuperSuit's vector env): the same seed trains the same weights, another seed not."""
+    import torch
+    from stable_baselines3 import SAC
+
+    monkeypatch.syspath_prepend(str(EXAMPLES))
+    import sb3_supersuit
+
+    def weights(seed: int, name: str) -> dict:
+        path = tmp_path / name
+        sb3_supersuit.main(sb3_supersuit.Args(total_timesteps=300, eval_episodes=1, seed=seed,
+                                              save=str(path)))
+        return SAC.load(path, device="cpu").policy.state_dict()
+
+    threads = torch.get_num_threads()  # main() sets its --torch-threads
+    try:
+        a, b, c = weights(0, "a.zip"), weights(0, "b.zip"), weights(1, "c.zip")
+    finally:
+        torch.set_num_threads(threads)
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    assert not all(torch.equal(a[k], c[k]) for k in a)

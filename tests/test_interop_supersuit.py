@@ -86,8 +86,18 @@ def test_two_processes_give_the_in_process_transitions() -> None:
 
 def test_sb3_sac_stores_time_limits_as_timeouts() -> None:
     """SB3's replay buffer marks the time-limit rows as timeouts (it bootstraps there) and the
-    arrivals as terminal transitions."""
+    arrivals and collisions as terminal transitions, row by row as the env's outcome codes say."""
     from stable_baselines3 import SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Outcomes(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.codes: list[list[int]] = []
+
+        def _on_step(self) -> bool:
+            self.codes.append([i.get("outcome_code", -1) for i in self.locals["infos"]])
+            return True
 
     before = torch.get_num_threads()
     torch.set_num_threads(1)
@@ -96,12 +106,20 @@ def test_sb3_sac_stores_time_limits_as_timeouts() -> None:
         venv.venv.reset(seed=0)
         model = SAC("MlpPolicy", venv, learning_starts=1000, buffer_size=1000, device="cpu",
                     policy_kwargs={"net_arch": [8]})
-        model.learn(90)  # 3 episodes of 30 steps, random actions (before learning_starts)
-        buf = model.replay_buffer
-        n = buf.pos
-        dones, timeouts = buf.dones[:n, :], buf.timeouts[:n, :]
-        assert timeouts.sum() >= 3  # each episode's truncated robots
-        assert np.all(dones[timeouts > 0] == 1)
+        model.action_space.seed(0)  # SB3's random actions (before learning_starts), seeded
+        outcomes = Outcomes()
+        model.learn(180, callback=outcomes)  # 60 steps of the 3 robots' rows: 2 episodes
+        n = model.replay_buffer.pos
+        dones, timeouts = model.replay_buffer.dones[:n], model.replay_buffer.timeouts[:n]
+        codes = np.array(outcomes.codes)
+        assert codes.shape == dones.shape == (60, 3)
+        stuck = codes == OUTCOME_CODES["stuck"]
+        assert stuck.sum() >= 1  # the time limit (30 steps) truncates a robot
+        np.testing.assert_array_equal(timeouts > 0, stuck)
+        # done: the step a robot ends, and its absorbing rows after (empty infos) until the
+        # episode ends at the time limit
+        np.testing.assert_array_equal(dones > 0, codes != OUTCOME_CODES["running"])
+        assert np.all(dones[[29, 59]] == 1)
     finally:
         venv.close()
         torch.set_num_threads(before)

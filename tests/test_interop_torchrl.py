@@ -1,8 +1,8 @@
 """TorchRL's ``PettingZooWrapper`` over the env, unmodified: specs, a long rollout in which robots
 end at different times, the reset after all have ended, and a collector.
 
-``use_mask=True, done_on_any=False`` is the set-up for robots that end one by one (see
-``ECOSYSTEM.md``): TorchRL keeps every robot in its ``"robot"`` group, marks ended ones in
+``use_mask=True, done_on_any=False`` is the set-up for robots that end one by one:
+TorchRL keeps every robot in its ``"robot"`` group, marks ended ones in
 ``("robot", "mask")``, sends them actions anyway (the env ignores those), and resets the env only
 when every robot has ended. The info layout is fixed at the first reset, so the env's infos must
 be one numeric schema (``outcome_code``, no strings).

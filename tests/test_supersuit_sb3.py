@@ -1,11 +1,12 @@
 """SuperSuit's vector conversion and Stable-Baselines3 on top of it.
 
 The chain is ``black_death_v3`` (robots end at different times) -> ``pettingzoo_env_to_vec_env_v1``
--> ``concat_vec_envs_v1(..., base_class="stable_baselines3")``. Known upstream behaviour (see
-``ECOSYSTEM.md``): the SB3 model must not get ``seed=`` (``ConcatVecEnv`` has no ``seed``, and
-neither does the SB3 wrapper's ``reset(seed=)`` work), so the inner vector env's ``reset(seed=)``
-seeds every copy of the env (copy ``i`` gets ``seed + i``); and ``black_death_v3`` of SuperSuit
-3.11 ends an episode one phantom step late, stepping the env once with no live robot.
+-> ``concat_vec_envs_v1(..., base_class="stable_baselines3")``. Known upstream behaviour
+(SuperSuit 3.11, SB3 2.9): the SB3 model must not get ``seed=`` (``ConcatVecEnv`` has no
+``seed``, and neither does the SB3 wrapper's ``reset(seed=)`` work), so the inner vector env's
+``reset(seed=)`` seeds every copy of the env (copy ``i`` gets ``seed + i``), and
+``model.action_space.seed`` SB3's random first actions; and ``black_death_v3`` of SuperSuit 3.11
+ends an episode one phantom step late, stepping the env once with no live robot.
 """
 
 from __future__ import annotations

@@ -45,3 +45,6 @@ cd $M && OMP_NUM_THREADS=1 .venv/bin/python -m trainers.cli study --out results/
   --variants $V --seeds $S \
   --episodes 100 --extra-train eval_episodes 5 --fovs-deg 90 60 --repeats 20 --sweep-repeats 10 \
   --behaviours --no-probe --generalisation-repeats 10 --report-only | tail -1
+# the in-training curves of both studies (results/study/training_curves.{md,png})
+.venv/bin/python results/study/training_curves.py results/study/ten_seeds results/study/broad \
+  --out results/study/training_curves > /dev/null

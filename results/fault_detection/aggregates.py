@@ -30,7 +30,7 @@ from trainers.evaluation.fault_detection import (
     observer_input,
     run_online,
 )
-from uncertain_crowd.core.fault_detector import FaultDetector
+from uncertain_crowd.core.fault_detector import SUSPECT, FaultDetector
 
 ROOT = Path(__file__).resolve().parents[2]
 SEEDS = (10000, 10001)
@@ -38,19 +38,30 @@ MALFUNCTIONS = ("fill0.1", "fill0.4", "fill4", "noise", "dropout", "stuck")
 COMBINED = ((30.0, 20.0, 1.0), (30.0, 60.0, 1.0), (40.0, 20.0, 1.0), (50.0, 20.0, 1.0))
 
 
+def peak_memory(total: np.ndarray, lam: float) -> np.ndarray:
+    """``m_t = max(lam m_{t-1}, total_t)`` per robot, (T, N) -> (T, N)."""
+    peak, p = np.zeros_like(total), np.zeros(total.shape[1])
+    for t in range(len(total)):
+        p = np.maximum(lam * p, total[t])
+        peak[t] = p
+    return peak
+
+
 def aggregates(evidence: np.ndarray) -> dict[str, np.ndarray]:
     """(T, N) per aggregate, from the evidence (T, N, B) of a rollout."""
     total = evidence.sum(-1)
     out = {"sum": total, "largest e_i": evidence.max(-1)}
     for lam in (0.9, 0.99):
-        peak, ema = np.zeros_like(total), np.zeros_like(total)
-        p, e = np.zeros(total.shape[1]), np.zeros(total.shape[1])
+        ema, e = np.zeros_like(total), np.zeros(total.shape[1])
         for t in range(len(total)):
-            p = np.maximum(lam * p, total[t])
             e = lam * e + (1 - lam) * total[t]
-            peak[t], ema[t] = p, e
-        out[f"peak memory of the sum, lam {lam}"] = peak
+            ema[t] = e
+        out[f"peak memory of the sum, lam {lam}"] = peak_memory(total, lam)
         out[f"exponential average of the sum, lam {lam}"] = ema
+    for name, x in ((f"beams with e_i >= {SUSPECT}", evidence >= SUSPECT),
+                    ("beams with e_i >= 0.3", evidence >= 0.3), ("sum of e_i^2", evidence ** 2)):
+        out[name] = x.sum(-1).astype(float)
+        out[f"peak memory of the {name}, lam 0.99"] = peak_memory(out[name], 0.99)
     return out
 
 
@@ -74,6 +85,7 @@ def main() -> None:
     torch.set_num_threads(1)
     predictor = UncertaintyPredictor.load(ROOT / "results" / "predictor" / "predictor.pt")
     table: dict[str, dict[str, float]] = {}
+    levels: dict[str, list] = {}  # healthy robot-steps' aggregates, every cell
     for m in MALFUNCTIONS:
         healthy: dict[str, list] = {}
         faulty: dict[str, list] = {}
@@ -84,6 +96,9 @@ def main() -> None:
                 ev = np.nan_to_num(run_online(evidence_maker(run), scans, run.velocity))
                 agg = aggregates(ev)
                 a = fault_aware_uncertainty(run, scans, predictor)
+                if scans is run.healthy:
+                    for name, v in agg.items():
+                        levels.setdefault(name, []).append(v[live])
                 peak = agg["peak memory of the sum, lam 0.99"]
                 agg["eq. 6 (fault-aware form)"] = a
                 for f0, k, kappa in COMBINED:
@@ -99,6 +114,12 @@ def main() -> None:
     print("|---|" + "---|" * len(MALFUNCTIONS))
     for name in table[MALFUNCTIONS[0]]:
         print(f"| {name} | " + " | ".join(f"{table[m][name]:.3f}" for m in MALFUNCTIONS) + " |")
+    print("\nOn healthy robot-steps (the healthy copies of every cell): the level a cap driven by "
+          "the aggregate would have to lie above to leave healthy robots alone.\n")
+    print("| aggregate | median | 95th percentile | 99th percentile |\n|---|---|---|---|")
+    for name, parts in levels.items():
+        q = np.percentile(np.concatenate(parts), [50, 95, 99])
+        print(f"| {name} | " + " | ".join(f"{x:.3g}" for x in q) + " |")
 
 
 if __name__ == "__main__":

@@ -85,10 +85,12 @@ def test_the_results_index_names_the_folder_of_every_policy_file() -> None:
 
 def test_the_repository_stands_alone() -> None:
     """No committed text points the reader to the team's notes outside the repository (the
-    design, style and ecosystem notes, the folder beside the checkout): what a reader needs is
-    written into the README, ARCHITECTURE.md and the docstrings."""
+    design, style and ecosystem notes, the folder beside the checkout) or to its tracker's issue
+    numbers: what a reader needs is written into the README, ARCHITECTURE.md and the
+    docstrings, and results say what was measured (an upstream issue is cited by its URL)."""
     root = Path(__file__).resolve().parents[1]
-    outside = re.compile(r"\b(DESIGN|STYLE|ECO" r"SYSTEM)\.md\b|\.\./sha" r"red\b")
+    outside = re.compile(r"\b(DESIGN|STYLE|ECO" r"SYSTEM)\.md\b|\.\./sha" r"red\b"
+                         r"|\biss" r"ues? #?\d+|(?<![&\w/])#\d+\b")  # and no tracker numbers
     cited = []
     for folder, subfolders, files in os.walk(root):
         subfolders[:] = [d for d in subfolders if not d.startswith(".") and d != "node_modules"]

@@ -7,6 +7,8 @@ steps.
 
     python results/study/ten_seeds/goal_orbits.py > results/study/ten_seeds/goal_orbits.md
     python results/study/ten_seeds/goal_orbits.py results/study/time_cost   # another folder's runs
+    python results/study/ten_seeds/goal_orbits.py results/study/broad uncertainty_fault_aug_broad
+                                                     # only the runs of one variant
 """
 
 from __future__ import annotations
@@ -63,7 +65,10 @@ def orbits(policy_file: Path, seeds=range(5)) -> dict[str, float]:
 def main() -> None:
     torch.set_num_threads(1)
     folder = Path(sys.argv[1]) if len(sys.argv) > 1 else HERE
-    runs = sorted(p.parent for p in folder.glob("*-seed*/policy.pt"))
+    variant = sys.argv[2] if len(sys.argv) > 2 else "*"
+    runs = sorted(p.parent for p in folder.glob(f"{variant}-seed*/policy.pt"))
+    if not runs:
+        raise SystemExit(f"no {variant}-seed*/policy.pt in {folder}")
     print(f"<!-- {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {cpu_model()}, "
           f"one torch thread -->\n")
     print("| run | stuck / robot-episodes | of the stuck: came within 0.25 m | end within 0.5 m "

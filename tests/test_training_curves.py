@@ -18,8 +18,13 @@ def make_run(folder: Path, name: str, success: list[float], alpha: list[float]) 
     run.mkdir(parents=True)
     (run / "eval.csv").write_text("episode,success_rate\n" + "".join(
         f"{e},{s}\n" for e, s in zip(EPISODES, success)))
-    (run / "metrics.csv").write_text("episode,alpha,learning_rate\n" + "".join(
-        f"{e},{a},{1e-3 if e < 50 else 1e-4}\n" for e, a in zip(range(100), alpha)))
+    # training episodes alternate between two members: "open" (all arrive) and "door" (the
+    # odd episodes: all collide before episode 50, all time out from it on)
+    (run / "metrics.csv").write_text(
+        "episode,alpha,learning_rate,member,success_rate,collision_rate,stuck_rate\n" + "".join(
+            f"{e},{a},{1e-3 if e < 50 else 1e-4},"
+            + ("open,1,0,0" if e % 2 == 0 else "door,0,1,0" if e < 50 else "door,0,0,1")
+            + "\n" for e, a in zip(range(100), alpha)))
 
 
 def curves(*argv: str) -> subprocess.CompletedProcess:
@@ -37,13 +42,17 @@ def test_the_table_of_hand_made_runs(tmp_path: Path) -> None:
     (tmp_path / "base-seed4").mkdir()  # no eval.csv: left out
     out = curves(str(tmp_path), "--out", str(tmp_path / "curves"))
     assert out.returncode == 0, out.stderr
-    table = [r for r in out.stdout.splitlines() if r.startswith("| ")][1:]
-    rows = {r.split(" | ")[0][2:]: r.split(" | ") for r in table}
+    blocks = [b.splitlines() for b in out.stdout.split("\n\n")]
+    (table,) = [b for b in blocks if b[0].startswith("| variant | seeds |")]
+    rows = {r.split(" | ")[0][2:]: r.split(" | ") for r in table[2:]}
     assert rows["aware"][1:7] == ["2", "26", "50", "60.0 %", "60.0 %",
                                   "+0.0 points; 1 of 2"]
     assert rows["aware"][7] == "0: 80 -> 50, 1: 40 -> 70 |"
     assert rows["base"][1:7] == ["1", "never", "50", "100.0 %", "100.0 %",
                                  "+0.0 points; 0 of 1"]
+    members = out.stdout.splitlines()[-4:]  # the member table: header, rule, one row each
+    assert members[0] == "| variant | door | open |"
+    assert members[2] == "| aware | 0 / 0 / 100 (50) | 100 / 0 / 0 (50) |"
     assert (tmp_path / "curves.png").stat().st_size > 0
     assert (tmp_path / "curves.md").read_text().splitlines() == out.stdout.splitlines()
 

@@ -26,6 +26,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 MIDDLE, END = (39, 49, 59), (79, 89, 99)  # the evaluations (last episode of each ten)
+SECOND_HALF = 50  # training episodes from here on are the member table's
+OUTCOMES = ("success", "collision", "stuck")
 
 
 def rows(path: Path) -> list[dict[str, str]]:
@@ -41,8 +43,12 @@ def run_curve(run: Path) -> dict:
     evals, metrics = rows(run / "eval.csv"), rows(run / "metrics.csv")
     curve = {int(r["episode"]): float(r["success_rate"]) for r in evals}
     lr0 = float(metrics[0]["learning_rate"])
+    members: dict[str, list[tuple[float, float, float]]] = defaultdict(list)
+    for r in metrics:  # the second half's training episodes, per member of the training set
+        if int(r["episode"]) >= SECOND_HALF and r.get("member"):
+            members[r["member"]].append(tuple(float(r[f"{k}_rate"]) for k in OUTCOMES))
     return {"curve": curve, "alpha_negative": first_episode(metrics, "alpha", 0.0),
-            "lr_drop": first_episode(metrics, "learning_rate", lr0)}
+            "lr_drop": first_episode(metrics, "learning_rate", lr0), "members": members}
 
 
 def gather(folders: list[Path]) -> dict[str, dict[int, dict]]:
@@ -82,6 +88,28 @@ def table(runs: dict[str, dict[int, dict]]) -> list[str]:
         lines.append(f"| {variant} | {len(pairs)} | {alpha} | {', '.join(map(str, drops))} | "
                      f"{100 * mid.mean():.1f} % | {100 * end.mean():.1f} % | {change:+.1f} "
                      f"points; {int((end - mid < -0.1).sum())} of {len(pairs)} | {per_seed} |")
+    return lines
+
+
+def member_table(runs: dict[str, dict[int, dict]]) -> list[str]:
+    """Outcome rates of the training episodes from episode SECOND_HALF on (stochastic actions,
+    the training set's faults and options), per member of the training set and variant."""
+    lines = [f"Training episodes from episode {SECOND_HALF} on, per member of the training set "
+             "(stochastic actions; the variant's augmentation included): success / collision / "
+             "stuck in %, over every run of the variant (episodes). A member's options can differ "
+             "between training sets (the broad set's corridor is narrower, its random scenes have "
+             "walkers).", "",
+             "| variant | " + " | ".join(members := sorted({m for seeds in runs.values()
+                                                         for r in seeds.values()
+                                                         for m in r["members"]})) + " |",
+             "|---|" + "---|" * len(members)]
+    for variant, seeds in runs.items():
+        cells = []
+        for m in members:
+            rates = np.array([x for r in seeds.values() for x in r["members"].get(m, [])])
+            cells.append("-" if not len(rates) else " / ".join(
+                f"{100 * v:.0f}" for v in rates.mean(0)) + f" ({len(rates)})")
+        lines.append(f"| {variant} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -132,7 +160,7 @@ def main() -> None:
              "malfunction, every 10 episodes; they select `best_policy.pt`), the mean of "
              f"episodes {', '.join(map(str, MIDDLE))} against that of "
              f"{', '.join(map(str, END))}; the curves in `{ns.out.with_suffix('.png').name}`.",
-             "", *table(runs)]
+             "", *table(runs), "", *member_table(runs)]
     ns.out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

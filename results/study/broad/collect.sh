@@ -27,17 +27,18 @@ for f in broad_base broad_ufa broad10_base broad10_ufa broad10_aug broad10_aug2;
   done
   [ -f $L/$f/invocations.csv ] && cp $L/$f/invocations.csv $D/invocations_$f.csv
 done
-# seeds finished by every variant present; while there are none, the report leaves out the
-# variant with the fewest finished runs (e.g. a variant whose first runs are other seeds)
+# seeds finished by every variant present; while fewer than five (the report's verdicts need
+# five), the report leaves out the variant with the fewest finished runs (e.g. a variant whose
+# first runs are other seeds)
 shared() { S=""; for s in 0 1 2 3 4 5 6 7 8 9; do
   ok=1; for v in $V; do [ -d $D/$v-seed$s ] || ok=0; done; if [ $ok = 1 ]; then S="$S $s"; fi
   done; }
 V=$(ls -d $D/*-seed* | xargs -n1 basename | sed 's/-seed[0-9]*$//' | sort -u)
 shared
-while [ -z "$S" ] && [ "$(echo $V | wc -w)" -gt 1 ]; do
+while [ "$(echo $S | wc -w)" -lt 5 ] && [ "$(echo $V | wc -w)" -gt 1 ]; do
   fewest=$(for v in $V; do echo "$(ls -d $D/$v-seed* | wc -l) $v"; done | sort -n | head -1 \
     | cut -d' ' -f2)
-  echo "no seed shared by every variant: the report leaves out $fewest"
+  echo "fewer than five seeds shared by every variant ($S ): the report leaves out $fewest"
   V=$(echo $V | tr ' ' '\n' | grep -vx "$fewest"); shared
 done
 echo "variants: $(echo $V) seeds:$S"

@@ -62,6 +62,12 @@ def gather(folders: list[Path]) -> dict[str, dict[int, dict]]:
     return dict(runs)
 
 
+def alpha_negative(seeds: dict[int, dict]) -> float | None:
+    """The median episode from which the variant's runs train with alpha < 0 (None: never)."""
+    episodes = [r["alpha_negative"] for r in seeds.values() if r["alpha_negative"]]
+    return float(np.median(episodes)) if episodes else None
+
+
 def window(curve: dict[int, float], episodes: tuple[int, ...]) -> float | None:
     values = [curve[e] for e in episodes if e in curve]
     return float(np.mean(values)) if len(values) == len(episodes) else None
@@ -79,8 +85,8 @@ def table(runs: dict[str, dict[int, dict]]) -> list[str]:
         if not pairs:
             continue
         mid, end = (np.array([p[i] for p in pairs.values()]) for i in (0, 1))
-        negative = [r["alpha_negative"] for r in seeds.values() if r["alpha_negative"]]
-        alpha = f"{int(np.median(negative))}" if negative else "never"
+        negative = alpha_negative(seeds)
+        alpha = "never" if negative is None else f"{int(negative)}"
         drops = sorted({r["lr_drop"] for r in seeds.values()} - {None})
         per_seed = ", ".join(f"{s}: {100 * a:.0f} -> {100 * b:.0f}"
                              for s, (a, b) in sorted(pairs.items()))
@@ -94,14 +100,13 @@ def table(runs: dict[str, dict[int, dict]]) -> list[str]:
 def member_table(runs: dict[str, dict[int, dict]]) -> list[str]:
     """Outcome rates of the training episodes from episode SECOND_HALF on (stochastic actions,
     the training set's faults and options), per member of the training set and variant."""
+    members = sorted({m for seeds in runs.values() for r in seeds.values() for m in r["members"]})
     lines = [f"Training episodes from episode {SECOND_HALF} on, per member of the training set "
              "(stochastic actions; the variant's augmentation included): success / collision / "
              "stuck in %, over every run of the variant (episodes). A member's options can differ "
              "between training sets (the broad set's corridor is narrower, its random scenes have "
              "walkers).", "",
-             "| variant | " + " | ".join(members := sorted({m for seeds in runs.values()
-                                                         for r in seeds.values()
-                                                         for m in r["members"]})) + " |",
+             "| variant | " + " | ".join(members) + " |",
              "|---|" + "---|" * len(members)]
     for variant, seeds in runs.items():
         cells = []
@@ -127,9 +132,9 @@ def plot(runs: dict[str, dict[int, dict]], path: Path) -> None:
                     color="0.7", lw=0.8)
         ax.plot(episodes, [np.median([r["curve"][e] for r in seeds.values()])
                            for e in episodes], color="C0", lw=2.2, label="median")
-        negative = [r["alpha_negative"] for r in seeds.values() if r["alpha_negative"]]
-        if negative:
-            ax.axvline(np.median(negative), color="C3", ls="--", lw=1, label="alpha < 0")
+        negative = alpha_negative(seeds)
+        if negative is not None:
+            ax.axvline(negative, color="C3", ls="--", lw=1, label="alpha < 0")
         ax.set_title(f"{variant} ({len(seeds)} seeds)", fontsize=8)
         ax.legend(fontsize=6, loc="lower right")
     for ax in axes[:, 0]:

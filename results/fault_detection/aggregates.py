@@ -85,7 +85,7 @@ def main() -> None:
     torch.set_num_threads(1)
     predictor = UncertaintyPredictor.load(ROOT / "results" / "predictor" / "predictor.pt")
     table: dict[str, dict[str, float]] = {}
-    levels: dict[str, list] = {}  # healthy robot-steps' aggregates, every cell
+    levels: dict[str, list] = {}  # healthy robot-steps' aggregates (the same in every cell)
     for m in MALFUNCTIONS:
         healthy: dict[str, list] = {}
         faulty: dict[str, list] = {}
@@ -96,7 +96,7 @@ def main() -> None:
                 ev = np.nan_to_num(run_online(evidence_maker(run), scans, run.velocity))
                 agg = aggregates(ev)
                 a = fault_aware_uncertainty(run, scans, predictor)
-                if scans is run.healthy:
+                if scans is run.healthy and m == MALFUNCTIONS[0]:  # one cell's healthy copy
                     for name, v in agg.items():
                         levels.setdefault(name, []).append(v[live])
                 peak = agg["peak memory of the sum, lam 0.99"]
@@ -114,8 +114,9 @@ def main() -> None:
     print("|---|" + "---|" * len(MALFUNCTIONS))
     for name in table[MALFUNCTIONS[0]]:
         print(f"| {name} | " + " | ".join(f"{table[m][name]:.3f}" for m in MALFUNCTIONS) + " |")
-    print("\nOn healthy robot-steps (the healthy copies of every cell): the level a cap driven by "
-          "the aggregate would have to lie above to leave healthy robots alone.\n")
+    print("\nOn healthy robot-steps (the healthy copy, the same trajectories in every cell): the "
+          "level a cap driven by the aggregate would have to lie above to leave healthy robots "
+          "alone.\n")
     print("| aggregate | median | 95th percentile | 99th percentile |\n|---|---|---|---|")
     for name, parts in levels.items():
         q = np.percentile(np.concatenate(parts), [50, 95, 99])
